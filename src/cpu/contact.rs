@@ -1,0 +1,310 @@
+//! `contact_correct` at nodes with several fields (physics.md §2–3): detection,
+//! `contact_normals`, and the momentum change of the contact law. The WGSL twin
+//! is shaders/contact.wgsl with the same functions in the same order.
+
+use super::CpuSolver;
+use crate::model::{node, Params, StepParams, LAW_SINGLE, MAX_FIELDS};
+use crate::scene::{MultimaterialSpec, Normals};
+use crate::step::ContactPass;
+use rayon::prelude::*;
+
+/// What one node's correction did, summed over nodes by the caller.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactTally {
+    /// Nodes where some field's momentum was changed.
+    pub contact_nodes: u64,
+    /// Nodes skipped because a normal was zero or not finite.
+    pub no_normal_nodes: u64,
+    /// Force on each rigid field from the deformable ones (pass 2 only).
+    pub reaction: [[f64; 2]; MAX_FIELDS],
+}
+
+impl ContactTally {
+    fn add(&mut self, o: &ContactTally) {
+        self.contact_nodes += o.contact_nodes;
+        self.no_normal_nodes += o.no_normal_nodes;
+        for f in 0..MAX_FIELDS {
+            self.reaction[f][0] += o.reaction[f][0];
+            self.reaction[f][1] += o.reaction[f][1];
+        }
+    }
+}
+
+struct Ctx<'a> {
+    params: &'a Params,
+    spec: MultimaterialSpec,
+    laws: &'a [u32],
+    nf: usize,
+    stride: usize,
+    pass: ContactPass,
+    step: &'a StepParams,
+}
+
+/// One (field, node) as the contact code reads it.
+#[derive(Clone, Copy, Default)]
+struct Side {
+    m: f32,
+    p: [f32; 2],
+    f: [f32; 2],
+    vol: f32,
+    g: [f32; 2],
+    c: [f32; 2],
+}
+
+impl Side {
+    fn read(q: &[f32]) -> Side {
+        Side {
+            m: q[node::MASS],
+            p: [q[node::PX], q[node::PY]],
+            f: [q[node::FX], q[node::FY]],
+            vol: q[node::VOL],
+            g: [q[node::GX], q[node::GY]],
+            c: [q[node::CX], q[node::CY]],
+        }
+    }
+    fn add(&mut self, o: &Side) {
+        self.m += o.m;
+        self.vol += o.vol;
+        for k in 0..2 {
+            self.p[k] += o.p[k];
+            self.f[k] += o.f[k];
+            self.g[k] += o.g[k];
+            self.c[k] += o.c[k];
+        }
+    }
+}
+
+#[inline(always)]
+fn dot(a: [f32; 2], b: [f32; 2]) -> f32 {
+    a[0] * b[0] + a[1] * b[1]
+}
+#[inline(always)]
+fn len(a: [f32; 2]) -> f32 {
+    dot(a, a).sqrt()
+}
+#[inline(always)]
+fn unit(a: [f32; 2]) -> Option<[f32; 2]> {
+    let l = len(a);
+    (l > 0.0 && l.is_finite()).then(|| [a[0] / l, a[1] / l])
+}
+#[inline(always)]
+fn neg(a: [f32; 2]) -> [f32; 2] {
+    [-a[0], -a[1]]
+}
+
+/// The surface normal from material a into its partner b (physics.md §2).
+fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
+    let (ga, gb) = (a.g, b.g);
+    if b_rigid {
+        // Rigid particles do not deform: their normal wins unless a's is clearly better.
+        let rigid_n = || unit(neg(gb));
+        return match method {
+            Normals::OwnGrad => unit(ga),
+            Normals::MaxGrad => {
+                if len(ga) >= rigid_bias * len(gb) { unit(ga) } else { rigid_n() }
+            }
+            Normals::MaxVol => {
+                if a.vol >= rigid_bias * b.vol { unit(ga) } else { rigid_n() }
+            }
+            Normals::AvgGrad => {
+                let d = [ga[0] - gb[0], ga[1] - gb[1]];
+                if len(d) / (a.vol + b.vol) >= rigid_bias * len(gb) / b.vol { unit(d) } else { rigid_n() }
+            }
+        };
+    }
+    match method {
+        Normals::MaxGrad => {
+            if len(ga) >= len(gb) { unit(ga) } else { unit(neg(gb)) }
+        }
+        Normals::MaxVol => {
+            if a.vol >= b.vol { unit(ga) } else { unit(neg(gb)) }
+        }
+        Normals::AvgGrad => unit([ga[0] - gb[0], ga[1] - gb[1]]),
+        Normals::OwnGrad => unit(ga),
+    }
+}
+
+enum PairResult {
+    Apply([f32; 2]),
+    Separate,
+    NoNormal,
+}
+
+/// The momentum change of `a` against partner `b` (a rigid field, or the lumped
+/// rest of the deformable fields) under the pair's law.
+fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: u32) -> PairResult {
+    let (dp, m_red, df, big_m) = match b_rigid {
+        Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
+        None => {
+            let big_m = a.m + b.m;
+            let s = a.m / big_m;
+            (
+                [s * (a.p[0] + b.p[0]) - a.p[0], s * (a.p[1] + b.p[1]) - a.p[1]],
+                a.m * b.m / big_m,
+                [s * (a.f[0] + b.f[0]) - a.f[0], s * (a.f[1] + b.f[1]) - a.f[1]],
+                big_m,
+            )
+        }
+    };
+    if law == LAW_SINGLE {
+        return PairResult::Apply(dp);
+    }
+    // Stick: only while the surfaces approach (and overlap, when checked).
+    let Some(n) = contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some()) else {
+        return PairResult::NoNormal;
+    };
+    let dn = dot(dp, n);
+    if !(dn < 0.0) {
+        return PairResult::Separate;
+    }
+    if ctx.params.dcheck != 0 {
+        if b_rigid.is_none() {
+            let frac = a.m / big_m;
+            if !(1e-5..=1.0 - 1e-5).contains(&frac) {
+                return PairResult::Separate;
+            }
+        }
+        let delta = [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m];
+        let mut gap = dot(delta, n);
+        if ctx.params.contact_position > 0.0 {
+            let h_perp = ((ctx.params.cell_x * n[0]).powi(2) + (ctx.params.cell_y * n[1]).powi(2)).sqrt();
+            gap -= ctx.params.contact_position * h_perp;
+        }
+        if ctx.pass == ContactPass::PostUpdate {
+            let dt = ctx.step.dt;
+            gap += dt * (dn - 0.5 * dot(df, n) * dt) / m_red;
+        }
+        if !(gap < 0.0) {
+            return PairResult::Separate;
+        }
+    }
+    PairResult::Apply(dp)
+}
+
+/// Correct one node's fields in place.
+fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
+    let nf = ctx.nf;
+    let mut side = [Side::default(); MAX_FIELDS];
+    let mut present = [false; MAX_FIELDS];
+    let mut count = 0;
+    let mut total_vol = 0.0f32;
+    let mut rigid: Option<usize> = None;
+    for f in 0..nf {
+        side[f] = Side::read(&fields[f * ctx.stride..(f + 1) * ctx.stride]);
+        let is_rigid = ctx.step.field_velocity[f][2] != 0.0;
+        let floor = if is_rigid { ctx.params.volume_floor } else { ctx.params.mass_floor };
+        present[f] = side[f].m > floor;
+        if present[f] {
+            count += 1;
+            total_vol += side[f].vol;
+            if is_rigid && rigid.is_none_or(|r| side[f].vol > side[r].vol) {
+                rigid = Some(f);
+            }
+        }
+    }
+    if count < 2 || total_vol < ctx.params.vmin_volume {
+        return;
+    }
+    let deformable: Vec<usize> = (0..nf).filter(|&f| present[f] && ctx.step.field_velocity[f][2] == 0.0).collect();
+    if deformable.is_empty() {
+        return;
+    }
+    let mut change = [[0.0f32; 2]; MAX_FIELDS];
+    let mut applied = false;
+    let mut no_normal = false;
+    let mut record = |r: PairResult, out: &mut [f32; 2]| match r {
+        PairResult::Apply(d) => {
+            *out = d;
+            applied = true;
+        }
+        PairResult::NoNormal => no_normal = true,
+        PairResult::Separate => {}
+    };
+    if let Some(r) = rigid {
+        let vr = ctx.step.field_velocity[r];
+        for &a in &deformable {
+            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), ctx.laws[a * nf + r]);
+            record(res, &mut change[a]);
+        }
+    } else if deformable.len() == 2 && ctx.spec.normals != Normals::OwnGrad {
+        // One pair, computed once and applied with opposite signs: momentum is
+        // conserved to round-off.
+        let (a, b) = (deformable[0], deformable[1]);
+        let mut d = [0.0f32; 2];
+        record(contact_pair(ctx, &side[a], &side[b], None, ctx.laws[a * nf + b]), &mut d);
+        change[a] = d;
+        change[b] = neg(d);
+    } else {
+        // Each against the lumped rest, from the uncorrected momenta.
+        for &a in &deformable {
+            let mut rest = Side::default();
+            let mut main = a;
+            for &b in &deformable {
+                if b != a {
+                    rest.add(&side[b]);
+                    if main == a || side[b].m > side[main].m {
+                        main = b;
+                    }
+                }
+            }
+            let res = contact_pair(ctx, &side[a], &rest, None, ctx.laws[a * nf + main]);
+            record(res, &mut change[a]);
+        }
+    }
+    if no_normal {
+        tally.no_normal_nodes += 1;
+    }
+    if !applied {
+        return;
+    }
+    tally.contact_nodes += 1;
+    let dt = ctx.step.dt;
+    for &a in &deformable {
+        let d = change[a];
+        let q = &mut fields[a * ctx.stride..(a + 1) * ctx.stride];
+        q[node::PX] += d[0];
+        q[node::PY] += d[1];
+        if ctx.pass == ContactPass::PostUpdate {
+            q[node::FX] += d[0] / dt;
+            q[node::FY] += d[1] / dt;
+            if let Some(r) = rigid {
+                tally.reaction[r][0] -= (d[0] / dt) as f64;
+                tally.reaction[r][1] -= (d[1] / dt) as f64;
+            }
+        }
+    }
+}
+
+impl CpuSolver {
+    pub fn contact_correct(&mut self, pass: ContactPass) {
+        let Some(spec) = self.model.config.contact else { return };
+        let params = self.model.params;
+        let ctx = Ctx {
+            params: &params,
+            spec,
+            laws: &self.model.laws,
+            nf: params.n_fields as usize,
+            stride: params.node_stride as usize,
+            pass,
+            step: &self.step_params,
+        };
+        let node_len = ctx.nf * ctx.stride;
+        // Fixed chunks, summed in order: the tally does not depend on threads.
+        let parts: Vec<ContactTally> = self
+            .nodes
+            .par_chunks_mut(node_len * 1024)
+            .map(|chunk| {
+                let mut t = ContactTally::default();
+                for fields in chunk.chunks_mut(node_len) {
+                    correct_node(&ctx, fields, &mut t);
+                }
+                t
+            })
+            .collect();
+        if pass == ContactPass::PostUpdate {
+            let mut t = ContactTally::default();
+            parts.iter().for_each(|p| t.add(p));
+            self.tally.add(&t);
+        }
+    }
+}

@@ -1,0 +1,102 @@
+//! The CPU reference path: the same stages as the WGSL kernels, in f32, with
+//! rayon across particles and nodes (deterministic for a given thread count).
+
+mod contact;
+mod g2p;
+mod grid;
+pub mod materials;
+mod p2g;
+pub mod shape;
+mod stress;
+
+pub use contact::ContactTally;
+pub use g2p::particle_ok;
+pub use grid::{bc_mask, node_velocity};
+
+use crate::model::{Model, Particle, StepParams};
+use crate::solver::{Solver, SolverError};
+use crate::step::{stages, Stage};
+
+pub struct CpuSolver {
+    pub(crate) model: Model,
+    pub(crate) particles: Vec<Particle>,
+    /// (node × field × quantity), node-major: all fields of a node are adjacent.
+    pub(crate) nodes: Vec<f32>,
+    /// One grid per thread for the scatters.
+    scratch: Vec<Vec<f32>>,
+    pub(crate) step_params: StepParams,
+    pub(crate) tally: ContactTally,
+    /// First particle found outside the grid, non-finite or inverted.
+    pub(crate) fault: Option<u32>,
+    stages: Vec<Stage>,
+    step: u64,
+}
+
+impl CpuSolver {
+    pub fn new(model: &Model) -> CpuSolver {
+        let len = model.n_nodes() * model.fields.len() * model.config.node_stride();
+        let threads = rayon::current_num_threads().max(1);
+        CpuSolver {
+            model: model.clone(),
+            particles: model.particles.clone(),
+            nodes: vec![0.0; len],
+            scratch: (0..threads).map(|_| vec![0.0; len]).collect(),
+            step_params: model.step_params(0.0),
+            tally: ContactTally::default(),
+            fault: None,
+            stages: stages(&model.config),
+            step: 0,
+        }
+    }
+}
+
+impl Solver for CpuSolver {
+    fn backend(&self) -> String {
+        format!("cpu ({} threads)", self.scratch.len())
+    }
+
+    fn set_time(&mut self, time: f64) {
+        self.step_params = self.model.step_params(time);
+    }
+
+    fn run_stage(&mut self, stage: Stage) {
+        match stage {
+            Stage::ResetGrid => self.reset_grid(),
+            Stage::P2g { forces } => self.p2g(forces),
+            Stage::ContactCorrect(pass) => self.contact_correct(pass),
+            Stage::UpdateStress { fraction } => self.update_stress(fraction),
+            Stage::GridForces => self.grid_forces(),
+            Stage::UpdateMomenta => self.update_momenta(),
+            Stage::GridBc => self.grid_bc(),
+            Stage::G2p => self.g2p(),
+        }
+    }
+
+    fn step(&mut self) -> Result<(), SolverError> {
+        self.set_time(self.step as f64 * self.model.dt);
+        for i in 0..self.stages.len() {
+            self.run_stage(self.stages[i]);
+        }
+        self.step += 1;
+        if let Some(p) = self.fault {
+            return Err(SolverError::fault(&self.model, self.step, self.step, p, &self.particles[p as usize]));
+        }
+        Ok(())
+    }
+
+    fn steps_done(&self) -> u64 {
+        self.step
+    }
+
+    fn particles(&mut self) -> Result<Vec<Particle>, SolverError> {
+        Ok(self.particles.clone())
+    }
+
+    fn nodes(&mut self) -> Result<Vec<f32>, SolverError> {
+        Ok(self.nodes.clone())
+    }
+
+    fn take_tally(&mut self) -> Result<ContactTally, SolverError> {
+        Ok(std::mem::take(&mut self.tally))
+    }
+}

@@ -1,0 +1,104 @@
+//! Particle → grid scatters: `p2g` (mass, momentum, contact quantities, and the
+//! internal force for USL methods) and `grid_forces` (internal force alone).
+
+use super::shape::stencil;
+use super::CpuSolver;
+use crate::model::{node, Particle, KIND_RIGID};
+use rayon::prelude::*;
+
+impl CpuSolver {
+    /// Each thread scatters a fixed slice of particles into its own copy of the
+    /// grid, then the copies are summed node by node in thread order, so the
+    /// result is the same for a given thread count.
+    fn scatter(&mut self, add: impl Fn(&Particle, &mut [f32]) + Sync) {
+        let n_threads = self.scratch.len();
+        let chunk = self.particles.len().div_ceil(n_threads).max(1);
+        let particles = &self.particles;
+        self.scratch.par_iter_mut().enumerate().for_each(|(t, buf)| {
+            buf.iter_mut().for_each(|x| *x = 0.0);
+            let lo = (t * chunk).min(particles.len());
+            let hi = ((t + 1) * chunk).min(particles.len());
+            for p in &particles[lo..hi] {
+                add(p, buf);
+            }
+        });
+        let scratch = &self.scratch;
+        self.nodes.par_chunks_mut(4096).enumerate().for_each(|(c, out)| {
+            let base = c * 4096;
+            for (k, o) in out.iter_mut().enumerate() {
+                let mut s = *o;
+                for buf in scratch {
+                    s += buf[base + k];
+                }
+                *o = s;
+            }
+        });
+    }
+
+    pub fn p2g(&mut self, forces: bool) {
+        let params = self.model.params;
+        let shape = self.model.config.shape;
+        let nf = params.n_fields as usize;
+        let stride = params.node_stride as usize;
+        let contact = self.model.config.contact;
+        let position_vector = contact.is_some_and(|c| c.contact_position.is_some());
+        let materials = self.model.materials.clone();
+        let rigid_v = self.step_params.field_velocity;
+        self.scatter(move |p, buf| {
+            let Some(st) = stencil(shape, &params, p) else { return };
+            let mat = &materials[p.material as usize];
+            let rigid = mat.kind == KIND_RIGID;
+            let vol = (p.def_grad[0] * p.def_grad[3] - p.def_grad[1] * p.def_grad[2]) * p.vol0;
+            // A rigid particle carries its volume as mass and moves at the field's velocity.
+            let (m, v) = if rigid {
+                let fv = rigid_v[p.field as usize];
+                (p.vol0, [fv[0], fv[1]])
+            } else {
+                (p.mass, p.v)
+            };
+            let c = if position_vector { p.x } else { [p.x[0] - p.x0[0], p.x[1] - p.x0[1]] };
+            let s = p.stress;
+            st.for_each(&params, |n, w, gx, gy| {
+                let o = (n * nf + p.field as usize) * stride;
+                let q = &mut buf[o..o + stride];
+                let wm = w * m;
+                q[node::MASS] += wm;
+                q[node::PX] += wm * v[0];
+                q[node::PY] += wm * v[1];
+                if forces && !rigid {
+                    q[node::FX] -= vol * (s[0] * gx + s[2] * gy);
+                    q[node::FY] -= vol * (s[2] * gx + s[1] * gy);
+                }
+                if contact.is_some() {
+                    q[node::VOL] += w * vol;
+                    q[node::GX] += gx * vol;
+                    q[node::GY] += gy * vol;
+                    q[node::CX] += wm * c[0];
+                    q[node::CY] += wm * c[1];
+                }
+            });
+        });
+    }
+
+    pub fn grid_forces(&mut self) {
+        let params = self.model.params;
+        let shape = self.model.config.shape;
+        let nf = params.n_fields as usize;
+        let stride = params.node_stride as usize;
+        let materials = self.model.materials.clone();
+        // The scatter zeroes its buffers and adds into the grid: keep the grid.
+        self.scatter(move |p, buf| {
+            if materials[p.material as usize].kind == KIND_RIGID {
+                return;
+            }
+            let Some(st) = stencil(shape, &params, p) else { return };
+            let vol = (p.def_grad[0] * p.def_grad[3] - p.def_grad[1] * p.def_grad[2]) * p.vol0;
+            let s = p.stress;
+            st.for_each(&params, |n, _w, gx, gy| {
+                let o = (n * nf + p.field as usize) * stride;
+                buf[o + node::FX] -= vol * (s[0] * gx + s[2] * gy);
+                buf[o + node::FY] -= vol * (s[2] * gx + s[1] * gy);
+            });
+        });
+    }
+}

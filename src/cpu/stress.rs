@@ -1,0 +1,41 @@
+//! `update_stress`: deformation gradient and stress from the grid velocity
+//! gradient ∇v = Σ v_i ⊗ G_ip, over a fraction of the step.
+
+use super::grid::node_velocity;
+use super::materials::stress;
+use super::shape::stencil;
+use super::CpuSolver;
+use crate::model::KIND_RIGID;
+use rayon::prelude::*;
+
+impl CpuSolver {
+    pub fn update_stress(&mut self, fraction: f32) {
+        let params = self.model.params;
+        let shape = self.model.config.shape;
+        let nf = params.n_fields as usize;
+        let stride = params.node_stride as usize;
+        let dt = self.step_params.dt * fraction;
+        let nodes = &self.nodes;
+        let materials = &self.model.materials;
+        self.particles.par_iter_mut().for_each(|p| {
+            let mat = &materials[p.material as usize];
+            if mat.kind == KIND_RIGID {
+                return;
+            }
+            let Some(st) = stencil(shape, &params, p) else { return };
+            let mut l = [0.0f32; 4];
+            st.for_each(&params, |n, _w, gx, gy| {
+                let v = node_velocity(&params, &nodes[(n * nf + p.field as usize) * stride..][..stride], n);
+                l[0] += v[0] * gx;
+                l[1] += v[0] * gy;
+                l[2] += v[1] * gx;
+                l[3] += v[1] * gy;
+            });
+            let f = p.def_grad;
+            // F ← (I + Δt L) F
+            let a = [1.0 + dt * l[0], dt * l[1], dt * l[2], 1.0 + dt * l[3]];
+            p.def_grad = [a[0] * f[0] + a[1] * f[2], a[0] * f[1] + a[1] * f[3], a[2] * f[0] + a[3] * f[2], a[2] * f[1] + a[3] * f[3]];
+            p.stress = stress(mat, p.def_grad);
+        });
+    }
+}

@@ -1,0 +1,415 @@
+//! Scene → Model: particles, fields, grid extents, material and contact tables, and
+//! the `#[repr(C)]` layouts that cross the CPU/GPU boundary (each mirrored by one
+//! WGSL struct in `shaders/common.wgsl`).
+
+use crate::scene::{Bc, ContactLaw, MaterialKind, Method, MultimaterialSpec, Scene, SceneError, ShapeFunction};
+use bytemuck::{Pod, Zeroable};
+
+/// Most materials and fields the kernels' fixed-size tables hold.
+pub const MAX_MATERIALS: usize = 16;
+pub const MAX_FIELDS: usize = 8;
+
+/// One material point. Mirrors `struct Particle` in shaders/common.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Particle {
+    pub x: [f32; 2],
+    pub v: [f32; 2],
+    /// Initial position, for the displacement contact vector.
+    pub x0: [f32; 2],
+    /// uGIMP half-width of the particle domain in x and y.
+    pub half: [f32; 2],
+    /// Deformation gradient, row major: Fxx, Fxy, Fyx, Fyy (Fzz = 1 in plane strain).
+    pub def_grad: [f32; 4],
+    /// Cauchy stress: xx, yy, xy, zz.
+    pub stress: [f32; 4],
+    pub mass: f32,
+    /// Initial volume (includes the thickness).
+    pub vol0: f32,
+    pub material: u32,
+    pub field: u32,
+}
+
+/// Material constants as the kernels see them. Mirrors `struct Material`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct MaterialGpu {
+    pub lambda: f32,
+    pub mu: f32,
+    /// 0 neo-Hookean, 1 linear elastic, 2 rigid.
+    pub kind: u32,
+    pub field: u32,
+}
+
+pub const KIND_NEO_HOOKEAN: u32 = 0;
+pub const KIND_LINEAR: u32 = 1;
+pub const KIND_RIGID: u32 = 2;
+
+/// Contact law codes in the field-pair table.
+pub const LAW_SINGLE: u32 = 0;
+pub const LAW_STICK: u32 = 1;
+
+/// Quantities stored per (field, node), in this order. Single-field scenes keep
+/// only the first five: volumes, gradients and contact vectors only serve contact.
+pub mod node {
+    pub const MASS: usize = 0;
+    pub const PX: usize = 1;
+    pub const PY: usize = 2;
+    pub const FX: usize = 3;
+    pub const FY: usize = 4;
+    pub const VOL: usize = 5;
+    pub const GX: usize = 6;
+    pub const GY: usize = 7;
+    pub const CX: usize = 8;
+    pub const CY: usize = 9;
+    pub const STRIDE_SINGLE: usize = 5;
+    pub const STRIDE_CONTACT: usize = 10;
+}
+
+/// Grid and run constants for every kernel. Mirrors `struct Params`. Scalars
+/// only, so the uniform layout has no padding surprises.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Params {
+    pub origin_x: f32,
+    pub origin_y: f32,
+    pub cell_x: f32,
+    pub cell_y: f32,
+    /// Nodes per row and column, including one ghost layer on each side.
+    pub nodes_x: u32,
+    pub nodes_y: u32,
+    pub cells_x: u32,
+    pub cells_y: u32,
+    pub n_particles: u32,
+    pub n_nodes: u32,
+    pub n_fields: u32,
+    pub node_stride: u32,
+    pub bc_left: u32,
+    pub bc_right: u32,
+    pub bc_bottom: u32,
+    pub bc_top: u32,
+    pub thickness: f32,
+    pub flip: f32,
+    /// Masses below this are treated as empty (relative to a full cell's mass).
+    pub mass_floor: f32,
+    pub vmin_volume: f32,
+    pub rigid_bias: f32,
+    pub contact_position: f32,
+    /// Rigid fields carry volume as "mass": their emptiness threshold.
+    pub volume_floor: f32,
+    /// 1 when the gap check (`dcheck`) is on.
+    pub dcheck: u32,
+}
+
+pub const BC_FREE: u32 = 0;
+pub const BC_SLIP: u32 = 1;
+pub const BC_FIXED: u32 = 2;
+
+/// What changes from step to step. Mirrors `struct StepParams`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct StepParams {
+    pub time: f32,
+    pub dt: f32,
+    pub gravity_x: f32,
+    pub gravity_y: f32,
+    /// Per field: (vx, vy, 1 if rigid else 0, 0).
+    pub field_velocity: [[f32; 4]; MAX_FIELDS],
+}
+
+/// One velocity field: the materials that move as one body on the grid.
+#[derive(Debug, Clone)]
+pub struct Field {
+    pub name: String,
+    pub rigid: bool,
+    /// The rigid material of a rigid field (its velocity in time).
+    pub rigid_material: Option<usize>,
+}
+
+/// Which stages the step needs, decided once from the scene so that kernels and
+/// loops are built for exactly the options in use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepConfig {
+    pub method: Method,
+    pub shape: ShapeFunction,
+    pub n_fields: u32,
+    /// Multimaterial mode with contact between fields.
+    pub contact: Option<MultimaterialSpec>,
+    pub has_rigid: bool,
+}
+
+impl StepConfig {
+    pub fn node_stride(&self) -> usize {
+        if self.contact.is_some() {
+            node::STRIDE_CONTACT
+        } else {
+            node::STRIDE_SINGLE
+        }
+    }
+    /// USL methods use the stress from the end of the last step, so the internal
+    /// force scatter joins P2G; USF and USAVG+ update stress in between.
+    pub fn forces_in_p2g(&self) -> bool {
+        matches!(self.method, Method::UslMinus | Method::UslPlus)
+    }
+}
+
+/// The validated, discretised problem that both solver paths start from.
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub scene: Scene,
+    pub particles: Vec<Particle>,
+    pub materials: Vec<MaterialGpu>,
+    pub fields: Vec<Field>,
+    /// Contact law for each ordered field pair, `n_fields × n_fields`.
+    pub laws: Vec<u32>,
+    pub params: Params,
+    pub config: StepConfig,
+    pub dt: f64,
+    pub n_steps: u64,
+    /// Steps between outputs.
+    pub output_every: u64,
+}
+
+impl Model {
+    pub fn build(scene: &Scene) -> Result<Model, SceneError> {
+        let invalid = |key: String, problem: String, fix: &str| SceneError::Invalid {
+            file: scene.file.clone(),
+            key,
+            problem,
+            fix: fix.to_string(),
+        };
+        if scene.materials.len() > MAX_MATERIALS {
+            return Err(invalid("material".into(), format!("{} materials, more than the {MAX_MATERIALS} mmpm supports", scene.materials.len()), "merge materials with equal properties"));
+        }
+        // Fields, in order of first appearance.
+        let mut fields: Vec<Field> = Vec::new();
+        let mut material_field = Vec::new();
+        for (mi, m) in scene.materials.iter().enumerate() {
+            let fi = match fields.iter().position(|f| f.name == m.field) {
+                Some(i) => i,
+                None => {
+                    fields.push(Field { name: m.field.clone(), rigid: m.is_rigid(), rigid_material: m.is_rigid().then_some(mi) });
+                    fields.len() - 1
+                }
+            };
+            material_field.push(fi as u32);
+        }
+        if scene.multimaterial.is_none() {
+            // Classic MPM: one field for everything.
+            fields.truncate(1);
+            fields[0].name = "all".into();
+            material_field.iter_mut().for_each(|f| *f = 0);
+        }
+        if fields.len() > MAX_FIELDS {
+            return Err(invalid("material".into(), format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()), "put materials that never touch into one field with `field = \"...\"`"));
+        }
+        let nf = fields.len();
+
+        let materials: Vec<MaterialGpu> = scene
+            .materials
+            .iter()
+            .zip(&material_field)
+            .map(|(m, &field)| match m.kind {
+                MaterialKind::Elastic { e, nu, .. } | MaterialKind::LinearElastic { e, nu, .. } => {
+                    let (lambda, mu) = lame(e, nu);
+                    let kind = if matches!(m.kind, MaterialKind::Elastic { .. }) { KIND_NEO_HOOKEAN } else { KIND_LINEAR };
+                    MaterialGpu { lambda: lambda as f32, mu: mu as f32, kind, field }
+                }
+                MaterialKind::Rigid { .. } => MaterialGpu { lambda: 0.0, mu: 0.0, kind: KIND_RIGID, field },
+            })
+            .collect();
+
+        // Contact law per field pair: pair rows override the default row.
+        let mut laws = vec![u32::MAX; nf * nf];
+        let code = |l: ContactLaw| match l {
+            ContactLaw::Single => LAW_SINGLE,
+            ContactLaw::Stick => LAW_STICK,
+        };
+        if let Some(def) = scene.contacts.iter().find(|r| r.materials.is_none()) {
+            laws.iter_mut().for_each(|l| *l = code(def.law));
+        }
+        for r in &scene.contacts {
+            if let Some([a, b]) = r.materials {
+                let (fa, fb) = (material_field[a] as usize, material_field[b] as usize);
+                laws[fa * nf + fb] = code(r.law);
+                laws[fb * nf + fa] = code(r.law);
+            }
+        }
+        if scene.multimaterial.is_some() {
+            for a in 0..nf {
+                for b in 0..nf {
+                    if a != b && laws[a * nf + b] == u32::MAX {
+                        return Err(invalid(
+                            "contact".into(),
+                            format!("fields '{}' and '{}' have no contact law", fields[a].name, fields[b].name),
+                            "add a default row [[contact]] law = \"...\" (without materials), or a row for this pair",
+                        ));
+                    }
+                }
+            }
+        }
+        for a in 0..nf {
+            laws[a * nf + a] = LAW_SINGLE;
+        }
+
+        let particles = fill_particles(scene, &material_field)?;
+
+        let g = &scene.grid;
+        let dt = scene.dt();
+        let n_steps = (scene.run.end_time / dt).ceil() as u64;
+        let output_every = ((scene.run.output_interval / dt).round() as u64).max(1);
+        let rho_max = scene.materials.iter().filter_map(|m| m.density()).fold(0.0, f64::max);
+        let cell_volume = g.cell[0] * g.cell[1] * g.thickness;
+        let bc = |b: Bc| match b {
+            Bc::Free => BC_FREE,
+            Bc::Slip => BC_SLIP,
+            Bc::Fixed => BC_FIXED,
+        };
+        let config = StepConfig {
+            method: scene.run.method,
+            shape: scene.run.shape,
+            n_fields: nf as u32,
+            contact: scene.multimaterial.filter(|_| nf > 1),
+            has_rigid: fields.iter().any(|f| f.rigid),
+        };
+        let mm = scene.multimaterial;
+        let params = Params {
+            origin_x: g.origin[0] as f32,
+            origin_y: g.origin[1] as f32,
+            cell_x: g.cell[0] as f32,
+            cell_y: g.cell[1] as f32,
+            nodes_x: g.cells[0] + 3,
+            nodes_y: g.cells[1] + 3,
+            cells_x: g.cells[0],
+            cells_y: g.cells[1],
+            n_particles: particles.len() as u32,
+            n_nodes: (g.cells[0] + 3) * (g.cells[1] + 3),
+            n_fields: nf as u32,
+            node_stride: config.node_stride() as u32,
+            bc_left: bc(g.bc[0]),
+            bc_right: bc(g.bc[1]),
+            bc_bottom: bc(g.bc[2]),
+            bc_top: bc(g.bc[3]),
+            thickness: g.thickness as f32,
+            flip: scene.run.flip as f32,
+            mass_floor: (1e-10 * rho_max * cell_volume) as f32,
+            vmin_volume: mm.map_or(0.0, |m| m.vmin * cell_volume) as f32,
+            rigid_bias: mm.map_or(1.0, |m| m.rigid_bias) as f32,
+            contact_position: mm.and_then(|m| m.contact_position).unwrap_or(0.0) as f32,
+            volume_floor: (1e-10 * cell_volume) as f32,
+            dcheck: mm.map_or(0, |m| m.dcheck as u32),
+        };
+        Ok(Model { scene: scene.clone(), particles, materials, fields, laws, params, config, dt, n_steps, output_every })
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.params.n_nodes as usize
+    }
+
+    /// Gravity at time t, with the scene's smooth ramp.
+    pub fn gravity_at(&self, t: f64) -> [f64; 2] {
+        let g = self.scene.run.gravity;
+        let ramp = self.scene.run.gravity_ramp;
+        let s = if ramp > 0.0 && t < ramp { 0.5 * (1.0 - (std::f64::consts::PI * t / ramp).cos()) } else { 1.0 };
+        [g[0] * s, g[1] * s]
+    }
+
+    /// The per-step constants at time t (the start of the step).
+    pub fn step_params(&self, t: f64) -> StepParams {
+        let g = self.gravity_at(t);
+        let mut p = StepParams { time: t as f32, dt: self.dt as f32, gravity_x: g[0] as f32, gravity_y: g[1] as f32, ..Default::default() };
+        for (fi, f) in self.fields.iter().enumerate() {
+            if let Some(mi) = f.rigid_material {
+                if let MaterialKind::Rigid { velocity } = &self.scene.materials[mi].kind {
+                    let v = velocity.at(t);
+                    p.field_velocity[fi] = [v[0] as f32, v[1] as f32, 1.0, 0.0];
+                }
+            }
+        }
+        p
+    }
+
+    /// Bytes of device memory one particle and one (field, node) pair take.
+    pub fn bytes_per_particle() -> usize {
+        std::mem::size_of::<Particle>()
+    }
+    pub fn bytes_per_node_field(&self) -> usize {
+        self.config.node_stride() * 4
+    }
+    pub fn device_bytes(&self) -> usize {
+        self.particles.len() * Self::bytes_per_particle() + self.n_nodes() * self.fields.len() * self.bytes_per_node_field()
+    }
+}
+
+pub fn lame(e: f64, nu: f64) -> (f64, f64) {
+    let mu = e / (2.0 * (1.0 + nu));
+    let lambda = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
+    (lambda, mu)
+}
+
+/// Particles on a lattice aligned with the grid cells, `ppc` per cell and
+/// direction, kept where the lattice point lies inside the body. A point inside
+/// an earlier body is an overlap and rejected.
+fn fill_particles(scene: &Scene, material_field: &[u32]) -> Result<Vec<Particle>, SceneError> {
+    let g = &scene.grid;
+    let mut out = Vec::new();
+    for (bi, b) in scene.bodies.iter().enumerate() {
+        let n = b.particles_per_cell as f64;
+        let d = [g.cell[0] / n, g.cell[1] / n];
+        let (lo, hi) = b.shape.bounds();
+        let i0 = ((lo[0] - g.origin[0]) / d[0]).floor().max(0.0) as i64;
+        let i1 = ((hi[0] - g.origin[0]) / d[0]).ceil() as i64;
+        let j0 = ((lo[1] - g.origin[1]) / d[1]).floor().max(0.0) as i64;
+        let j1 = ((hi[1] - g.origin[1]) / d[1]).ceil() as i64;
+        let vol0 = d[0] * d[1] * g.thickness;
+        let mat = &scene.materials[b.material];
+        let rho = mat.density().unwrap_or(0.0);
+        let start = out.len();
+        for j in j0..j1 {
+            for i in i0..i1 {
+                let p = [g.origin[0] + (i as f64 + 0.5) * d[0], g.origin[1] + (j as f64 + 0.5) * d[1]];
+                if !b.shape.contains(p) {
+                    continue;
+                }
+                if let Some(other) = scene.bodies[..bi].iter().position(|o| o.shape.contains(p)) {
+                    return Err(SceneError::Invalid {
+                        file: scene.file.clone(),
+                        key: format!("body[{bi}].shape"),
+                        problem: format!("overlaps body[{other}] (for example at ({:.6}, {:.6}))", p[0], p[1]),
+                        fix: "move or shrink one of the bodies so they do not overlap (bodies may touch)".into(),
+                    });
+                }
+                let mut v = b.velocity;
+                if let Some(s) = b.velocity_sine {
+                    let arg = 2.0 * std::f64::consts::PI * (s.direction[0] * p[0] + s.direction[1] * p[1]) / s.wavelength + s.phase_deg.to_radians();
+                    v[0] += s.amplitude[0] * arg.sin();
+                    v[1] += s.amplitude[1] * arg.sin();
+                }
+                if let MaterialKind::Rigid { velocity } = &mat.kind {
+                    v = velocity.at(0.0);
+                }
+                out.push(Particle {
+                    x: [p[0] as f32, p[1] as f32],
+                    v: [v[0] as f32, v[1] as f32],
+                    x0: [p[0] as f32, p[1] as f32],
+                    half: [(d[0] / 2.0) as f32, (d[1] / 2.0) as f32],
+                    def_grad: [1.0, 0.0, 0.0, 1.0],
+                    stress: [0.0; 4],
+                    mass: (rho * vol0) as f32,
+                    vol0: vol0 as f32,
+                    material: b.material as u32,
+                    field: material_field[b.material],
+                });
+            }
+        }
+        if out.len() == start {
+            return Err(SceneError::Invalid {
+                file: scene.file.clone(),
+                key: format!("body[{bi}].shape"),
+                problem: "the body is smaller than the particle spacing, so it holds no particle".into(),
+                fix: "enlarge the body, refine grid.cell, or raise particles_per_cell".into(),
+            });
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,790 @@
+//! Scene files: TOML text → validated [`Scene`]. Every error names the file, the
+//! key and the fix; nothing past this module sees the raw text.
+
+mod raw;
+mod shapes;
+
+pub use shapes::Shape;
+
+use raw::*;
+use std::path::Path;
+
+/// What can go wrong reading a scene. Each variant carries the file name so the
+/// CLI can print it as is.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{file}: cannot read the scene: {message}")]
+    Io { file: String, message: String },
+    #[error("{file}:{line}:{column}: {message}\n  fix: {fix}")]
+    Syntax {
+        file: String,
+        line: usize,
+        column: usize,
+        message: String,
+        fix: String,
+    },
+    #[error("{file}: `{key}`: {problem}\n  fix: {fix}")]
+    Invalid {
+        file: String,
+        key: String,
+        problem: String,
+        fix: String,
+    },
+}
+
+impl SceneError {
+    /// The key an `Invalid` error names (tests check it).
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            SceneError::Invalid { key, .. } => Some(key),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Usf,
+    UslMinus,
+    UslPlus,
+    UsavgPlus,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Usf => "USF",
+            Method::UslMinus => "USL-",
+            Method::UslPlus => "USL+",
+            Method::UsavgPlus => "USAVG+",
+        }
+    }
+    pub const ALL: [Method; 4] = [Method::Usf, Method::UslMinus, Method::UslPlus, Method::UsavgPlus];
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ShapeFunction {
+    Linear,
+    Ugimp,
+}
+
+impl ShapeFunction {
+    pub fn name(self) -> &'static str {
+        match self {
+            ShapeFunction::Linear => "linear",
+            ShapeFunction::Ugimp => "uGIMP",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Bc {
+    Free,
+    Slip,
+    Fixed,
+}
+
+/// Time step choice: a Courant factor on the fastest wave, or a fixed step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeStep {
+    Cfl(f64),
+    Fixed(f64),
+}
+
+#[derive(Debug, Clone)]
+pub struct RunSpec {
+    pub end_time: f64,
+    pub output_interval: f64,
+    pub time_step: TimeStep,
+    pub method: Method,
+    pub shape: ShapeFunction,
+    pub flip: f64,
+    pub gravity: [f64; 2],
+    /// Gravity rises as (1 − cos(π t/T))/2 over T; zero means applied at once.
+    pub gravity_ramp: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct GridSpec {
+    pub origin: [f64; 2],
+    pub cell: [f64; 2],
+    pub cells: [u32; 2],
+    pub thickness: f64,
+    /// left, right, bottom, top
+    pub bc: [Bc; 4],
+}
+
+impl GridSpec {
+    pub fn max(&self) -> [f64; 2] {
+        [
+            self.origin[0] + self.cell[0] * self.cells[0] as f64,
+            self.origin[1] + self.cell[1] * self.cells[1] as f64,
+        ]
+    }
+}
+
+/// A rigid material's velocity in time: constant, or piecewise linear and held
+/// at the ends of the table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RigidVelocity {
+    Constant([f64; 2]),
+    Table(Vec<[f64; 3]>),
+}
+
+impl RigidVelocity {
+    pub fn at(&self, t: f64) -> [f64; 2] {
+        match self {
+            RigidVelocity::Constant(v) => *v,
+            RigidVelocity::Table(rows) => {
+                let first = rows[0];
+                if t <= first[0] {
+                    return [first[1], first[2]];
+                }
+                for w in rows.windows(2) {
+                    let (a, b) = (w[0], w[1]);
+                    if t <= b[0] {
+                        let s = (t - a[0]) / (b[0] - a[0]);
+                        return [a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])];
+                    }
+                }
+                let last = rows[rows.len() - 1];
+                [last[1], last[2]]
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum MaterialKind {
+    /// Compressible neo-Hookean, plane strain.
+    Elastic { e: f64, nu: f64, rho: f64 },
+    /// Small-strain isotropic linear elasticity, plane strain.
+    LinearElastic { e: f64, nu: f64, rho: f64 },
+    Rigid { velocity: RigidVelocity },
+}
+
+#[derive(Debug, Clone)]
+pub struct MaterialSpec {
+    pub name: String,
+    pub kind: MaterialKind,
+    /// Name of the velocity field; by default each material has its own.
+    pub field: String,
+}
+
+impl MaterialSpec {
+    pub fn is_rigid(&self) -> bool {
+        matches!(self.kind, MaterialKind::Rigid { .. })
+    }
+    /// P-wave speed of the plane-strain material (zero for rigid ones).
+    pub fn wave_speed(&self) -> f64 {
+        match self.kind {
+            MaterialKind::Elastic { e, nu, rho } | MaterialKind::LinearElastic { e, nu, rho } => {
+                (e * (1.0 - nu) / (rho * (1.0 + nu) * (1.0 - 2.0 * nu))).sqrt()
+            }
+            MaterialKind::Rigid { .. } => 0.0,
+        }
+    }
+    pub fn density(&self) -> Option<f64> {
+        match self.kind {
+            MaterialKind::Elastic { rho, .. } | MaterialKind::LinearElastic { rho, .. } => Some(rho),
+            MaterialKind::Rigid { .. } => None,
+        }
+    }
+}
+
+/// Initial velocity added to a body: `amplitude · sin(2π (d·x)/λ + phase)`.
+#[derive(Debug, Clone, Copy)]
+pub struct SineVelocity {
+    pub amplitude: [f64; 2],
+    pub direction: [f64; 2],
+    pub wavelength: f64,
+    pub phase_deg: f64,
+}
+
+#[derive(Debug, Clone)]
+pub struct BodySpec {
+    pub material: usize,
+    pub shape: Shape,
+    pub velocity: [f64; 2],
+    pub velocity_sine: Option<SineVelocity>,
+    pub particles_per_cell: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Normals {
+    MaxGrad,
+    MaxVol,
+    AvgGrad,
+    OwnGrad,
+}
+
+impl Normals {
+    pub fn index(self) -> u32 {
+        match self {
+            Normals::MaxGrad => 0,
+            Normals::MaxVol => 1,
+            Normals::AvgGrad => 2,
+            Normals::OwnGrad => 3,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        ["maxgrad", "maxvol", "avggrad", "owngrad"][self.index() as usize]
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MultimaterialSpec {
+    pub vmin: f64,
+    pub dcheck: bool,
+    pub normals: Normals,
+    pub rigid_bias: f64,
+    /// `None`: gaps from displacements; `Some(r)`: from positions with cutoff r.
+    pub contact_position: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ContactLaw {
+    /// Always moves with the centre of mass, like one field.
+    Single,
+    /// Centre-of-mass velocity while in contact, free when separating.
+    Stick,
+}
+
+impl ContactLaw {
+    pub fn name(self) -> &'static str {
+        match self {
+            ContactLaw::Single => "single",
+            ContactLaw::Stick => "stick",
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct ContactRow {
+    /// Material indices; `None` is the default row.
+    pub materials: Option<[usize; 2]>,
+    pub law: ContactLaw,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SnapshotColor {
+    Material,
+    Speed,
+    Stress,
+}
+
+#[derive(Debug, Clone)]
+pub struct OutputSpec {
+    pub snapshots: bool,
+    pub color: SnapshotColor,
+    pub width: u32,
+}
+
+/// A validated scene: every value checked, every default filled in.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The file it came from, for messages.
+    pub file: String,
+    pub run: RunSpec,
+    pub grid: GridSpec,
+    pub materials: Vec<MaterialSpec>,
+    pub bodies: Vec<BodySpec>,
+    pub multimaterial: Option<MultimaterialSpec>,
+    pub contacts: Vec<ContactRow>,
+    pub output: OutputSpec,
+}
+
+impl Scene {
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Scene::parse(&text, &file)
+    }
+
+    pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
+        let raw: RawScene = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+        Validator { file }.scene(raw)
+    }
+
+    pub fn material_index(&self, name: &str) -> Option<usize> {
+        self.materials.iter().position(|m| m.name == name)
+    }
+
+    /// Largest P-wave speed over the deformable materials.
+    pub fn max_wave_speed(&self) -> f64 {
+        self.materials.iter().map(|m| m.wave_speed()).fold(0.0, f64::max)
+    }
+
+    /// The largest stable time step (Courant number 1).
+    pub fn stable_dt(&self) -> f64 {
+        let h = self.grid.cell[0].min(self.grid.cell[1]);
+        h / self.max_wave_speed()
+    }
+
+    pub fn dt(&self) -> f64 {
+        match self.run.time_step {
+            TimeStep::Cfl(c) => c * self.stable_dt(),
+            TimeStep::Fixed(dt) => dt,
+        }
+    }
+}
+
+fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SceneError {
+    let (line, column) = match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            (line, column)
+        }
+        None => (0, 0),
+    };
+    let message = e.message().trim().to_string();
+    let fix = if message.contains("unknown field") {
+        "remove the key or correct its spelling; scenes/README.md lists every key".to_string()
+    } else if message.contains("unknown variant") {
+        "use one of the shapes listed in the message: { rect = {...} }, { disk = {...} }, { ellipse = {...} } or { polygon = [...] }".to_string()
+    } else if message.contains("missing field") {
+        "add the key named in the message".to_string()
+    } else if message.contains("invalid type") || message.contains("did not match any variant") {
+        "give the value the type scenes/README.md shows for this key".to_string()
+    } else {
+        "correct the TOML at that line (see scenes/README.md)".to_string()
+    };
+    SceneError::Syntax {
+        file: file.to_string(),
+        line,
+        column,
+        message,
+        fix,
+    }
+}
+
+struct Validator<'a> {
+    file: &'a str,
+}
+
+impl Validator<'_> {
+    fn err(&self, key: impl Into<String>, problem: impl Into<String>, fix: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            file: self.file.to_string(),
+            key: key.into(),
+            problem: problem.into(),
+            fix: fix.into(),
+        }
+    }
+
+    fn required<T>(&self, v: Option<T>, key: &str, fix: &str) -> Result<T, SceneError> {
+        v.ok_or_else(|| self.err(key, "required key is missing", fix))
+    }
+
+    fn positive(&self, v: f64, key: &str, fix: &str) -> Result<f64, SceneError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("must be a positive number, got {v}"), fix))
+        }
+    }
+
+    fn finite_pair(&self, v: [f64; 2], key: &str) -> Result<[f64; 2], SceneError> {
+        if v.iter().all(|x| x.is_finite()) {
+            Ok(v)
+        } else {
+            Err(self.err(key, "must be finite numbers", "give two finite numbers"))
+        }
+    }
+
+    fn scene(&self, raw: RawScene) -> Result<Scene, SceneError> {
+        let grid = self.grid(raw.grid)?;
+        let run = self.run(raw.run)?;
+        if raw.material.is_empty() {
+            return Err(self.err("material", "the scene defines no material", "add a [[material]] table with name, kind, E, nu and rho"));
+        }
+        let materials = raw
+            .material
+            .into_iter()
+            .enumerate()
+            .map(|(i, m)| self.material(i, m))
+            .collect::<Result<Vec<_>, _>>()?;
+        for (i, m) in materials.iter().enumerate() {
+            if materials[..i].iter().any(|o| o.name == m.name) {
+                return Err(self.err(format!("material[{i}].name"), format!("material name '{}' is used twice", m.name), "give every material its own name"));
+            }
+        }
+        let multimaterial = raw.multimaterial.map(|m| self.multimaterial(m)).transpose()?;
+        if multimaterial.is_none() {
+            if let Some(i) = materials.iter().position(|m| m.is_rigid()) {
+                return Err(self.err(
+                    format!("material[{i}].kind"),
+                    "a rigid material needs its own velocity field, but the scene has no [multimaterial] table (one field for all materials)",
+                    "add a [multimaterial] table so the rigid material can act as a contact partner",
+                ));
+            }
+            if let Some(i) = materials.iter().position(|m| m.field != materials[0].field && m.field != m.name) {
+                return Err(self.err(format!("material[{i}].field"), "`field` only has a meaning in multimaterial mode", "add a [multimaterial] table or remove the key"));
+            }
+        }
+        // Several materials in one field move as one body; a rigid one cannot share.
+        for (i, m) in materials.iter().enumerate() {
+            let shared = materials.iter().filter(|o| o.field == m.field).count() > 1;
+            if shared && m.is_rigid() {
+                return Err(self.err(format!("material[{i}].field"), format!("rigid material '{}' shares field '{}' with another material", m.name, m.field), "give the rigid material a field of its own"));
+            }
+        }
+        if raw.body.is_empty() {
+            return Err(self.err("body", "the scene defines no body", "add a [[body]] table with material and shape"));
+        }
+        let bodies = raw
+            .body
+            .into_iter()
+            .enumerate()
+            .map(|(i, b)| self.body(i, b, &materials, &grid))
+            .collect::<Result<Vec<_>, _>>()?;
+        for (mi, m) in materials.iter().enumerate() {
+            if !bodies.iter().any(|b| b.material == mi) {
+                return Err(self.err(format!("material[{mi}]"), format!("material '{}' is used by no body", m.name), "remove the material or add a [[body]] that uses it"));
+            }
+        }
+        let contacts = self.contacts(raw.contact, &materials, multimaterial.is_some())?;
+        let output = self.output(raw.output)?;
+        let scene = Scene {
+            file: self.file.to_string(),
+            run,
+            grid,
+            materials,
+            bodies,
+            multimaterial,
+            contacts,
+            output,
+        };
+        if scene.max_wave_speed() <= 0.0 {
+            return Err(self.err("material", "every material is rigid, so nothing deforms", "add a deformable (elastic or linear_elastic) material"));
+        }
+        if let TimeStep::Fixed(dt) = scene.run.time_step {
+            let limit = scene.stable_dt();
+            if dt > limit {
+                return Err(self.err(
+                    "run.dt",
+                    format!("dt = {dt:e} s is above the stable limit h/c = {limit:e} s (h = smallest cell size, c = fastest P-wave speed)"),
+                    format!("use dt ≤ {:e} (0.5 × the limit is a safe choice), or set run.cfl instead", limit),
+                ));
+            }
+        }
+        if scene.run.output_interval < scene.dt() {
+            return Err(self.err("run.output_interval", format!("output_interval = {:e} s is shorter than the time step {:e} s", scene.run.output_interval, scene.dt()), "make the interval at least one time step"));
+        }
+        Ok(scene)
+    }
+
+    fn run(&self, r: RawRun) -> Result<RunSpec, SceneError> {
+        let end_time = self.positive(self.required(r.end_time, "run.end_time", "add end_time = <seconds> to [run]")?, "run.end_time", "give the simulated time in seconds")?;
+        let output_interval = self.positive(
+            self.required(r.output_interval, "run.output_interval", "add output_interval = <seconds> to [run]")?,
+            "run.output_interval",
+            "give the time between outputs in seconds",
+        )?;
+        if output_interval > end_time {
+            return Err(self.err("run.output_interval", "longer than end_time, so nothing would be written", "make output_interval ≤ end_time"));
+        }
+        let time_step = match (r.cfl, r.dt) {
+            (Some(_), Some(_)) => return Err(self.err("run.dt", "both cfl and dt are given", "keep one of run.cfl and run.dt")),
+            (None, Some(dt)) => TimeStep::Fixed(self.positive(dt, "run.dt", "give the time step in seconds")?),
+            (cfl, None) => {
+                let c = cfl.unwrap_or(0.5);
+                if !(c > 0.0 && c <= 1.0) {
+                    return Err(self.err("run.cfl", format!("must be in (0, 1], got {c}"), "use 0.5 for single bodies, 0.2–0.25 for contact problems"));
+                }
+                TimeStep::Cfl(c)
+            }
+        };
+        let method = match r.method.as_deref().unwrap_or("USAVG+") {
+            "USF" => Method::Usf,
+            "USL-" => Method::UslMinus,
+            "USL+" => Method::UslPlus,
+            "USAVG+" => Method::UsavgPlus,
+            other => return Err(self.err("run.method", format!("unknown method '{other}'"), "use one of USF, USL-, USL+, USAVG+")),
+        };
+        let shape = match r.shape.as_deref().unwrap_or("uGIMP") {
+            "linear" => ShapeFunction::Linear,
+            "uGIMP" | "ugimp" => ShapeFunction::Ugimp,
+            other => return Err(self.err("run.shape", format!("unknown shape function '{other}'"), "use linear or uGIMP")),
+        };
+        let flip = r.flip.unwrap_or(1.0);
+        if !(0.0..=1.0).contains(&flip) {
+            return Err(self.err("run.flip", format!("must be in [0, 1], got {flip}"), "use 1 for FLIP, 0 for PIC, or a blend between"));
+        }
+        let gravity = self.finite_pair(r.gravity.unwrap_or([0.0, 0.0]), "run.gravity")?;
+        let gravity_ramp = r.gravity_ramp.unwrap_or(0.0);
+        if !(gravity_ramp.is_finite() && gravity_ramp >= 0.0) {
+            return Err(self.err("run.gravity_ramp", format!("must be ≥ 0, got {gravity_ramp}"), "give the ramp time in seconds, or 0 for a sudden load"));
+        }
+        Ok(RunSpec { end_time, output_interval, time_step, method, shape, flip, gravity, gravity_ramp })
+    }
+
+    fn grid(&self, g: RawGrid) -> Result<GridSpec, SceneError> {
+        let origin = self.finite_pair(self.required(g.origin, "grid.origin", "add origin = [x, y] to [grid]")?, "grid.origin")?;
+        let size = self.required(g.size, "grid.size", "add size = [width, height] to [grid]")?;
+        for (k, v) in size.iter().enumerate() {
+            self.positive(*v, &format!("grid.size[{k}]"), "give the grid's width and height")?;
+        }
+        let (cell, cells) = match (g.cell, g.cells) {
+            (Some(_), Some(_)) => return Err(self.err("grid.cells", "both cell and cells are given", "keep one of grid.cell and grid.cells")),
+            (None, None) => return Err(self.err("grid.cell", "required key is missing", "add cell = <size> (or cells = [nx, ny]) to [grid]")),
+            (Some(c), None) => {
+                let c = match c {
+                    ScalarOrPair::Scalar(s) => [s, s],
+                    ScalarOrPair::Pair(p) => p,
+                };
+                for k in 0..2 {
+                    self.positive(c[k], "grid.cell", "give the cell size")?;
+                }
+                let n = [(size[0] / c[0]).round(), (size[1] / c[1]).round()];
+                for k in 0..2 {
+                    if ((n[k] * c[k]) - size[k]).abs() > 1e-6 * size[k] {
+                        return Err(self.err("grid.cell", format!("grid.size[{k}] = {} is not a whole number of cells of {}", size[k], c[k]), "choose a cell size that divides the grid size"));
+                    }
+                }
+                (c, [n[0] as i64, n[1] as i64])
+            }
+            (None, Some(n)) => {
+                if n[0] < 1 || n[1] < 1 {
+                    return Err(self.err("grid.cells", "must be at least 1 in each direction", "give the number of cells along x and y"));
+                }
+                ([size[0] / n[0] as f64, size[1] / n[1] as f64], n)
+            }
+        };
+        // Node indices must fit u32 with the ghost layer, and the grid must be usable.
+        if cells[0] > 65536 || cells[1] > 65536 || (cells[0] + 3) * (cells[1] + 3) > 1 << 28 {
+            return Err(self.err("grid.cells", format!("{} × {} cells is more than mmpm allocates", cells[0], cells[1]), "use a coarser grid or a smaller domain"));
+        }
+        let thickness = self.positive(g.thickness.unwrap_or(1.0), "grid.thickness", "give the plane-strain thickness (default 1)")?;
+        let mut bc = [Bc::Free; 4];
+        if let Some(b) = g.bc {
+            for (k, (name, v)) in [("left", b.left), ("right", b.right), ("bottom", b.bottom), ("top", b.top)].into_iter().enumerate() {
+                if let Some(v) = v {
+                    bc[k] = match v.as_str() {
+                        "free" => Bc::Free,
+                        "slip" => Bc::Slip,
+                        "fixed" => Bc::Fixed,
+                        other => return Err(self.err(format!("grid.bc.{name}"), format!("unknown boundary condition '{other}'"), "use free, slip or fixed")),
+                    };
+                }
+            }
+        }
+        Ok(GridSpec { origin, cell, cells: [cells[0] as u32, cells[1] as u32], thickness, bc })
+    }
+
+    fn material(&self, i: usize, m: RawMaterial) -> Result<MaterialSpec, SceneError> {
+        let key = |k: &str| format!("material[{i}].{k}");
+        let name = self.required(m.name, &key("name"), "add name = \"...\" to the [[material]]")?;
+        if name.is_empty() {
+            return Err(self.err(key("name"), "is empty", "give the material a name"));
+        }
+        let kind = self.required(m.kind, &key("kind"), "add kind = \"elastic\", \"linear_elastic\" or \"rigid\"")?;
+        let kind = match kind.as_str() {
+            "elastic" | "linear_elastic" => {
+                if m.velocity.is_some() {
+                    return Err(self.err(key("velocity"), "only rigid materials have a prescribed velocity", "give the initial velocity on the [[body]] instead"));
+                }
+                let e = self.required(m.e, &key("E"), "add E = <Young's modulus in Pa>")?;
+                if !(e.is_finite() && e > 0.0) {
+                    return Err(self.err(key("E"), format!("Young's modulus must be positive, got {e}"), "give E > 0 in Pa"));
+                }
+                let nu = self.required(m.nu, &key("nu"), "add nu = <Poisson's ratio>")?;
+                if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
+                    return Err(self.err(key("nu"), format!("Poisson's ratio must satisfy -1 < nu < 0.5, got {nu}"), "use a value such as 0.3; nu = 0.5 (incompressible) is not supported"));
+                }
+                let rho = self.required(m.rho, &key("rho"), "add rho = <density in kg/m³>")?;
+                if !(rho.is_finite() && rho > 0.0) {
+                    return Err(self.err(key("rho"), format!("density must be positive, got {rho}"), "give rho > 0 in kg/m³"));
+                }
+                if kind == "elastic" {
+                    MaterialKind::Elastic { e, nu, rho }
+                } else {
+                    MaterialKind::LinearElastic { e, nu, rho }
+                }
+            }
+            "rigid" => {
+                for (k, v) in [("E", m.e), ("nu", m.nu), ("rho", m.rho)] {
+                    if v.is_some() {
+                        return Err(self.err(key(k), "a rigid material takes no elastic constants or density", format!("remove {k}")));
+                    }
+                }
+                let velocity = match m.velocity {
+                    None => RigidVelocity::Constant([0.0, 0.0]),
+                    Some(RawVelocity::Constant(v)) => RigidVelocity::Constant(self.finite_pair(v, &key("velocity"))?),
+                    Some(RawVelocity::Table { table }) => {
+                        if table.is_empty() {
+                            return Err(self.err(key("velocity.table"), "is empty", "give rows [t, vx, vy] with increasing t"));
+                        }
+                        if table.iter().flatten().any(|x| !x.is_finite()) || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
+                            return Err(self.err(key("velocity.table"), "times must be finite and strictly increasing", "give rows [t, vx, vy] with increasing t"));
+                        }
+                        RigidVelocity::Table(table)
+                    }
+                };
+                MaterialKind::Rigid { velocity }
+            }
+            other => return Err(self.err(key("kind"), format!("unknown material kind '{other}'"), "use elastic, linear_elastic or rigid")),
+        };
+        let field = m.field.unwrap_or_else(|| name.clone());
+        Ok(MaterialSpec { name, kind, field })
+    }
+
+    fn body(&self, i: usize, b: RawBody, materials: &[MaterialSpec], grid: &GridSpec) -> Result<BodySpec, SceneError> {
+        let key = |k: &str| format!("body[{i}].{k}");
+        let mname = self.required(b.material, &key("material"), "add material = \"<name of a [[material]]>\"")?;
+        let material = materials.iter().position(|m| m.name == mname).ok_or_else(|| {
+            let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
+            self.err(key("material"), format!("unknown material '{mname}'"), format!("use one of: {}", names.join(", ")))
+        })?;
+        let shape = self.required(b.shape, &key("shape"), "add shape = { rect = { min = [x, y], max = [x, y] } } or another shape")?;
+        let shape = Shape::from_raw(shape).map_err(|(k, problem, fix)| self.err(key(&format!("shape.{k}")), problem, fix))?;
+        let (lo, hi) = shape.bounds();
+        let gmax = grid.max();
+        let tol = 1e-9 * (gmax[0] - grid.origin[0]).max(gmax[1] - grid.origin[1]);
+        if lo[0] < grid.origin[0] - tol || lo[1] < grid.origin[1] - tol || hi[0] > gmax[0] + tol || hi[1] > gmax[1] + tol {
+            return Err(self.err(
+                key("shape"),
+                format!(
+                    "the body spans [{:.6}, {:.6}] × [{:.6}, {:.6}], outside the grid [{}, {}] × [{}, {}]",
+                    lo[0], hi[0], lo[1], hi[1], grid.origin[0], gmax[0], grid.origin[1], gmax[1]
+                ),
+                "move the body inside the grid or enlarge grid.size",
+            ));
+        }
+        let velocity = self.finite_pair(b.velocity.unwrap_or([0.0, 0.0]), &key("velocity"))?;
+        if materials[material].is_rigid() && (b.velocity.is_some() || b.velocity_sine.is_some()) {
+            return Err(self.err(key("velocity"), "a rigid body moves with its material's prescribed velocity", "set velocity on the rigid [[material]] instead"));
+        }
+        let velocity_sine = match b.velocity_sine {
+            None => None,
+            Some(s) => {
+                let d = self.finite_pair(s.direction, &key("velocity_sine.direction"))?;
+                let n = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                if n == 0.0 {
+                    return Err(self.err(key("velocity_sine.direction"), "is the zero vector", "give a direction such as [1, 0]"));
+                }
+                Some(SineVelocity {
+                    amplitude: self.finite_pair(s.amplitude, &key("velocity_sine.amplitude"))?,
+                    direction: [d[0] / n, d[1] / n],
+                    wavelength: self.positive(s.wavelength, &key("velocity_sine.wavelength"), "give the wavelength in metres")?,
+                    phase_deg: s.phase.unwrap_or(0.0),
+                })
+            }
+        };
+        let ppc = b.particles_per_cell.unwrap_or(2);
+        if !(1..=8).contains(&ppc) {
+            return Err(self.err(key("particles_per_cell"), format!("must be 1 to 8 per direction, got {ppc}"), "use 2 (4 particles per cell in 2D) for most problems"));
+        }
+        Ok(BodySpec { material, shape, velocity, velocity_sine, particles_per_cell: ppc as u32 })
+    }
+
+    fn multimaterial(&self, m: RawMultimaterial) -> Result<MultimaterialSpec, SceneError> {
+        let vmin = m.vmin.unwrap_or(0.0);
+        if !(0.0..=1.0).contains(&vmin) {
+            return Err(self.err("multimaterial.vmin", format!("must be in [0, 1], got {vmin}"), "give a fraction of a full cell's volume, or 0 to skip the check"));
+        }
+        let normals = match m.normals {
+            None => Normals::AvgGrad,
+            Some(NormalsValue::Name(n)) => match n.as_str() {
+                "maxgrad" => Normals::MaxGrad,
+                "maxvol" => Normals::MaxVol,
+                "avggrad" => Normals::AvgGrad,
+                "owngrad" => Normals::OwnGrad,
+                other => return Err(self.err("multimaterial.normals", format!("unknown normal method '{other}'"), "use maxgrad, maxvol, avggrad or owngrad (or 0–3)")),
+            },
+            Some(NormalsValue::Number(k)) => match k {
+                0 => Normals::MaxGrad,
+                1 => Normals::MaxVol,
+                2 => Normals::AvgGrad,
+                3 => Normals::OwnGrad,
+                other => return Err(self.err("multimaterial.normals", format!("unknown normal method {other}"), "use 0 (maxgrad), 1 (maxvol), 2 (avggrad) or 3 (owngrad)")),
+            },
+        };
+        let rigid_bias = m.rigid_bias.unwrap_or(1.0);
+        if !(rigid_bias.is_finite() && rigid_bias >= 0.0) {
+            return Err(self.err("multimaterial.rigid_bias", format!("must be ≥ 0, got {rigid_bias}"), "use 1 (the default) or larger to prefer rigid normals"));
+        }
+        let contact_position = match m.contact_position {
+            None => None,
+            Some(r) if r > 0.0 && r.is_finite() => Some(r),
+            Some(r) => {
+                return Err(self.err("multimaterial.contact_position", format!("{r} is not supported: the cutoff must be > 0 (the power-law form for values < 0 is not implemented yet)"), "use a cutoff such as 0.8 for 2×2 particles per cell, or remove the key to use displacements"))
+            }
+        };
+        let dcheck = m.dcheck.unwrap_or(false);
+        if contact_position.is_some() && !dcheck {
+            return Err(self.err("multimaterial.contact_position", "a cutoff only matters when the gap check is on", "set dcheck = true, or remove contact_position"));
+        }
+        Ok(MultimaterialSpec { vmin, dcheck, normals, rigid_bias, contact_position })
+    }
+
+    fn contacts(&self, rows: Vec<RawContact>, materials: &[MaterialSpec], multi: bool) -> Result<Vec<ContactRow>, SceneError> {
+        if !multi && !rows.is_empty() {
+            return Err(self.err("contact", "[[contact]] rows need a [multimaterial] table", "add [multimaterial], or remove the [[contact]] rows"));
+        }
+        let mut out: Vec<ContactRow> = Vec::new();
+        for (i, r) in rows.into_iter().enumerate() {
+            let key = |k: &str| format!("contact[{i}].{k}");
+            let law_name = self.required(r.law, &key("law"), "add law = \"stick\" or \"single\"")?;
+            let law = match law_name.as_str() {
+                "stick" => ContactLaw::Stick,
+                "single" => ContactLaw::Single,
+                "frictionless" | "coulomb" | "interface" => {
+                    return Err(self.err(key("law"), format!("the contact law '{law_name}' is not implemented yet"), "use stick or single until frictional contact lands"))
+                }
+                other => return Err(self.err(key("law"), format!("unknown contact law '{other}'"), "use stick or single")),
+            };
+            for (k, v) in [("friction", r.friction), ("static_friction", r.static_friction)] {
+                if v.is_some() {
+                    return Err(self.err(key(k), format!("the law '{law_name}' takes no {k}"), format!("remove {k}")));
+                }
+            }
+            let materials = match r.materials {
+                None => None,
+                Some([a, b]) => {
+                    let find = |n: &str| {
+                        materials.iter().position(|m| m.name == n).ok_or_else(|| {
+                            let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
+                            self.err(key("materials"), format!("unknown material '{n}'"), format!("use two of: {}", names.join(", ")))
+                        })
+                    };
+                    let (ia, ib) = (find(&a)?, find(&b)?);
+                    if materials[ia].field == materials[ib].field {
+                        return Err(self.err(key("materials"), format!("'{a}' and '{b}' share one velocity field, so they cannot contact each other"), "give them separate fields or remove the row"));
+                    }
+                    Some([ia, ib])
+                }
+            };
+            let dup = out.iter().any(|o| match (o.materials, materials) {
+                (None, None) => true,
+                (Some([a, b]), Some([c, d])) => (a == c && b == d) || (a == d && b == c),
+                _ => false,
+            });
+            if dup {
+                return Err(self.err(key("materials"), "a row for this pair (or a second default row) is already given", "keep one row per material pair and one default row"));
+            }
+            out.push(ContactRow { materials, law });
+        }
+        Ok(out)
+    }
+
+    fn output(&self, o: Option<RawOutput>) -> Result<OutputSpec, SceneError> {
+        let o = o.unwrap_or(RawOutput { snapshots: None, color: None, width: None });
+        let color = match o.color.as_deref().unwrap_or("material") {
+            "material" => SnapshotColor::Material,
+            "speed" => SnapshotColor::Speed,
+            "stress" => SnapshotColor::Stress,
+            other => return Err(self.err("output.color", format!("unknown colouring '{other}'"), "use material, speed or stress")),
+        };
+        let width = o.width.unwrap_or(800);
+        if !(64..=8192).contains(&width) {
+            return Err(self.err("output.width", format!("must be 64 to 8192 pixels, got {width}"), "use e.g. 800"));
+        }
+        Ok(OutputSpec { snapshots: o.snapshots.unwrap_or(true), color, width: width as u32 })
+    }
+}

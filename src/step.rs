@@ -1,0 +1,88 @@
+//! The ordered stages of one time step for each update method (physics.md §1).
+//! Both paths run exactly this list; each stage has one CPU function and one WGSL
+//! kernel of the same name.
+
+use crate::model::StepConfig;
+use crate::scene::Method;
+
+/// Which of the three contact corrections a `ContactCorrect` stage is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactPass {
+    /// After extrapolation: momenta only.
+    PostExtrapolation = 1,
+    /// After the momentum update: momenta and forces, gap predicted over the step.
+    PostUpdate = 2,
+    /// After re-extrapolation (USL+, USAVG+): momenta only.
+    Reextrapolation = 3,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stage {
+    /// Zero every node quantity.
+    ResetGrid,
+    /// Scatter mass, momentum (and volume, volume gradient, contact vector when in
+    /// contact mode; and internal force when `forces`).
+    P2g { forces: bool },
+    /// Contact detection, normals and momentum correction at multi-field nodes.
+    ContactCorrect(ContactPass),
+    /// Strain and stress from the grid velocity gradient over `fraction`·Δt.
+    UpdateStress { fraction: f32 },
+    /// Scatter internal forces from the current stress.
+    GridForces,
+    /// p ← p + (f + m g) Δt.
+    UpdateMomenta,
+    /// Velocity boundary conditions on the updated momenta, forces made consistent.
+    GridBc,
+    /// Particle velocities (FLIP/PIC blend) and positions from the grid.
+    G2p,
+}
+
+impl Stage {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Stage::ResetGrid => "reset_grid",
+            Stage::P2g { .. } => "p2g",
+            Stage::ContactCorrect(_) => "contact_correct",
+            Stage::UpdateStress { .. } => "update_stress",
+            Stage::GridForces => "grid_forces",
+            Stage::UpdateMomenta => "update_momenta",
+            Stage::GridBc => "grid_bc",
+            Stage::G2p => "g2p",
+        }
+    }
+}
+
+/// The stages of one step, in order.
+pub fn stages(config: &StepConfig) -> Vec<Stage> {
+    use Stage::*;
+    let contact = config.contact.is_some();
+    let mut s = vec![ResetGrid, P2g { forces: config.forces_in_p2g() }];
+    if contact {
+        s.push(ContactCorrect(ContactPass::PostExtrapolation));
+    }
+    match config.method {
+        Method::Usf => s.extend([UpdateStress { fraction: 1.0 }, GridForces]),
+        Method::UsavgPlus => s.extend([UpdateStress { fraction: 0.5 }, GridForces]),
+        Method::UslMinus | Method::UslPlus => {}
+    }
+    s.push(UpdateMomenta);
+    if contact {
+        s.push(ContactCorrect(ContactPass::PostUpdate));
+    }
+    s.push(GridBc);
+    match config.method {
+        // USL−: the stress from the updated grid velocities at the particles'
+        // positions before they move, so it runs before G2P.
+        Method::UslMinus => s.extend([UpdateStress { fraction: 1.0 }, G2p]),
+        Method::Usf => s.push(G2p),
+        Method::UslPlus | Method::UsavgPlus => {
+            s.extend([G2p, ResetGrid, P2g { forces: false }]);
+            if contact {
+                s.push(ContactCorrect(ContactPass::Reextrapolation));
+            }
+            let fraction = if config.method == Method::UslPlus { 1.0 } else { 0.5 };
+            s.push(UpdateStress { fraction });
+        }
+    }
+    s
+}
