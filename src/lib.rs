@@ -5,6 +5,7 @@
 //! solver state ([`cpu::CpuSolver`] or [`gpu::GpuSolver`]) → outputs.
 
 pub mod cpu;
+pub mod gpu;
 pub mod model;
 pub mod scene;
 pub mod solver;

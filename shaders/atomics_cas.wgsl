@@ -1,0 +1,25 @@
+// atomics_cas.wgsl: the portable fallback for adapters without float atomics
+// (GL, older Vulkan drivers). The node buffer holds f32 bits in u32 atomics;
+// an add is a compare-exchange loop on the bit pattern.
+
+@group(0) @binding(4) var<storage, read_write> nodes: array<atomic<u32>>;
+
+fn add_node(idx: u32, v: f32) {
+    var old = atomicLoad(&nodes[idx]);
+    loop {
+        let new_bits = bitcast<u32>(bitcast<f32>(old) + v);
+        let r = atomicCompareExchangeWeak(&nodes[idx], old, new_bits);
+        if r.exchanged {
+            break;
+        }
+        old = r.old_value;
+    }
+}
+
+fn load_node(idx: u32) -> f32 {
+    return bitcast<f32>(atomicLoad(&nodes[idx]));
+}
+
+fn store_node(idx: u32, v: f32) {
+    atomicStore(&nodes[idx], bitcast<u32>(v));
+}

@@ -1,0 +1,19 @@
+// atomics_native.wgsl: the node buffer as native f32 atomics (needs
+// SHADER_FLOAT32_ATOMIC; a module that declares atomic<f32> does not validate
+// without it, so the portable fallback is its own file, atomics_cas.wgsl).
+// Scatters add with atomicAdd; node kernels read and write one (node, field)
+// per thread through relaxed atomic loads and stores.
+
+@group(0) @binding(4) var<storage, read_write> nodes: array<atomic<f32>>;
+
+fn add_node(idx: u32, v: f32) {
+    atomicAdd(&nodes[idx], v);
+}
+
+fn load_node(idx: u32) -> f32 {
+    return atomicLoad(&nodes[idx]);
+}
+
+fn store_node(idx: u32, v: f32) {
+    atomicStore(&nodes[idx], v);
+}

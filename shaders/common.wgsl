@@ -1,0 +1,304 @@
+// common.wgsl: what every kernel shares. The host builds each module as
+//   common.wgsl + atomics_native.wgsl | atomics_cas.wgsl + <stage>.wgsl
+// so the node buffer (binding 4) and its accessors `add_node`, `load_node`,
+// `store_node` come from the atomics file.
+//
+// Every struct below mirrors one `#[repr(C)]` Rust struct in src/model.rs
+// (Tables mirrors `TablesGpu` in src/gpu/buffers.rs) field for field; the
+// functions mirror src/cpu/shape.rs and src/cpu/grid.rs operation for operation,
+// in f32, so that both paths round alike.
+
+const WG: u32 = 64u;
+const MAX_MATERIALS: u32 = 16u;
+const MAX_FIELDS: u32 = 8u;
+
+// Node quantities (model::node).
+const Q_MASS: u32 = 0u;
+const Q_PX: u32 = 1u;
+const Q_PY: u32 = 2u;
+const Q_FX: u32 = 3u;
+const Q_FY: u32 = 4u;
+const Q_VOL: u32 = 5u;
+const Q_GX: u32 = 6u;
+const Q_GY: u32 = 7u;
+const Q_CX: u32 = 8u;
+const Q_CY: u32 = 9u;
+
+const KIND_NEO_HOOKEAN: u32 = 0u;
+const KIND_LINEAR: u32 = 1u;
+const KIND_RIGID: u32 = 2u;
+
+const LAW_SINGLE: u32 = 0u;
+const LAW_STICK: u32 = 1u;
+
+const BC_FREE: u32 = 0u;
+const BC_SLIP: u32 = 1u;
+const BC_FIXED: u32 = 2u;
+
+const NORMALS_MAXGRAD: u32 = 0u;
+const NORMALS_MAXVOL: u32 = 1u;
+const NORMALS_AVGGRAD: u32 = 2u;
+const NORMALS_OWNGRAD: u32 = 3u;
+
+// Status buffer slot 0: the lowest index of a faulty particle, or NO_FAULT.
+const NO_FAULT: u32 = 0xFFFFFFFFu;
+
+// Tally buffer (u32 words): contact nodes, no-normal nodes, then the rigid
+// reaction force per field as f32 bits (x, y).
+const TALLY_CONTACT: u32 = 0u;
+const TALLY_NO_NORMAL: u32 = 1u;
+const TALLY_REACTION: u32 = 2u;
+
+// Options fixed per pipeline (PipelineCompilationOptions::constants), so a
+// kernel is built for exactly the scene's options.
+override SHAPE: u32 = 0u;            // 0 linear, 1 uGIMP
+override N_FIELDS: u32 = 1u;
+override NODE_STRIDE: u32 = 5u;      // 5 single field, 10 contact mode
+override CONTACT: bool = false;      // p2g: scatter VOL, GX, GY, CX, CY
+override FORCES: bool = false;       // p2g: scatter internal forces (USL)
+override POSITION_VECTOR: bool = false; // contact vector: x (true) or x - x0
+override NORMALS: u32 = 2u;          // contact normals, Normals::index()
+override DCHECK: bool = false;       // contact gap check
+override PASS: u32 = 1u;             // contact correction 1, 2 or 3
+override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
+
+// model::Particle (80 bytes).
+struct Particle {
+    x: vec2<f32>,
+    v: vec2<f32>,
+    x0: vec2<f32>,
+    half: vec2<f32>,
+    def_grad: vec4<f32>,  // Fxx, Fxy, Fyx, Fyy
+    stress: vec4<f32>,    // xx, yy, xy, zz
+    mass: f32,
+    vol0: f32,
+    material: u32,
+    field: u32,
+}
+
+// model::MaterialGpu (16 bytes).
+struct Material {
+    lambda: f32,
+    mu: f32,
+    kind: u32,
+    field: u32,
+}
+
+// model::Params (96 bytes, scalars only).
+struct Params {
+    origin_x: f32,
+    origin_y: f32,
+    cell_x: f32,
+    cell_y: f32,
+    nodes_x: u32,
+    nodes_y: u32,
+    cells_x: u32,
+    cells_y: u32,
+    n_particles: u32,
+    n_nodes: u32,
+    n_fields: u32,
+    node_stride: u32,
+    bc_left: u32,
+    bc_right: u32,
+    bc_bottom: u32,
+    bc_top: u32,
+    thickness: f32,
+    flip: f32,
+    mass_floor: f32,
+    vmin_volume: f32,
+    rigid_bias: f32,
+    contact_position: f32,
+    volume_floor: f32,
+    dcheck: u32,
+}
+
+// model::StepParams (144 bytes).
+struct StepParams {
+    time: f32,
+    dt: f32,
+    gravity_x: f32,
+    gravity_y: f32,
+    field_velocity: array<vec4<f32>, 8>,  // (vx, vy, 1 if rigid, 0)
+}
+
+// gpu::buffers::TablesGpu (512 bytes): material table and the contact law of
+// each ordered field pair, law(a, b) = laws[k / 4][k % 4] with k = a N_FIELDS + b.
+struct Tables {
+    materials: array<Material, 16>,
+    laws: array<vec4<u32>, 16>,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<uniform> step_params: StepParams;
+@group(0) @binding(2) var<uniform> tables: Tables;
+@group(0) @binding(3) var<storage, read_write> particles: array<Particle>;
+// @group(0) @binding(4): nodes, in the atomics file.
+@group(0) @binding(5) var<storage, read_write> status: array<atomic<u32>>;
+@group(0) @binding(6) var<storage, read_write> tally: array<atomic<u32>>;
+
+// The flat thread index of a 1D or 2D dispatch of WG-wide workgroups (the host
+// folds dispatches over 65535 workgroups into rows).
+fn thread_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * WG;
+}
+
+// First quantity of (node, field) in the node-major buffer.
+fn node_offset(node: u32, field: u32) -> u32 {
+    return (node * N_FIELDS + field) * NODE_STRIDE;
+}
+
+fn law(a: u32, b: u32) -> u32 {
+    let k = a * N_FIELDS + b;
+    return tables.laws[k / 4u][k % 4u];
+}
+
+// Finite without relying on NaN/Inf comparisons surviving the driver.
+fn is_finite_f32(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+// Add to an f32 kept as bits in the u32 tally buffer (portable, no float atomics).
+fn tally_add_f32(idx: u32, v: f32) {
+    var old = atomicLoad(&tally[idx]);
+    loop {
+        let new_bits = bitcast<u32>(bitcast<f32>(old) + v);
+        let r = atomicCompareExchangeWeak(&tally[idx], old, new_bits);
+        if r.exchanged {
+            break;
+        }
+        old = r.old_value;
+    }
+}
+
+// cpu::shape::Stencil: n×n nodes from grid index `base` (ghost layer included),
+// 1D weights and derivatives per direction.
+struct Stencil {
+    base: vec2<u32>,
+    n: u32,
+    ok: bool,
+    w: array<vec3<f32>, 2>,
+    dw: array<vec3<f32>, 2>,
+}
+
+// cpu::shape::ugimp_1d: (weight, derivative) for particle-minus-node distance r.
+fn ugimp_1d(r: f32, h: f32, lp: f32) -> vec2<f32> {
+    let ar = abs(r);
+    let sg = select(1.0, -1.0, r < 0.0);
+    if ar < lp {
+        return vec2<f32>(1.0 - (r * r + lp * lp) / (2.0 * h * lp), -r / (h * lp));
+    } else if ar <= h - lp {
+        return vec2<f32>(1.0 - ar / h, -sg / h);
+    } else if ar < h + lp {
+        let d = h + lp - ar;
+        return vec2<f32>(d * d / (4.0 * h * lp), -sg * d / (2.0 * h * lp));
+    }
+    return vec2<f32>(0.0, 0.0);
+}
+
+// cpu::shape::stencil; `ok` is false when the particle is outside the region
+// the ghost layer covers.
+fn stencil(p: Particle) -> Stencil {
+    var st: Stencil;
+    st.ok = true;
+    st.n = 2u;
+    let origin = vec2<f32>(params.origin_x, params.origin_y);
+    let h = vec2<f32>(params.cell_x, params.cell_y);
+    let cells = vec2<f32>(f32(params.cells_x), f32(params.cells_y));
+    for (var k = 0u; k < 2u; k++) {
+        let xi = (p.x[k] - origin[k]) / h[k];
+        if !(xi >= -0.5 && xi < cells[k] + 0.5) {
+            st.ok = false;
+            return st;
+        }
+        if SHAPE == 0u {
+            let i = floor(xi);
+            let fr = xi - i;
+            st.n = 2u;
+            // +1: node index 0 is the ghost node left of the origin.
+            st.base[k] = u32(i32(i) + 1);
+            st.w[k] = vec3<f32>(1.0 - fr, fr, 0.0);
+            st.dw[k] = vec3<f32>(-1.0 / h[k], 1.0 / h[k], 0.0);
+        } else {
+            let i = floor(xi + 0.5) - 1.0;
+            st.n = 3u;
+            st.base[k] = u32(i32(i) + 1);
+            let lp = p.half[k];
+            for (var a = 0u; a < 3u; a++) {
+                let r = (xi - (i + f32(a))) * h[k];
+                let wd = ugimp_1d(r, h[k], lp);
+                st.w[k][a] = wd.x;
+                st.dw[k][a] = wd.y;
+            }
+        }
+    }
+    return st;
+}
+
+// Linear node index of stencil entry (a, b).
+fn stencil_node(st: Stencil, a: u32, b: u32) -> u32 {
+    return (st.base.y + b) * params.nodes_x + st.base.x + a;
+}
+
+// (S, dS/dx, dS/dy) of stencil entry (a, b), as Stencil::for_each.
+fn stencil_weight(st: Stencil, a: u32, b: u32) -> vec3<f32> {
+    return vec3<f32>(st.w[0][a] * st.w[1][b], st.dw[0][a] * st.w[1][b], st.w[0][a] * st.dw[1][b]);
+}
+
+fn bc_hold(bc: u32, normal_is_x: bool) -> vec2<bool> {
+    if bc == BC_FIXED {
+        return vec2<bool>(true, true);
+    }
+    if bc == BC_SLIP {
+        return vec2<bool>(normal_is_x, !normal_is_x);
+    }
+    return vec2<bool>(false, false);
+}
+
+// cpu::grid::bc_mask: (x held, y held) at a node.
+fn bc_mask(node_index: u32) -> vec2<bool> {
+    let nx = params.nodes_x;
+    let i = i32(node_index % nx) - 1;
+    let j = i32(node_index / nx) - 1;
+    var hx = false;
+    var hy = false;
+    if i <= 0 {
+        let h = bc_hold(params.bc_left, true);
+        hx = hx || h.x;
+        hy = hy || h.y;
+    }
+    if i >= i32(params.cells_x) {
+        let h = bc_hold(params.bc_right, true);
+        hx = hx || h.x;
+        hy = hy || h.y;
+    }
+    if j <= 0 {
+        let h = bc_hold(params.bc_bottom, false);
+        hx = hx || h.x;
+        hy = hy || h.y;
+    }
+    if j >= i32(params.cells_y) {
+        let h = bc_hold(params.bc_top, false);
+        hx = hx || h.x;
+        hy = hy || h.y;
+    }
+    return vec2<bool>(hx, hy);
+}
+
+// cpu::grid::node_velocity: velocity of one (field, node) from its mass and
+// momentum with the boundary conditions applied; zero without mass.
+fn node_velocity(m: f32, px: f32, py: f32, node_index: u32) -> vec2<f32> {
+    if !(m > params.mass_floor) {
+        return vec2<f32>(0.0, 0.0);
+    }
+    let h = bc_mask(node_index);
+    return vec2<f32>(select(px / m, 0.0, h.x), select(py / m, 0.0, h.y));
+}
+
+// cpu::g2p::particle_ok: inside the grid, finite, not inverted.
+fn particle_ok(p: Particle, lo: vec2<f32>, hi: vec2<f32>) -> bool {
+    let j = p.def_grad.x * p.def_grad.w - p.def_grad.y * p.def_grad.z;
+    let inside = p.x.x >= lo.x && p.x.x <= hi.x && p.x.y >= lo.y && p.x.y <= hi.y;
+    let finite = is_finite_f32(p.v.x) && is_finite_f32(p.v.y) && is_finite_f32(p.stress.x) && is_finite_f32(p.stress.y)
+        && is_finite_f32(p.stress.z) && is_finite_f32(p.stress.w);
+    return inside && finite && j > 0.0;
+}

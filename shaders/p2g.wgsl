@@ -1,0 +1,88 @@
+// p2g.wgsl: particle -> grid scatters, mirroring src/cpu/p2g.rs: `p2g` (mass,
+// momentum, the contact quantities when CONTACT, the internal force when
+// FORCES) and `grid_forces` (internal force alone, added to the grid as is).
+// One thread per particle; sums meet in `add_node` (atomics), so their order,
+// and the last bits of each sum, differ from the CPU's.
+
+@compute @workgroup_size(64)
+fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi >= params.n_particles {
+        return;
+    }
+    let p = particles[pi];
+    let st = stencil(p);
+    if !st.ok {
+        return;
+    }
+    let mat = tables.materials[p.material];
+    let rigid = mat.kind == KIND_RIGID;
+    let vol = (p.def_grad.x * p.def_grad.w - p.def_grad.y * p.def_grad.z) * p.vol0;
+    // A rigid particle carries its volume as mass and moves at the field's velocity.
+    var m = p.mass;
+    var v = p.v;
+    if rigid {
+        let fv = step_params.field_velocity[p.field];
+        m = p.vol0;
+        v = vec2<f32>(fv.x, fv.y);
+    }
+    var c = vec2<f32>(p.x.x - p.x0.x, p.x.y - p.x0.y);
+    if POSITION_VECTOR {
+        c = p.x;
+    }
+    let s = p.stress;
+    for (var b = 0u; b < st.n; b++) {
+        for (var a = 0u; a < st.n; a++) {
+            let n = stencil_node(st, a, b);
+            let wg = stencil_weight(st, a, b);
+            let w = wg.x;
+            let gx = wg.y;
+            let gy = wg.z;
+            let o = node_offset(n, p.field);
+            let wm = w * m;
+            add_node(o + Q_MASS, wm);
+            add_node(o + Q_PX, wm * v.x);
+            add_node(o + Q_PY, wm * v.y);
+            if FORCES && !rigid {
+                add_node(o + Q_FX, -(vol * (s.x * gx + s.z * gy)));
+                add_node(o + Q_FY, -(vol * (s.z * gx + s.y * gy)));
+            }
+            if CONTACT {
+                add_node(o + Q_VOL, w * vol);
+                add_node(o + Q_GX, gx * vol);
+                add_node(o + Q_GY, gy * vol);
+                add_node(o + Q_CX, wm * c.x);
+                add_node(o + Q_CY, wm * c.y);
+            }
+        }
+    }
+}
+
+@compute @workgroup_size(64)
+fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi >= params.n_particles {
+        return;
+    }
+    let p = particles[pi];
+    if tables.materials[p.material].kind == KIND_RIGID {
+        return;
+    }
+    let st = stencil(p);
+    if !st.ok {
+        return;
+    }
+    let vol = (p.def_grad.x * p.def_grad.w - p.def_grad.y * p.def_grad.z) * p.vol0;
+    let s = p.stress;
+    for (var b = 0u; b < st.n; b++) {
+        for (var a = 0u; a < st.n; a++) {
+            let n = stencil_node(st, a, b);
+            let wg = stencil_weight(st, a, b);
+            let gx = wg.y;
+            let gy = wg.z;
+            let o = node_offset(n, p.field);
+            add_node(o + Q_FX, -(vol * (s.x * gx + s.z * gy)));
+            add_node(o + Q_FY, -(vol * (s.z * gx + s.y * gy)));
+        }
+    }
+}

@@ -1,0 +1,100 @@
+// stress.wgsl: `update_stress` (deformation gradient and stress from the grid
+// velocity gradient over FRACTION dt, src/cpu/stress.rs) and the constitutive
+// `stress` (src/cpu/materials.rs). One thread per particle.
+
+// Natural log accurate to about 2 ulp. The built-in log may be far looser on
+// GPUs (Vulkan allows 2^-21 absolute error near 1, which is a 1e-3 relative
+// error in a neo-Hookean pressure at 1e-3 strain); this keeps the GPU path as
+// close to the CPU's libm `ln` as f32 allows.
+fn ln_f32(x: f32) -> f32 {
+    if !(x > 0.0) {
+        if x == 0.0 {
+            return bitcast<f32>(0xff800000u); // -inf
+        }
+        return bitcast<f32>(0x7fc00000u); // NaN
+    }
+    if !is_finite_f32(x) {
+        return x;
+    }
+    var bits = bitcast<u32>(x);
+    var e = i32(bits >> 23u) - 127;
+    if (bits >> 23u) == 0u {
+        // Subnormal: scale by 2^23 first.
+        bits = bitcast<u32>(x * 8388608.0);
+        e = i32(bits >> 23u) - 150;
+    }
+    // x = m 2^e with m in (sqrt(1/2), sqrt(2)].
+    var m = bitcast<f32>((bits & 0x007fffffu) | 0x3f800000u);
+    if m > 1.41421356 {
+        m = m * 0.5;
+        e = e + 1;
+    }
+    // ln m = 2 atanh(s), s = (m - 1)/(m + 1), |s| <= 0.172.
+    let s = (m - 1.0) / (m + 1.0);
+    let s2 = s * s;
+    let poly = 1.0 + s2 * (0.33333334 + s2 * (0.2 + s2 * (0.14285715 + s2 * (0.11111111 + s2 * (0.09090909 + s2 * 0.07692308)))));
+    let ln_m = 2.0 * s * poly;
+    let fe = f32(e);
+    // ln 2 split so that fe * LN2_HI is exact.
+    return fe * 0.693145751953125 + (fe * 1.4286068e-6 + ln_m);
+}
+
+// Cauchy stress (xx, yy, xy, zz) from F = (Fxx, Fxy, Fyx, Fyy), plane strain.
+fn stress(m: Material, f: vec4<f32>) -> vec4<f32> {
+    if m.kind == KIND_NEO_HOOKEAN {
+        let j = f.x * f.w - f.y * f.z;
+        let bxx = f.x * f.x + f.y * f.y;
+        let byy = f.z * f.z + f.w * f.w;
+        let bxy = f.x * f.z + f.y * f.w;
+        let lnj = ln_f32(j);
+        let a = m.mu / j;
+        let p = m.lambda * lnj / j;
+        return vec4<f32>(a * (bxx - 1.0) + p, a * (byy - 1.0) + p, a * bxy, p);
+    } else if m.kind == KIND_LINEAR {
+        let exx = f.x - 1.0;
+        let eyy = f.w - 1.0;
+        let exy = 0.5 * (f.y + f.z);
+        let tr = exx + eyy;
+        return vec4<f32>(m.lambda * tr + 2.0 * m.mu * exx, m.lambda * tr + 2.0 * m.mu * eyy, 2.0 * m.mu * exy, m.lambda * tr);
+    }
+    return vec4<f32>(0.0, 0.0, 0.0, 0.0);
+}
+
+@compute @workgroup_size(64)
+fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi >= params.n_particles {
+        return;
+    }
+    let p = particles[pi];
+    let mat = tables.materials[p.material];
+    if mat.kind == KIND_RIGID {
+        return;
+    }
+    let st = stencil(p);
+    if !st.ok {
+        return;
+    }
+    var l = vec4<f32>(0.0, 0.0, 0.0, 0.0);
+    for (var b = 0u; b < st.n; b++) {
+        for (var a = 0u; a < st.n; a++) {
+            let n = stencil_node(st, a, b);
+            let wg = stencil_weight(st, a, b);
+            let gx = wg.y;
+            let gy = wg.z;
+            let o = node_offset(n, p.field);
+            let v = node_velocity(load_node(o + Q_MASS), load_node(o + Q_PX), load_node(o + Q_PY), n);
+            l.x += v.x * gx;
+            l.y += v.x * gy;
+            l.z += v.y * gx;
+            l.w += v.y * gy;
+        }
+    }
+    let f = p.def_grad;
+    let dt = step_params.dt * FRACTION;
+    // F <- (I + dt L) F
+    let a = vec4<f32>(1.0 + dt * l.x, dt * l.y, dt * l.z, 1.0 + dt * l.w);
+    let nf = vec4<f32>(a.x * f.x + a.y * f.z, a.x * f.y + a.y * f.w, a.z * f.x + a.w * f.z, a.z * f.y + a.w * f.w);
+    particles[pi].def_grad = nf;
+    particles[pi].stress = stress(mat, nf);
+}

@@ -1,0 +1,230 @@
+//! WGSL sources, the kernel each stage runs (entry point and pipeline
+//! constants), pipelines (built once per distinct kernel and cached per
+//! device), and dispatch sizes.
+
+use super::context::AtomicsMode;
+use super::GpuError;
+use crate::model::StepConfig;
+use crate::scene::ShapeFunction;
+use crate::step::{ContactPass, Stage};
+use std::collections::HashMap;
+
+pub const WORKGROUP_SIZE: u32 = 64;
+
+pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+pub const ATOMICS_NATIVE_WGSL: &str = include_str!("../../shaders/atomics_native.wgsl");
+pub const ATOMICS_CAS_WGSL: &str = include_str!("../../shaders/atomics_cas.wgsl");
+
+/// One stage family: one .wgsl file, named like the CPU module it mirrors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ShaderFile {
+    Grid,
+    P2g,
+    Contact,
+    Stress,
+    G2p,
+}
+
+impl ShaderFile {
+    pub const ALL: [ShaderFile; 5] = [ShaderFile::Grid, ShaderFile::P2g, ShaderFile::Contact, ShaderFile::Stress, ShaderFile::G2p];
+
+    pub fn file_name(self) -> &'static str {
+        match self {
+            ShaderFile::Grid => "grid.wgsl",
+            ShaderFile::P2g => "p2g.wgsl",
+            ShaderFile::Contact => "contact.wgsl",
+            ShaderFile::Stress => "stress.wgsl",
+            ShaderFile::G2p => "g2p.wgsl",
+        }
+    }
+
+    pub fn source(self) -> &'static str {
+        match self {
+            ShaderFile::Grid => include_str!("../../shaders/grid.wgsl"),
+            ShaderFile::P2g => include_str!("../../shaders/p2g.wgsl"),
+            ShaderFile::Contact => include_str!("../../shaders/contact.wgsl"),
+            ShaderFile::Stress => include_str!("../../shaders/stress.wgsl"),
+            ShaderFile::G2p => include_str!("../../shaders/g2p.wgsl"),
+        }
+    }
+
+    /// The entry points the file defines.
+    pub fn entry_points(self) -> &'static [&'static str] {
+        match self {
+            ShaderFile::Grid => &["reset_grid", "update_momenta", "grid_bc"],
+            ShaderFile::P2g => &["p2g", "grid_forces"],
+            ShaderFile::Contact => &["contact_correct"],
+            ShaderFile::Stress => &["update_stress"],
+            ShaderFile::G2p => &["g2p"],
+        }
+    }
+}
+
+/// The module the device compiles: common + atomics variant + stage file.
+/// `Auto` is not a module; it is resolved per adapter before this is called.
+pub fn module_source(file: ShaderFile, atomics: AtomicsMode) -> String {
+    let atomics_src = match atomics {
+        AtomicsMode::Native => ATOMICS_NATIVE_WGSL,
+        AtomicsMode::Cas | AtomicsMode::Auto => ATOMICS_CAS_WGSL,
+    };
+    format!("{COMMON_WGSL}\n{atomics_src}\n{}", file.source())
+}
+
+/// What a stage's kernel loops over, one thread each.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Threads {
+    Particles,
+    Nodes,
+    /// (node, field) pairs.
+    NodeFields,
+    /// Every word of the node buffer.
+    NodeWords,
+}
+
+/// One kernel: entry point and the pipeline constants it is built with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KernelSpec {
+    pub file: ShaderFile,
+    pub entry: &'static str,
+    pub constants: Vec<(&'static str, f64)>,
+    pub threads: Threads,
+}
+
+impl KernelSpec {
+    /// Unique per (module, entry, constants): the pipeline cache key.
+    pub fn key(&self, atomics: AtomicsMode) -> String {
+        let mut k = format!("{}:{}:{}", self.file.file_name(), self.entry, atomics.name());
+        for (n, v) in &self.constants {
+            k += &format!(":{n}={v}");
+        }
+        k
+    }
+}
+
+fn b(v: bool) -> f64 {
+    if v {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// The kernel of one stage for a step configuration; `None` for a stage that
+/// does nothing in it (contact correction without contact).
+pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
+    let shape = match config.shape {
+        ShapeFunction::Linear => 0.0,
+        ShapeFunction::Ugimp => 1.0,
+    };
+    let grid = vec![("N_FIELDS", config.n_fields as f64), ("NODE_STRIDE", config.node_stride() as f64)];
+    let with = |extra: &[(&'static str, f64)]| {
+        let mut c = grid.clone();
+        c.extend_from_slice(extra);
+        c
+    };
+    let spec = |file, entry, constants, threads| Some(KernelSpec { file, entry, constants, threads });
+    match stage {
+        Stage::ResetGrid => spec(ShaderFile::Grid, "reset_grid", grid.clone(), Threads::NodeWords),
+        Stage::UpdateMomenta => spec(ShaderFile::Grid, "update_momenta", grid.clone(), Threads::NodeFields),
+        Stage::GridBc => spec(ShaderFile::Grid, "grid_bc", grid.clone(), Threads::Nodes),
+        Stage::P2g { forces } => {
+            let position = config.contact.is_some_and(|c| c.contact_position.is_some());
+            spec(
+                ShaderFile::P2g,
+                "p2g",
+                with(&[("SHAPE", shape), ("CONTACT", b(config.contact.is_some())), ("FORCES", b(forces)), ("POSITION_VECTOR", b(position))]),
+                Threads::Particles,
+            )
+        }
+        Stage::GridForces => spec(ShaderFile::P2g, "grid_forces", with(&[("SHAPE", shape)]), Threads::Particles),
+        Stage::ContactCorrect(pass) => {
+            let c = config.contact?;
+            let pass = match pass {
+                ContactPass::PostExtrapolation => 1.0,
+                ContactPass::PostUpdate => 2.0,
+                ContactPass::Reextrapolation => 3.0,
+            };
+            spec(
+                ShaderFile::Contact,
+                "contact_correct",
+                with(&[("NORMALS", c.normals.index() as f64), ("DCHECK", b(c.dcheck)), ("PASS", pass)]),
+                Threads::Nodes,
+            )
+        }
+        Stage::UpdateStress { fraction } => spec(ShaderFile::Stress, "update_stress", with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]), Threads::Particles),
+        Stage::G2p => spec(ShaderFile::G2p, "g2p", with(&[("SHAPE", shape)]), Threads::Particles),
+    }
+}
+
+/// Workgroups for `threads` threads: one row while it fits the per-dimension
+/// limit, else rows of `max_dim` workgroups (the kernels fold gid.y back in).
+pub fn dispatch_size(threads: u32, max_dim: u32) -> Result<(u32, u32), GpuError> {
+    let groups = threads.div_ceil(WORKGROUP_SIZE);
+    if groups <= max_dim {
+        return Ok((groups, 1));
+    }
+    let y = groups.div_ceil(max_dim);
+    if y > max_dim {
+        return Err(GpuError::Unsupported(format!("{threads} threads need more than {max_dim}² workgroups")));
+    }
+    Ok((max_dim, y))
+}
+
+/// Shader modules and pipelines of one device, built on first use.
+pub(crate) struct KernelCache {
+    pub layout: wgpu::BindGroupLayout,
+    pipeline_layout: wgpu::PipelineLayout,
+    modules: HashMap<(ShaderFile, bool), wgpu::ShaderModule>,
+    pipelines: HashMap<String, wgpu::ComputePipeline>,
+}
+
+impl KernelCache {
+    pub fn new(device: &wgpu::Device) -> KernelCache {
+        let layout = super::buffers::bind_group_layout(device);
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mmpm pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        KernelCache { layout, pipeline_layout, modules: HashMap::new(), pipelines: HashMap::new() }
+    }
+
+    pub fn pipeline(&mut self, device: &wgpu::Device, atomics: AtomicsMode, spec: &KernelSpec) -> Result<wgpu::ComputePipeline, GpuError> {
+        let key = spec.key(atomics);
+        if let Some(p) = self.pipelines.get(&key) {
+            return Ok(p.clone());
+        }
+        let native = atomics == AtomicsMode::Native;
+        if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry((spec.file, native)) {
+            let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let label = format!("{} ({})", spec.file.file_name(), atomics.name());
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(&label),
+                source: wgpu::ShaderSource::Wgsl(module_source(spec.file, atomics).into()),
+            });
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Shader { kernel: label, message: e.to_string() });
+            }
+            slot.insert(module);
+        }
+        let module = &self.modules[&(spec.file, native)];
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(&key),
+            layout: Some(&self.pipeline_layout),
+            module,
+            entry_point: Some(spec.entry),
+            compilation_options: wgpu::PipelineCompilationOptions { constants: &spec.constants, zero_initialize_workgroup_memory: false },
+            cache: None,
+        });
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader { kernel: key, message: e.to_string() });
+        }
+        self.pipelines.insert(key, pipeline.clone());
+        Ok(pipeline)
+    }
+
+    pub fn n_pipelines(&self) -> usize {
+        self.pipelines.len()
+    }
+}

@@ -1,0 +1,692 @@
+//! The GPU path against the CPU reference: nodal quantities after P2G, particle
+//! state after tens of steps, every method × shape, native and CAS atomics,
+//! contact (stick between bodies, three fields, rigid partners) with tallies,
+//! stage by stage, faults, large dispatches, and the GL backend.
+//!
+//! Needs a GPU adapter (lavapipe in CI). With `CI` set a missing adapter fails
+//! the tests; on a developer machine without one they skip, loudly.
+//!
+//! Tolerances. Both paths run the same f32 operations in the same order, except:
+//! (1) the scatters add into nodes with atomics in an arbitrary order, so every
+//!     nodal sum differs in its last bits: a sum of n terms in f32 is off by at
+//!     most (n-1)·2⁻²⁴·Σ|terms|; a node gets at most 4·4 (linear, 2×2 particles
+//!     per cell) to 6·6 (uGIMP) particles, so n ≤ 36 and the difference is below
+//!     36·6e-8 ≈ 2e-6 of the largest such sum. Nodal checks allow 1e-5 of the
+//!     largest magnitude of each quantity (5× margin);
+//! (2) the GPU may contract a·b+c into one fused multiply-add and round
+//!     division and sqrt within a few ulp (Vulkan allows 2.5 ulp): more ulp-level
+//!     noise of the same size. (The natural log is computed in the kernel to
+//!     ~2 ulp rather than by the built-in `log`, which Vulkan lets be off by
+//!     2⁻²¹ absolute near 1.)
+//! These differences then ride the dynamics for N steps; explicit elasticity at
+//! CFL < 1 does not amplify them much, so after 60–80 steps positions must
+//! agree to 5e-5 of a cell (≈20 ulp of a coordinate near 1 with h = 0.025),
+//! velocities to 5e-4 of the largest speed, and stresses to 1e-3 of the largest
+//! stress. Measured on lavapipe: positions ≤ 4.8e-6, velocities ≤ 6.7e-5 (FLIP
+//! integrates the force noise of light edge nodes), stresses ≤ 4e-5, so the
+//! margins are 7× to 25×; nodes after one stage ≤ 1.1e-6 (9×). Contact adds thresholds (approach dn < 0, gap
+//! < 0) that a tiny difference can flip at a node where the value is ~0; the
+//! change applied there is then also ~0, so the same tolerances hold, with the
+//! tally's node counts allowed to differ by a few nodes in total.
+
+use mmpm::cpu::{ContactTally, CpuSolver};
+use mmpm::gpu::kernels::dispatch_size;
+use mmpm::gpu::{test_adapter_or_skip, AtomicsMode, BackendChoice, GpuContext, GpuError, GpuOptions, GpuSolver};
+use mmpm::model::{node, Particle};
+use mmpm::scene::Method;
+use mmpm::step::{stages, Stage};
+use mmpm::{Model, Scene, Solver, SolverError};
+use std::sync::{Arc, OnceLock};
+
+const NODE_TOL: f32 = 1e-5;
+const X_TOL: f32 = 5e-5;
+const V_TOL: f32 = 5e-4;
+const S_TOL: f32 = 1e-3;
+
+// ---------------------------------------------------------------- contexts
+
+/// One device per atomics mode, shared by the tests (and their pipelines).
+fn context(atomics: AtomicsMode) -> Option<Arc<GpuContext>> {
+    static AUTO: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
+    static CAS: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
+    let cell = match atomics {
+        AtomicsMode::Cas => &CAS,
+        _ => &AUTO,
+    };
+    cell.get_or_init(|| {
+        let c = test_adapter_or_skip(&GpuOptions { atomics, ..Default::default() });
+        if let Some(c) = &c {
+            eprintln!("GPU context ({}): {}", atomics.name(), c.describe());
+        }
+        c
+    })
+    .clone()
+}
+
+fn contexts() -> Vec<Arc<GpuContext>> {
+    [AtomicsMode::Auto, AtomicsMode::Cas].into_iter().filter_map(context).collect()
+}
+
+// ---------------------------------------------------------------- scenes
+
+fn model(text: &str, name: &str) -> Model {
+    let scene = Scene::parse(text, name).unwrap_or_else(|e| panic!("{e}"));
+    Model::build(&scene).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn method_name(m: Method) -> &'static str {
+    m.name()
+}
+
+/// One elastic block with a shear wave, falling under gravity on a fixed floor
+/// next to a slip wall: every single-field stage and both BC kinds.
+fn single_body(method: Method, shape: &str) -> Model {
+    let text = format!(
+        r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.3
+method = "{}"
+shape = "{shape}"
+gravity = [0.0, -9.81]
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 0.6]
+cell = 0.025
+bc = {{ bottom = "fixed", left = "slip" }}
+
+[[material]]
+name = "rubber"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "rubber"
+shape = {{ rect = {{ min = [0.0, 0.0125], max = [0.4, 0.3125] }} }}
+velocity = [0.1, -0.2]
+velocity_sine = {{ amplitude = [0.2, 0.2], direction = [1.0, 0.0], wavelength = 0.4 }}
+particles_per_cell = 2
+"#,
+        method_name(method)
+    );
+    model(&text, "single_body.toml")
+}
+
+/// Two elastic disks in head-on impact, each its own field, `stick` contact.
+fn two_disks(method: Method, shape: &str) -> Model {
+    let text = format!(
+        r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "{}"
+shape = "{shape}"
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 0.6]
+cell = 0.025
+
+[[material]]
+name = "left"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "right"
+kind = "linear_elastic"
+E = 2.0e6
+nu = 0.25
+rho = 1500.0
+
+[[body]]
+material = "left"
+shape = {{ disk = {{ center = [0.33, 0.3], radius = 0.15 }} }}
+velocity = [3.0, 0.2]
+particles_per_cell = 2
+
+[[body]]
+material = "right"
+shape = {{ disk = {{ center = [0.67, 0.31], radius = 0.15 }} }}
+velocity = [-3.0, 0.0]
+particles_per_cell = 2
+
+[multimaterial]
+normals = "avggrad"
+
+[[contact]]
+law = "stick"
+"#,
+        method_name(method)
+    );
+    model(&text, "two_disks.toml")
+}
+
+/// Three deformable fields meeting at a corner (each corrected against the
+/// lumped rest), maxgrad normals, gap check with a position cutoff.
+fn three_fields() -> Model {
+    let text = r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USL+"
+shape = "linear"
+gravity = [0.0, -9.81]
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.8, 0.6]
+cell = 0.025
+bc = { bottom = "fixed" }
+
+[[material]]
+name = "a"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "b"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "c"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "a"
+shape = { rect = { min = [0.1, 0.0125], max = [0.4, 0.2] } }
+velocity = [1.0, 0.0]
+particles_per_cell = 2
+
+[[body]]
+material = "b"
+shape = { rect = { min = [0.4, 0.0125], max = [0.7, 0.2] } }
+velocity = [-1.0, 0.0]
+particles_per_cell = 2
+
+[[body]]
+material = "c"
+shape = { disk = { center = [0.4, 0.32], radius = 0.1 } }
+velocity = [0.0, -2.0]
+particles_per_cell = 2
+
+[multimaterial]
+normals = "maxgrad"
+dcheck = true
+contact_position = 0.8
+
+[[contact]]
+law = "stick"
+"#;
+    model(text, "three_fields.toml")
+}
+
+/// A rigid plate driven down into an elastic block on a fixed floor.
+fn rigid_plate(law: &str) -> Model {
+    let text = format!(
+        r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USAVG+"
+shape = "uGIMP"
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 0.6]
+cell = 0.025
+bc = {{ bottom = "fixed" }}
+
+[[material]]
+name = "block"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "plate"
+kind = "rigid"
+velocity = [0.0, -2.0]
+
+[[body]]
+material = "block"
+shape = {{ rect = {{ min = [0.2, 0.0125], max = [0.8, 0.3] }} }}
+particles_per_cell = 2
+
+[[body]]
+material = "plate"
+shape = {{ rect = {{ min = [0.35, 0.32], max = [0.65, 0.4] }} }}
+particles_per_cell = 2
+
+[multimaterial]
+normals = "avggrad"
+
+[[contact]]
+law = "{law}"
+"#
+    );
+    model(&text, "rigid_plate.toml")
+}
+
+// ---------------------------------------------------------------- comparisons
+
+#[derive(Debug, Default, Clone, Copy)]
+struct ParticleDiff {
+    /// max |Δx| / cell size
+    x: f32,
+    /// max |Δv| / max |v|
+    v: f32,
+    /// max |Δσ| / max |σ|
+    s: f32,
+    /// max |ΔF|
+    f: f32,
+}
+
+fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> ParticleDiff {
+    assert_eq!(cpu.len(), gpu.len());
+    let h = model.params.cell_x.min(model.params.cell_y);
+    let vmax = cpu.iter().flat_map(|p| p.v).fold(0.0f32, |m, v| m.max(v.abs())).max(1e-30);
+    let smax = cpu.iter().flat_map(|p| p.stress).fold(0.0f32, |m, v| m.max(v.abs())).max(1e-30);
+    let mut d = ParticleDiff::default();
+    for (a, b) in cpu.iter().zip(gpu) {
+        assert_eq!((a.material, a.field), (b.material, b.field));
+        for k in 0..2 {
+            d.x = d.x.max((a.x[k] - b.x[k]).abs() / h);
+            d.v = d.v.max((a.v[k] - b.v[k]).abs() / vmax);
+        }
+        for k in 0..4 {
+            d.s = d.s.max((a.stress[k] - b.stress[k]).abs() / smax);
+            d.f = d.f.max((a.def_grad[k] - b.def_grad[k]).abs());
+        }
+        // NaN anywhere fails every comparison above silently: check it.
+        assert!(b.x.iter().chain(&b.v).chain(&b.stress).all(|v| v.is_finite()), "non-finite GPU particle {b:?}");
+    }
+    d
+}
+
+fn assert_particles_close(what: &str, d: ParticleDiff) {
+    eprintln!("{what}: max |dx|/h = {:.2e}, |dv|/vmax = {:.2e}, |dsigma|/smax = {:.2e}, |dF| = {:.2e}", d.x, d.v, d.s, d.f);
+    assert!(d.x <= X_TOL && d.v <= V_TOL && d.s <= S_TOL, "{what}: CPU and GPU particles differ beyond tolerance: {d:?}");
+}
+
+/// Per node quantity: max |Δ| / max |cpu value| of that quantity.
+fn compare_nodes(model: &Model, cpu: &[f32], gpu: &[f32]) -> Vec<f32> {
+    assert_eq!(cpu.len(), gpu.len());
+    let stride = model.config.node_stride();
+    (0..stride)
+        .map(|q| {
+            let scale = cpu.iter().skip(q).step_by(stride).fold(0.0f32, |m, v| m.max(v.abs()));
+            let diff = cpu.iter().zip(gpu).skip(q).step_by(stride).fold(0.0f32, |m, (a, b)| {
+                assert!(b.is_finite(), "non-finite GPU node value");
+                m.max((a - b).abs())
+            });
+            if scale > 0.0 {
+                diff / scale
+            } else {
+                diff
+            }
+        })
+        .collect()
+}
+
+fn assert_nodes_close(what: &str, d: &[f32], tol: f32) {
+    let names = ["mass", "px", "py", "fx", "fy", "vol", "gx", "gy", "cx", "cy"];
+    let shown: Vec<String> = d.iter().zip(names).map(|(v, n)| format!("{n} {v:.1e}")).collect();
+    eprintln!("{what}: relative node differences: {}", shown.join(", "));
+    let worst = d.iter().cloned().fold(0.0f32, f32::max);
+    assert!(worst <= tol, "{what}: CPU and GPU nodes differ by {worst:e} (> {tol:e}) of the quantity's largest value: {shown:?}");
+}
+
+fn compare_tallies(what: &str, cpu: &ContactTally, gpu: &ContactTally, max_node_diff: u64) {
+    eprintln!(
+        "{what}: tally cpu {} contact / {} no-normal nodes, gpu {} / {}; reaction cpu {:?} gpu {:?}",
+        cpu.contact_nodes, cpu.no_normal_nodes, gpu.contact_nodes, gpu.no_normal_nodes, cpu.reaction[1], gpu.reaction[1]
+    );
+    assert!(cpu.contact_nodes > 0, "{what}: the scene never made contact on the CPU");
+    assert!(cpu.contact_nodes.abs_diff(gpu.contact_nodes) <= max_node_diff, "{what}: contact node counts differ: {} vs {}", cpu.contact_nodes, gpu.contact_nodes);
+    assert!(cpu.no_normal_nodes.abs_diff(gpu.no_normal_nodes) <= max_node_diff, "{what}: no-normal counts differ");
+    let rmax = cpu.reaction.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    for f in 0..cpu.reaction.len() {
+        for k in 0..2 {
+            let d = (cpu.reaction[f][k] - gpu.reaction[f][k]).abs();
+            // Summed over nodes and steps in f32 on the GPU, f64 on the CPU.
+            assert!(d <= 1e-3 * rmax.max(1e-30), "{what}: reaction on field {f} differs: cpu {} gpu {}", cpu.reaction[f][k], gpu.reaction[f][k]);
+        }
+    }
+}
+
+fn gpu_solver(ctx: &Arc<GpuContext>, model: &Model) -> GpuSolver {
+    GpuSolver::with_context(ctx.clone(), model).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Step both solvers `steps` times; return the final particles.
+fn run_both(cpu: &mut CpuSolver, gpu: &mut GpuSolver, steps: usize) -> (Vec<Particle>, Vec<Particle>) {
+    for _ in 0..steps {
+        cpu.step().unwrap_or_else(|e| panic!("CPU: {e}"));
+        gpu.step().unwrap_or_else(|e| panic!("GPU: {e}"));
+    }
+    (cpu.particles().unwrap(), gpu.particles().unwrap_or_else(|e| panic!("GPU: {e}")))
+}
+
+/// The model with the CPU's particles after `steps` steps, so a stage test
+/// starts from a deformed, moving state.
+fn advanced(model: &Model, steps: usize) -> (Model, f64) {
+    let mut cpu = CpuSolver::new(model);
+    for _ in 0..steps {
+        cpu.step().unwrap();
+    }
+    let mut m = model.clone();
+    m.particles = cpu.particles().unwrap();
+    (m, steps as f64 * model.dt)
+}
+
+/// Reset and P2G (with the step list's force option) on both paths from the
+/// same particles; return the relative node differences.
+fn p2g_diff(ctx: &Arc<GpuContext>, model: &Model, time: f64) -> Vec<f32> {
+    let p2g = stages(&model.config).into_iter().find(|s| matches!(s, Stage::P2g { .. })).unwrap();
+    let mut cpu = CpuSolver::new(model);
+    let mut gpu = gpu_solver(ctx, model);
+    for s in [&mut cpu as &mut dyn Solver, &mut gpu] {
+        s.set_time(time);
+        s.run_stage(Stage::ResetGrid);
+        s.run_stage(p2g);
+    }
+    compare_nodes(model, &cpu.nodes().unwrap(), &gpu.nodes().unwrap())
+}
+
+// ---------------------------------------------------------------- tests
+
+#[test]
+fn p2g_mass_and_momentum_match_cpu() {
+    for ctx in contexts() {
+        for method in Method::ALL {
+            for shape in ["linear", "uGIMP"] {
+                let (m, t) = advanced(&single_body(method, shape), 10);
+                let d = p2g_diff(&ctx, &m, t);
+                assert_nodes_close(&format!("P2G {} {shape} [{}]", method.name(), ctx.atomics.name()), &d, NODE_TOL);
+            }
+        }
+    }
+}
+
+#[test]
+fn steps_match_cpu_for_every_method_and_shape() {
+    for ctx in contexts() {
+        for method in Method::ALL {
+            for shape in ["linear", "uGIMP"] {
+                let m = single_body(method, shape);
+                let mut cpu = CpuSolver::new(&m);
+                let mut gpu = gpu_solver(&ctx, &m);
+                let (a, b) = run_both(&mut cpu, &mut gpu, 60);
+                let what = format!("60 steps {} {shape} [{}] ({} particles)", method.name(), ctx.atomics.name(), a.len());
+                assert_particles_close(&what, compare_particles(&m, &a, &b));
+                // Something moved, so the comparison means something.
+                assert!(a.iter().zip(&m.particles).any(|(p, q)| (p.x[1] - q.x[1]).abs() > 1e-3 * m.params.cell_y));
+                assert!(a.iter().any(|p| p.stress[0].abs() > 0.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn stick_contact_between_two_disks_matches_cpu() {
+    for ctx in contexts() {
+        for (method, shape) in [(Method::UsavgPlus, "uGIMP"), (Method::Usf, "linear")] {
+            let m = two_disks(method, shape);
+            let tag = format!("two disks {} {shape} [{}]", method.name(), ctx.atomics.name());
+            // P2G with every contact quantity, from a state in contact.
+            let (mc, t) = advanced(&m, 40);
+            assert_nodes_close(&format!("P2G {tag}"), &p2g_diff(&ctx, &mc, t), NODE_TOL);
+            let mut cpu = CpuSolver::new(&m);
+            let mut gpu = gpu_solver(&ctx, &m);
+            let (a, b) = run_both(&mut cpu, &mut gpu, 80);
+            assert_particles_close(&format!("80 steps {tag} ({} particles)", a.len()), compare_particles(&m, &a, &b));
+            compare_tallies(&tag, &cpu.take_tally().unwrap(), &gpu.take_tally().unwrap(), 4);
+            // take_tally zeroes the tally.
+            assert_eq!(gpu.take_tally().unwrap().contact_nodes, 0);
+        }
+    }
+}
+
+#[test]
+fn three_fields_with_gap_check_match_cpu() {
+    for ctx in contexts() {
+        let m = three_fields();
+        let tag = format!("three fields USL+ linear maxgrad dcheck [{}]", ctx.atomics.name());
+        let mut cpu = CpuSolver::new(&m);
+        let mut gpu = gpu_solver(&ctx, &m);
+        let (a, b) = run_both(&mut cpu, &mut gpu, 60);
+        assert_particles_close(&format!("60 steps {tag} ({} particles)", a.len()), compare_particles(&m, &a, &b));
+        compare_tallies(&tag, &cpu.take_tally().unwrap(), &gpu.take_tally().unwrap(), 4);
+    }
+}
+
+#[test]
+fn rigid_plate_contact_matches_cpu() {
+    for ctx in contexts() {
+        for law in ["stick", "single"] {
+            let m = rigid_plate(law);
+            let tag = format!("rigid plate, law {law} [{}]", ctx.atomics.name());
+            let mut cpu = CpuSolver::new(&m);
+            let mut gpu = gpu_solver(&ctx, &m);
+            let (a, b) = run_both(&mut cpu, &mut gpu, 60);
+            assert_particles_close(&format!("60 steps {tag} ({} particles)", a.len()), compare_particles(&m, &a, &b));
+            let (tc, tg) = (cpu.take_tally().unwrap(), gpu.take_tally().unwrap());
+            compare_tallies(&tag, &tc, &tg, 4);
+            assert!(tc.reaction[1][1] > 0.0, "{tag}: the block should push the plate up: {:?}", tc.reaction[1]);
+        }
+    }
+}
+
+/// One step of the contact scene, comparing the grid after every stage: any
+/// disagreement is pinned on the stage that made it.
+#[test]
+fn contact_step_matches_cpu_stage_by_stage() {
+    let Some(ctx) = context(AtomicsMode::Auto) else { return };
+    for m in [single_body(Method::UslMinus, "linear"), two_disks(Method::UsavgPlus, "uGIMP"), rigid_plate("stick"), three_fields()] {
+        let (m, t) = advanced(&m, 30);
+        let mut cpu = CpuSolver::new(&m);
+        let mut gpu = gpu_solver(&ctx, &m);
+        cpu.set_time(t);
+        gpu.set_time(t);
+        for stage in stages(&m.config) {
+            cpu.run_stage(stage);
+            gpu.run_stage(stage);
+            let d = compare_nodes(&m, &cpu.nodes().unwrap(), &gpu.nodes().unwrap());
+            // Forces in cells at rest are tiny sums of large terms: compare them
+            // against the largest force, as every quantity.
+            assert_nodes_close(&format!("{} after {stage:?}", m.scene.file), &d, NODE_TOL);
+            let pd = compare_particles(&m, &cpu.particles().unwrap(), &gpu.particles().unwrap());
+            assert!(pd.x <= X_TOL && pd.v <= V_TOL && pd.s <= S_TOL, "{} after {stage:?}: {pd:?}", m.scene.file);
+        }
+    }
+}
+
+/// A particle that leaves the grid is reported at the next readback, naming the
+/// same particle as the CPU.
+#[test]
+fn particle_fault_is_reported_like_the_cpu() {
+    let Some(ctx) = context(AtomicsMode::Auto) else { return };
+    let mut m = single_body(Method::Usf, "linear");
+    // Throw the block at the slip wall fast enough to leave the grid... through
+    // the free top: give every particle a large upward speed.
+    for p in &mut m.particles {
+        p.v = [0.0, 40.0];
+    }
+    let mut cpu = CpuSolver::new(&m);
+    let mut gpu = gpu_solver(&ctx, &m);
+    let mut cpu_err = None;
+    for _ in 0..400 {
+        if let Err(e) = cpu.step() {
+            cpu_err = Some(e);
+            break;
+        }
+        gpu.step().unwrap();
+    }
+    let cpu_err = cpu_err.expect("the CPU run should have failed");
+    gpu.step().unwrap();
+    let gpu_err = gpu.particles().expect_err("the GPU run should report the fault");
+    eprintln!("CPU: {cpu_err}\nGPU: {gpu_err}");
+    match (&cpu_err, &gpu_err) {
+        (SolverError::Unstable { particle: a, .. }, SolverError::Unstable { particle: b, what, .. }) => {
+            assert_eq!(a, b, "CPU and GPU name different particles");
+            assert!(what.contains("left the grid"), "{what}");
+        }
+        _ => panic!("unexpected errors: {cpu_err:?} / {gpu_err:?}"),
+    }
+}
+
+/// Dispatches over 65535 workgroups fold into rows; a grid with more than
+/// 65535·64 node words is reset and scattered correctly at its far corner.
+#[test]
+fn large_dispatch_reaches_every_node() {
+    assert_eq!(dispatch_size(64, 65535).unwrap(), (1, 1));
+    assert_eq!(dispatch_size(65535 * 64, 65535).unwrap(), (65535, 1));
+    assert_eq!(dispatch_size(65535 * 64 + 1, 65535).unwrap(), (65535, 2));
+    assert!(dispatch_size(u32::MAX, 16).is_err());
+    let Some(ctx) = context(AtomicsMode::Auto) else { return };
+    let text = r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+method = "USF"
+shape = "linear"
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 1.0]
+cells = [1000, 1000]
+
+[[material]]
+name = "m"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "m"
+shape = { rect = { min = [0.99, 0.99], max = [0.998, 0.998] } }
+"#;
+    let m = model(text, "large.toml");
+    let words = m.n_nodes() * m.config.node_stride();
+    assert!(words > 65535 * 64, "{words} words do not need a 2D dispatch");
+    let mut gpu = gpu_solver(&ctx, &m);
+    let p2g = Stage::P2g { forces: false };
+    // Scatter twice, then reset and scatter once: a reset that missed the far
+    // end of the buffer would leave twice the mass there.
+    gpu.run_stage(p2g);
+    gpu.run_stage(p2g);
+    gpu.run_stage(Stage::ResetGrid);
+    gpu.run_stage(p2g);
+    let mut cpu = CpuSolver::new(&m);
+    cpu.run_stage(Stage::ResetGrid);
+    cpu.run_stage(p2g);
+    let (a, b) = (cpu.nodes().unwrap(), gpu.nodes().unwrap());
+    let total = |v: &[f32]| v.iter().step_by(m.config.node_stride()).map(|x| *x as f64).sum::<f64>();
+    let (ma, mb) = (total(&a), total(&b));
+    assert!(ma > 0.0 && ((ma - mb) / ma).abs() < 1e-5, "total nodal mass cpu {ma} gpu {mb}");
+    assert_nodes_close("large grid P2G", &compare_nodes(&m, &a, &b), NODE_TOL);
+}
+
+/// Errors name what was wanted and what exists, instead of panicking.
+#[test]
+fn adapter_errors_are_clear() {
+    let opts = GpuOptions { adapter: Some("no-such-adapter-anywhere".into()), ..Default::default() };
+    match GpuContext::new(&opts) {
+        Err(e @ GpuError::NoAdapter { .. }) => {
+            let msg = e.to_string();
+            eprintln!("{msg}");
+            assert!(msg.contains("no-such-adapter-anywhere"), "{msg}");
+        }
+        Err(e) => panic!("expected NoAdapter, got {e}"),
+        Ok(_) => panic!("an adapter matched a name that does not exist"),
+    }
+    eprintln!("{}", mmpm::gpu::format_adapters());
+}
+
+// ---------------------------------------------------------------- GL
+
+/// The GL backend (Mesa llvmpipe through EGL: compute, integer atomics, no
+/// float atomics) with the CAS fallback, against the CPU.
+#[test]
+fn gl_backend_with_cas_matches_cpu() {
+    // An image without EGL/Mesa GL can opt out explicitly; otherwise CI needs GL.
+    if std::env::var_os("MMPM_SKIP_GL").is_some() {
+        eprintln!("*** SKIPPING the GL backend test: MMPM_SKIP_GL is set");
+        return;
+    }
+    let gl = GpuOptions { backend: BackendChoice::Gl, atomics: AtomicsMode::Cas, ..Default::default() };
+    let Some(ctx) = test_adapter_or_skip(&gl) else { return };
+    eprintln!("GL context: {}", ctx.describe());
+    assert!(ctx.is_gl());
+    // Native atomics on this adapter: a clear error, not a panic.
+    if !ctx.adapter.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC) {
+        let e = GpuContext::new(&GpuOptions { atomics: AtomicsMode::Native, ..gl.clone() }).expect_err("native atomics on GL");
+        eprintln!("{e}");
+        assert!(matches!(e, GpuError::MissingFeature { .. }), "{e}");
+    }
+    for m in [single_body(Method::UsavgPlus, "uGIMP"), two_disks(Method::UsavgPlus, "uGIMP")] {
+        let (mc, t) = advanced(&m, 20);
+        assert_nodes_close(&format!("GL P2G {}", m.scene.file), &p2g_diff(&ctx, &mc, t), NODE_TOL);
+        let mut cpu = CpuSolver::new(&m);
+        let mut gpu = gpu_solver(&ctx, &m);
+        let (a, b) = run_both(&mut cpu, &mut gpu, 30);
+        assert_particles_close(&format!("GL 30 steps {}", m.scene.file), compare_particles(&m, &a, &b));
+    }
+}
+
+#[test]
+fn backend_names_the_adapter_and_mode() {
+    let Some(ctx) = context(AtomicsMode::Cas) else { return };
+    let m = single_body(Method::Usf, "linear");
+    let gpu = gpu_solver(&ctx, &m);
+    let b = gpu.backend();
+    eprintln!("{b}");
+    assert!(b.contains("CAS"), "{b}");
+    let _ = node::MASS;
+}
+
+
+/// Per-stage GPU timings through timestamp queries, where the adapter has them.
+#[test]
+fn stage_timings_cover_the_step() {
+    let opts = GpuOptions { timestamps: true, ..Default::default() };
+    let Some(ctx) = test_adapter_or_skip(&opts) else { return };
+    let m = two_disks(Method::UsavgPlus, "uGIMP");
+    let mut gpu = gpu_solver(&ctx, &m);
+    for _ in 0..3 {
+        gpu.step().unwrap();
+    }
+    match gpu.stage_timings().unwrap() {
+        None => {
+            assert!(!ctx.adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY), "timestamps asked for and available, but none taken");
+            eprintln!("no timestamp queries on {}", ctx.describe());
+        }
+        Some(t) => {
+            let names: Vec<&str> = t.iter().map(|(n, _)| *n).collect();
+            let want: Vec<&str> = stages(&m.config).iter().map(|s| s.name()).collect();
+            assert_eq!(names, want);
+            assert!(t.iter().all(|(_, s)| s.is_finite() && *s >= 0.0), "{t:?}");
+            eprintln!("stage timings on {}: {:?}", ctx.describe(), t.iter().map(|(n, s)| format!("{n} {:.1} us", s * 1e6)).collect::<Vec<_>>());
+        }
+    }
+}
