@@ -690,3 +690,17 @@ fn stage_timings_cover_the_step() {
         }
     }
 }
+
+/// Pipelines are built per distinct (kernel, constants): USAVG+ with contact
+/// runs 13 stages on 10 kernels (reset_grid, p2g and update_stress twice; three
+/// contact passes), and a second solver on the device builds none.
+#[test]
+fn one_pipeline_per_distinct_kernel() {
+    let Some(ctx) = test_adapter_or_skip(&GpuOptions::default()) else { return };
+    let m = two_disks(Method::UsavgPlus, "uGIMP");
+    assert_eq!(stages(&m.config).len(), 13);
+    let _a = gpu_solver(&ctx, &m);
+    assert_eq!(ctx.pipelines_built(), 10);
+    let _b = gpu_solver(&ctx, &m);
+    assert_eq!(ctx.pipelines_built(), 10);
+}

@@ -347,6 +347,11 @@ impl GpuContext {
         self.kernels.lock().unwrap_or_else(|e| e.into_inner()).n_pipelines()
     }
 
+    /// A software rasteriser (lavapipe, llvmpipe, SwiftShader) rather than a GPU.
+    pub fn is_software(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
     pub fn is_gl(&self) -> bool {
         self.info.backend == wgpu::Backend::Gl
     }

@@ -171,7 +171,7 @@ impl GpuSolver {
             return Ok(Some(Vec::new()));
         }
         let bytes = read_buffer(&self.ctx.device, &self.ctx.queue, &t.resolve, t.names.len() as u64 * 16)?;
-        let ticks: &[u64] = bytemuck::cast_slice(&bytes);
+        let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
         let out = t.names.iter().enumerate().map(|(i, n)| (*n, ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * t.period_ns as f64 * 1e-9)).collect();
         Ok(Some(out))
     }
@@ -279,6 +279,13 @@ impl Solver for GpuSolver {
         Ok(t)
     }
 }
+
+// The driver may move a solver to another thread.
+const _: fn() = || {
+    fn send<T: Send>() {}
+    send::<GpuSolver>();
+    send::<Arc<GpuContext>>();
+};
 
 /// For tests: a device context, or `None` to skip. In CI (`CI` set) a missing
 /// adapter or an adapter that cannot do what `opts` asks is an error that fails
