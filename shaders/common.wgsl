@@ -68,7 +68,7 @@ struct Particle {
     v: vec2<f32>,
     x0: vec2<f32>,
     half: vec2<f32>,
-    def_grad: vec4<f32>,  // Fxx, Fxy, Fyx, Fyy
+    disp_grad: vec4<f32>, // H = F - I: Hxx, Hxy, Hyx, Hyy
     stress: vec4<f32>,    // xx, yy, xy, zz
     mass: f32,
     vol0: f32,
@@ -296,9 +296,18 @@ fn node_velocity(m: f32, px: f32, py: f32, node_index: u32) -> vec2<f32> {
 
 // cpu::g2p::particle_ok: inside the grid, finite, not inverted.
 fn particle_ok(p: Particle, lo: vec2<f32>, hi: vec2<f32>) -> bool {
-    let j = p.def_grad.x * p.def_grad.w - p.def_grad.y * p.def_grad.z;
+    let j = jacobian(p.disp_grad);
     let inside = p.x.x >= lo.x && p.x.x <= hi.x && p.x.y >= lo.y && p.x.y <= hi.y;
     let finite = is_finite_f32(p.v.x) && is_finite_f32(p.v.y) && is_finite_f32(p.stress.x) && is_finite_f32(p.stress.y)
         && is_finite_f32(p.stress.z) && is_finite_f32(p.stress.w);
     return inside && finite && j > 0.0;
+}
+
+// J - 1 = det(I + H) - 1, exact in the small terms (src/cpu/materials.rs).
+fn jacobian_minus_one(h: vec4<f32>) -> f32 {
+    return (h.x + h.w) + (h.x * h.w - h.y * h.z);
+}
+
+fn jacobian(h: vec4<f32>) -> f32 {
+    return 1.0 + jacobian_minus_one(h);
 }

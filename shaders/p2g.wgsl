@@ -17,7 +17,7 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     }
     let mat = tables.materials[p.material];
     let rigid = mat.kind == KIND_RIGID;
-    let vol = (p.def_grad.x * p.def_grad.w - p.def_grad.y * p.def_grad.z) * p.vol0;
+    let vol = jacobian(p.disp_grad) * p.vol0;
     // A rigid particle carries its volume as mass and moves at the field's velocity.
     var m = p.mass;
     var v = p.v;
@@ -72,7 +72,7 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     if !st.ok {
         return;
     }
-    let vol = (p.def_grad.x * p.def_grad.w - p.def_grad.y * p.def_grad.z) * p.vol0;
+    let vol = jacobian(p.disp_grad) * p.vol0;
     let s = p.stress;
     for (var b = 0u; b < st.n; b++) {
         for (var a = 0u; a < st.n; a++) {

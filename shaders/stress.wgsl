@@ -39,21 +39,32 @@ fn ln_f32(x: f32) -> f32 {
     return fe * 0.693145751953125 + (fe * 1.4286068e-6 + ln_m);
 }
 
-// Cauchy stress (xx, yy, xy, zz) from F = (Fxx, Fxy, Fyx, Fyy), plane strain.
-fn stress(m: Material, f: vec4<f32>) -> vec4<f32> {
+// ln(1 + x), accurate for small x: with u = 1 + x rounded, ln(u) x / (u - 1)
+// cancels the rounding of u (src/cpu/materials.rs ln_1p).
+fn ln_1p(x: f32) -> f32 {
+    let u = 1.0 + x;
+    if u == 1.0 {
+        return x;
+    }
+    return ln_f32(u) * x / (u - 1.0);
+}
+
+// Cauchy stress (xx, yy, xy, zz) from H = F - I = (Hxx, Hxy, Hyx, Hyy), plane strain.
+fn stress(m: Material, h: vec4<f32>) -> vec4<f32> {
     if m.kind == KIND_NEO_HOOKEAN {
-        let j = f.x * f.w - f.y * f.z;
-        let bxx = f.x * f.x + f.y * f.y;
-        let byy = f.z * f.z + f.w * f.w;
-        let bxy = f.x * f.z + f.y * f.w;
-        let lnj = ln_f32(j);
+        // sigma = mu/J (B - I) + lambda ln J / J I, with B - I = H + H^T + H H^T.
+        let jm1 = jacobian_minus_one(h);
+        let j = 1.0 + jm1;
+        let bxx = 2.0 * h.x + (h.x * h.x + h.y * h.y);
+        let byy = 2.0 * h.w + (h.z * h.z + h.w * h.w);
+        let bxy = h.y + h.z + (h.x * h.z + h.y * h.w);
         let a = m.mu / j;
-        let p = m.lambda * lnj / j;
-        return vec4<f32>(a * (bxx - 1.0) + p, a * (byy - 1.0) + p, a * bxy, p);
+        let p = m.lambda * ln_1p(jm1) / j;
+        return vec4<f32>(a * bxx + p, a * byy + p, a * bxy, p);
     } else if m.kind == KIND_LINEAR {
-        let exx = f.x - 1.0;
-        let eyy = f.w - 1.0;
-        let exy = 0.5 * (f.y + f.z);
+        let exx = h.x;
+        let eyy = h.w;
+        let exy = 0.5 * (h.y + h.z);
         let tr = exx + eyy;
         return vec4<f32>(m.lambda * tr + 2.0 * m.mu * exx, m.lambda * tr + 2.0 * m.mu * eyy, 2.0 * m.mu * exy, m.lambda * tr);
     }
@@ -90,11 +101,16 @@ fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
             l.w += v.y * gy;
         }
     }
-    let f = p.def_grad;
+    let h = p.disp_grad;
     let dt = step_params.dt * FRACTION;
-    // F <- (I + dt L) F
-    let a = vec4<f32>(1.0 + dt * l.x, dt * l.y, dt * l.z, 1.0 + dt * l.w);
-    let nf = vec4<f32>(a.x * f.x + a.y * f.z, a.x * f.y + a.y * f.w, a.z * f.x + a.w * f.z, a.z * f.y + a.w * f.w);
-    particles[pi].def_grad = nf;
-    particles[pi].stress = stress(mat, nf);
+    // F <- (I + dt L) F, written for H = F - I: H <- H + A + A H with A = dt L.
+    let a = dt * l;
+    let nh = vec4<f32>(
+        h.x + a.x + (a.x * h.x + a.y * h.z),
+        h.y + a.y + (a.x * h.y + a.y * h.w),
+        h.z + a.z + (a.z * h.x + a.w * h.z),
+        h.w + a.w + (a.z * h.y + a.w * h.w),
+    );
+    particles[pi].disp_grad = nh;
+    particles[pi].stress = stress(mat, nh);
 }

@@ -4,10 +4,16 @@
 //! Flow, one way: [`scene::Scene`] (TOML, validated) → [`model::Model`] →
 //! solver state ([`cpu::CpuSolver`] or [`gpu::GpuSolver`]) → outputs.
 
+// `!(x < y)` on floats is deliberate throughout: it is true for NaN, so a
+// non-finite value is treated as "not in contact" / "empty" rather than passing.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod cpu;
 pub mod gpu;
 pub mod model;
+pub mod output;
 pub mod scene;
+pub mod sim;
 pub mod solver;
 pub mod step;
 

@@ -19,8 +19,10 @@ pub struct Particle {
     pub x0: [f32; 2],
     /// uGIMP half-width of the particle domain in x and y.
     pub half: [f32; 2],
-    /// Deformation gradient, row major: Fxx, Fxy, Fyx, Fyy (Fzz = 1 in plane strain).
-    pub def_grad: [f32; 4],
+    /// Displacement gradient H = F − I, row major: Hxx, Hxy, Hyx, Hyy (Fzz = 1 in
+    /// plane strain). Stored instead of F so that small strains keep f32 precision:
+    /// F itself near I would round every strain to multiples of 6e-8.
+    pub disp_grad: [f32; 4],
     /// Cauchy stress: xx, yy, xy, zz.
     pub stress: [f32; 4],
     pub mass: f32,
@@ -166,8 +168,8 @@ pub struct Model {
     pub config: StepConfig,
     pub dt: f64,
     pub n_steps: u64,
-    /// Steps between outputs.
-    pub output_every: u64,
+    /// Output times k·interval, each taken at the nearest step.
+    pub output_interval: f64,
 }
 
 impl Model {
@@ -257,7 +259,6 @@ impl Model {
         let g = &scene.grid;
         let dt = scene.dt();
         let n_steps = (scene.run.end_time / dt).ceil() as u64;
-        let output_every = ((scene.run.output_interval / dt).round() as u64).max(1);
         let rho_max = scene.materials.iter().filter_map(|m| m.density()).fold(0.0, f64::max);
         let cell_volume = g.cell[0] * g.cell[1] * g.thickness;
         let bc = |b: Bc| match b {
@@ -299,7 +300,14 @@ impl Model {
             volume_floor: (1e-10 * cell_volume) as f32,
             dcheck: mm.map_or(0, |m| m.dcheck as u32),
         };
-        Ok(Model { scene: scene.clone(), particles, materials, fields, laws, params, config, dt, n_steps, output_every })
+        Ok(Model { scene: scene.clone(), particles, materials, fields, laws, params, config, dt, n_steps, output_interval: scene.run.output_interval })
+    }
+
+    /// Whether the state after `step` steps is an output: the first, the last,
+    /// and the step nearest each multiple of the output interval.
+    pub fn is_output_step(&self, step: u64, last: u64) -> bool {
+        let k = |s: u64| ((s as f64 + 0.5) * self.dt / self.output_interval).floor();
+        step == 0 || step == last || k(step) > k(step - 1)
     }
 
     pub fn n_nodes(&self) -> usize {
@@ -393,7 +401,7 @@ fn fill_particles(scene: &Scene, material_field: &[u32]) -> Result<Vec<Particle>
                     v: [v[0] as f32, v[1] as f32],
                     x0: [p[0] as f32, p[1] as f32],
                     half: [(d[0] / 2.0) as f32, (d[1] / 2.0) as f32],
-                    def_grad: [1.0, 0.0, 0.0, 1.0],
+                    disp_grad: [0.0; 4],
                     stress: [0.0; 4],
                     mass: (rho * vol0) as f32,
                     vol0: vol0 as f32,

@@ -16,7 +16,7 @@ impl SolverError {
     /// Name what went wrong with the first bad particle and the likely cause.
     pub fn fault(model: &Model, from: u64, to: u64, index: u32, p: &Particle) -> SolverError {
         let material = model.scene.materials.get(p.material as usize).map_or("?".into(), |m| m.name.clone());
-        let j = p.def_grad[0] * p.def_grad[3] - p.def_grad[1] * p.def_grad[2];
+        let j = crate::cpu::materials::jacobian(p.disp_grad);
         let finite = p.x.iter().chain(&p.v).chain(&p.stress).all(|v| v.is_finite());
         let (what, cause) = if !finite {
             (
@@ -39,6 +39,10 @@ impl SolverError {
 pub trait Solver {
     /// "cpu (N threads)" or the adapter's name and atomics mode.
     fn backend(&self) -> String;
+    /// The GPU adapter's name; `None` on the CPU path.
+    fn adapter(&self) -> Option<String> {
+        None
+    }
     /// Per-step constants (gravity ramp, rigid velocities) at time t.
     fn set_time(&mut self, time: f64);
     /// Run one stage alone (for stage-by-stage comparisons).

@@ -314,7 +314,7 @@ fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> Parti
         }
         for k in 0..4 {
             d.s = d.s.max((a.stress[k] - b.stress[k]).abs() / smax);
-            d.f = d.f.max((a.def_grad[k] - b.def_grad[k]).abs());
+            d.f = d.f.max((a.disp_grad[k] - b.disp_grad[k]).abs());
         }
         // NaN anywhere fails every comparison above silently: check it.
         assert!(b.x.iter().chain(&b.v).chain(&b.stress).all(|v| v.is_finite()), "non-finite GPU particle {b:?}");

@@ -163,7 +163,7 @@ macro_rules! fields {
 #[test]
 fn wgsl_structs_mirror_the_rust_layouts() {
     let module = parse(ShaderFile::Grid, AtomicsMode::Cas);
-    check_layout(&module, "Particle", size_of::<Particle>(), fields!(Particle: x, v, x0, half, def_grad, stress, mass, vol0, material, field));
+    check_layout(&module, "Particle", size_of::<Particle>(), fields!(Particle: x, v, x0, half, disp_grad, stress, mass, vol0, material, field));
     check_layout(&module, "Material", size_of::<MaterialGpu>(), fields!(MaterialGpu: lambda, mu, kind, field));
     check_layout(
         &module,

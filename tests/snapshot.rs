@@ -208,7 +208,7 @@ fn deformed_particles_tile_without_gaps() {
             if p.material == 0 {
                 let d = [p.x[0] - centre[0], p.x[1] - centre[1]];
                 p.x = [centre[0] + f[0] * d[0] + f[1] * d[1], centre[1] + f[2] * d[0] + f[3] * d[1]];
-                p.def_grad = f;
+                p.disp_grad = [f[0] - 1.0, f[1], f[2], f[3] - 1.0];
             }
             p
         })
@@ -270,7 +270,7 @@ fn lattice(n: usize) -> (Model, Vec<Particle>) {
                 v: [x[0], x[1]],
                 x0: x,
                 half: [h, h],
-                def_grad: if sheared { [1.0, 0.05, 0.0, 1.0] } else { [1.0, 0.0, 0.0, 1.0] },
+                disp_grad: if sheared { [0.0, 0.05, 0.0, 0.0] } else { [0.0; 4] },
                 stress: [x[0] * 1e3, 0.0, 0.0, 0.0],
                 mass: 1.0,
                 vol0: 4.0 * h * h,
@@ -320,7 +320,7 @@ fn odd_sizes_and_shapes_render() {
         let mut parts = model.particles.clone();
         parts[0].x = [f32::NAN, 0.0];
         parts[1].stress = [f32::INFINITY, 0.0, 0.0, 0.0];
-        parts[2].def_grad = [1e3, 0.0, 0.0, 1e3];
+        parts[2].disp_grad = [1e3 - 1.0, 0.0, 0.0, 1e3 - 1.0];
         parts[3].material = 99;
         for mode in [SnapshotColor::Material, SnapshotColor::Speed, SnapshotColor::Stress] {
             let st = SnapshotStyle { color: mode, width, speed_range: None, stress_range: None };

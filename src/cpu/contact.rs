@@ -136,12 +136,14 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: u
     let (dp, m_red, df, big_m) = match b_rigid {
         Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
         None => {
+            // (m_a/M) P − p_a written as (m_a p_b − m_b p_a)/M: the same in exact
+            // arithmetic, but without the cancellation that ruins a field with a
+            // tiny mass share when m_a/M rounds near 1 in f32.
             let big_m = a.m + b.m;
-            let s = a.m / big_m;
             (
-                [s * (a.p[0] + b.p[0]) - a.p[0], s * (a.p[1] + b.p[1]) - a.p[1]],
+                [(a.m * b.p[0] - b.m * a.p[0]) / big_m, (a.m * b.p[1] - b.m * a.p[1]) / big_m],
                 a.m * b.m / big_m,
-                [s * (a.f[0] + b.f[0]) - a.f[0], s * (a.f[1] + b.f[1]) - a.f[1]],
+                [(a.m * b.f[0] - b.m * a.f[0]) / big_m, (a.m * b.f[1] - b.m * a.f[1]) / big_m],
                 big_m,
             )
         }

@@ -60,7 +60,7 @@ impl CpuSolver {
 /// stops the run (the host names it and the likely cause).
 #[inline(always)]
 pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2]) -> bool {
-    let j = p.def_grad[0] * p.def_grad[3] - p.def_grad[1] * p.def_grad[2];
+    let j = super::materials::jacobian(p.disp_grad);
     (0..2).all(|k| p.x[k] >= lo[k] && p.x[k] <= hi[k])
         && p.v.iter().chain(&p.stress).all(|v| v.is_finite())
         && j > 0.0

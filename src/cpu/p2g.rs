@@ -1,6 +1,7 @@
 //! Particle → grid scatters: `p2g` (mass, momentum, contact quantities, and the
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
+use super::materials::jacobian;
 use super::shape::stencil;
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
@@ -48,7 +49,7 @@ impl CpuSolver {
             let Some(st) = stencil(shape, &params, p) else { return };
             let mat = &materials[p.material as usize];
             let rigid = mat.kind == KIND_RIGID;
-            let vol = (p.def_grad[0] * p.def_grad[3] - p.def_grad[1] * p.def_grad[2]) * p.vol0;
+            let vol = jacobian(p.disp_grad) * p.vol0;
             // A rigid particle carries its volume as mass and moves at the field's velocity.
             let (m, v) = if rigid {
                 let fv = rigid_v[p.field as usize];
@@ -92,7 +93,7 @@ impl CpuSolver {
                 return;
             }
             let Some(st) = stencil(shape, &params, p) else { return };
-            let vol = (p.def_grad[0] * p.def_grad[3] - p.def_grad[1] * p.def_grad[2]) * p.vol0;
+            let vol = jacobian(p.disp_grad) * p.vol0;
             let s = p.stress;
             st.for_each(&params, |n, _w, gx, gy| {
                 let o = (n * nf + p.field as usize) * stride;

@@ -31,11 +31,16 @@ impl CpuSolver {
                 l[2] += v[1] * gx;
                 l[3] += v[1] * gy;
             });
-            let f = p.def_grad;
-            // F ← (I + Δt L) F
-            let a = [1.0 + dt * l[0], dt * l[1], dt * l[2], 1.0 + dt * l[3]];
-            p.def_grad = [a[0] * f[0] + a[1] * f[2], a[0] * f[1] + a[1] * f[3], a[2] * f[0] + a[3] * f[2], a[2] * f[1] + a[3] * f[3]];
-            p.stress = stress(mat, p.def_grad);
+            // F ← (I + Δt L) F, written for H = F − I: H ← H + A + A H with A = Δt L.
+            let h = p.disp_grad;
+            let a = [dt * l[0], dt * l[1], dt * l[2], dt * l[3]];
+            p.disp_grad = [
+                h[0] + a[0] + (a[0] * h[0] + a[1] * h[2]),
+                h[1] + a[1] + (a[0] * h[1] + a[1] * h[3]),
+                h[2] + a[2] + (a[2] * h[0] + a[3] * h[2]),
+                h[3] + a[3] + (a[2] * h[1] + a[3] * h[3]),
+            ];
+            p.stress = stress(mat, p.disp_grad);
         });
     }
 }

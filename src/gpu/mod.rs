@@ -184,6 +184,10 @@ impl GpuSolver {
 }
 
 impl Solver for GpuSolver {
+    fn adapter(&self) -> Option<String> {
+        Some(self.ctx.info.name.clone())
+    }
+
     fn backend(&self) -> String {
         self.ctx.describe()
     }

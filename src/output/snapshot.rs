@@ -301,7 +301,9 @@ struct Geom {
 }
 
 fn geometry(p: &Particle, lay: &Layout) -> Option<Geom> {
-    let f = p.def_grad;
+    // F = I + H (the particle stores the displacement gradient H).
+    let h = p.disp_grad;
+    let f = [1.0 + h[0], h[1], h[2], 1.0 + h[3]];
     if !(p.x.iter().chain(&p.half).chain(&f).all(|v| v.is_finite())) {
         return None;
     }

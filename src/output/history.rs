@@ -1,0 +1,117 @@
+//! `history.csv`: one row per material per output time, from the particles.
+
+use crate::cpu::materials::strain_energy_density;
+use crate::model::{Model, Particle};
+use std::fmt::Write;
+
+/// Per-material measures at one output time (f64 sums over particles).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HistoryRow {
+    pub step: u64,
+    pub time: f64,
+    pub material: usize,
+    pub mass: f64,
+    /// Centre of mass (centre of volume for rigid materials).
+    pub x: [f64; 2],
+    pub v: [f64; 2],
+    /// Angular velocity about the centre of mass.
+    pub omega: f64,
+    pub kinetic_energy: f64,
+    pub strain_energy: f64,
+    /// Gravitational potential energy −Σ m g·x at the current (ramped) gravity.
+    pub gravity_energy: f64,
+    pub p: [f64; 2],
+    /// Reaction force on a rigid material, averaged since the last output.
+    pub f: [f64; 2],
+    /// Nodes in contact and nodes without a usable normal, per step since the last output.
+    pub contact_nodes: f64,
+    pub no_normal_nodes: f64,
+}
+
+pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes";
+
+/// Measure every material. `reaction` is per field; `contact` is (contact, no-normal) nodes per step.
+pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reaction: &[[f64; 2]], contact: (f64, f64)) -> Vec<HistoryRow> {
+    let g = model.gravity_at(time);
+    (0..model.materials.len())
+        .map(|mi| {
+            let ps = particles.iter().filter(|p| p.material as usize == mi);
+            let rigid = model.scene.materials[mi].is_rigid();
+            // Rigid particles have no mass: weight them by volume for position and velocity.
+            let weight = |p: &Particle| if rigid { p.vol0 as f64 } else { p.mass as f64 };
+            let (mut w, mut mass, mut wx, mut wv, mut ke, mut se, mut ge) = (0.0, 0.0, [0.0; 2], [0.0; 2], 0.0, 0.0, 0.0);
+            for p in ps.clone() {
+                let wp = weight(p);
+                let m = p.mass as f64;
+                w += wp;
+                mass += m;
+                for k in 0..2 {
+                    wx[k] += wp * p.x[k] as f64;
+                    wv[k] += wp * p.v[k] as f64;
+                }
+                ke += 0.5 * m * (p.v[0] as f64).powi(2) + 0.5 * m * (p.v[1] as f64).powi(2);
+                se += strain_energy_density(&model.materials[mi], p.disp_grad) * p.vol0 as f64;
+                ge -= m * (g[0] * p.x[0] as f64 + g[1] * p.x[1] as f64);
+            }
+            let x = [wx[0] / w, wx[1] / w];
+            let v = [wv[0] / w, wv[1] / w];
+            let (mut l, mut i) = (0.0, 0.0);
+            for p in ps {
+                let wp = weight(p);
+                let r = [p.x[0] as f64 - x[0], p.x[1] as f64 - x[1]];
+                let dv = [p.v[0] as f64 - v[0], p.v[1] as f64 - v[1]];
+                l += wp * (r[0] * dv[1] - r[1] * dv[0]);
+                i += wp * (r[0] * r[0] + r[1] * r[1]);
+            }
+            let field = model.particles.iter().find(|p| p.material as usize == mi).map_or(0, |p| p.field as usize);
+            let f = if rigid { reaction.get(field).copied().unwrap_or([0.0; 2]) } else { [0.0; 2] };
+            HistoryRow {
+                step,
+                time,
+                material: mi,
+                mass,
+                x,
+                v,
+                omega: if i > 0.0 { l / i } else { 0.0 },
+                kinetic_energy: ke,
+                strain_energy: se,
+                gravity_energy: ge,
+                p: [mass * v[0], mass * v[1]],
+                f,
+                contact_nodes: contact.0,
+                no_normal_nodes: contact.1,
+            }
+        })
+        .collect()
+}
+
+pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
+    let mut s = String::with_capacity(64 + rows.len() * 200);
+    s.push_str(HEADER);
+    s.push('\n');
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3}",
+            r.step,
+            r.time,
+            model.scene.materials[r.material].name,
+            r.mass,
+            r.x[0],
+            r.x[1],
+            r.v[0],
+            r.v[1],
+            r.omega,
+            r.kinetic_energy,
+            r.strain_energy,
+            r.gravity_energy,
+            r.p[0],
+            r.p[1],
+            r.f[0],
+            r.f[1],
+            r.contact_nodes,
+            r.no_normal_nodes
+        );
+    }
+    s
+}

@@ -1,0 +1,13 @@
+//! Outputs of a run: time history (CSV), summary (JSON), snapshots (PNG).
+
+pub mod snapshot;
+pub mod history;
+
+use std::path::Path;
+
+/// Write a file whole or not at all: a temporary file in the same folder, then a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let tmp = path.with_extension(format!("{}.partial", path.extension().and_then(|e| e.to_str()).unwrap_or("tmp")));
+    std::fs::write(&tmp, bytes)?;
+    std::fs::rename(&tmp, path)
+}

@@ -1,0 +1,147 @@
+//! The run driver: steps a solver to the end time, reads back only at output
+//! times, and writes history.csv, summary.json and snapshots.
+
+use crate::cpu::ContactTally;
+use crate::model::Model;
+use crate::output::history::{self, HistoryRow};
+use crate::output::snapshot::{self, SnapshotStyle};
+use crate::output::write_atomic;
+use crate::solver::{Solver, SolverError};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Progress reporting that the CLI passes in; the library never prints.
+pub trait Progress {
+    fn start(&self, _total_steps: u64) {}
+    fn advance(&self, _steps_done: u64) {}
+    fn finish(&self) {}
+}
+
+pub struct NoProgress;
+impl Progress for NoProgress {}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{path}: cannot write output: {message}\n  fix: check that the folder exists and is writable, or pass another --out")]
+    Output { path: String, message: String },
+}
+
+pub struct RunOptions<'a> {
+    /// Where outputs go; `None` keeps everything in memory.
+    pub out_dir: Option<&'a Path>,
+    pub snapshots: bool,
+    /// Stop after this many steps (benchmarks, tests); `None` runs to end_time.
+    pub max_steps: Option<u64>,
+}
+
+#[derive(Debug)]
+pub struct RunOutcome {
+    pub history: Vec<HistoryRow>,
+    pub steps: u64,
+    pub wall_seconds: f64,
+    pub snapshots: Vec<PathBuf>,
+    pub contact: ContactTally,
+    /// The solver's failure, if the run stopped early (outputs up to it are kept).
+    pub failure: Option<SolverError>,
+}
+
+impl RunOutcome {
+    pub fn particle_steps_per_second(&self, model: &Model) -> f64 {
+        model.particles.len() as f64 * self.steps as f64 / self.wall_seconds.max(1e-12)
+    }
+    /// Rows of one material, in time order.
+    pub fn material_rows(&self, material: usize) -> Vec<&HistoryRow> {
+        self.history.iter().filter(|r| r.material == material).collect()
+    }
+}
+
+pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: &dyn Progress) -> Result<RunOutcome, RunError> {
+    let n_steps = opts.max_steps.unwrap_or(model.n_steps).min(model.n_steps);
+    let style = SnapshotStyle::from_output(&model.scene.output);
+    let snapshots = opts.snapshots && model.scene.output.snapshots && opts.out_dir.is_some();
+    let mut out = RunOutcome { history: Vec::new(), steps: 0, wall_seconds: 0.0, snapshots: Vec::new(), contact: ContactTally::default(), failure: None };
+    let mut last_output_step = 0u64;
+    progress.start(n_steps);
+    let start = Instant::now();
+    let mut frame = 0usize;
+    loop {
+        let step = solver.steps_done();
+        let is_output = model.is_output_step(step, n_steps);
+        if is_output {
+            let time = step as f64 * model.dt;
+            let read = solver.particles().and_then(|p| solver.take_tally().map(|t| (p, t)));
+            let (particles, tally) = match read {
+                Ok(v) => v,
+                Err(e) => {
+                    out.failure = Some(e);
+                    break;
+                }
+            };
+            // Tallies are sums over the steps since the last output: report per-step means.
+            let span = (step - last_output_step).max(1) as f64;
+            let reaction: Vec<[f64; 2]> = tally.reaction.iter().map(|f| [f[0] / span, f[1] / span]).collect();
+            out.history.extend(history::measure(model, &particles, step, time, &reaction, (tally.contact_nodes as f64 / span, tally.no_normal_nodes as f64 / span)));
+            accumulate(&mut out.contact, &tally);
+            last_output_step = step;
+            if snapshots {
+                let dir = opts.out_dir.expect("checked above");
+                let path = dir.join(format!("snap_{frame:05}.png"));
+                let img = snapshot::render(model, &particles, time, &style);
+                snapshot::write_png(&path, &img).map_err(|e| RunError::Output { path: path.display().to_string(), message: e.to_string() })?;
+                out.snapshots.push(path);
+            }
+            frame += 1;
+        }
+        if step >= n_steps {
+            break;
+        }
+        if let Err(e) = solver.step() {
+            out.failure = Some(e);
+            break;
+        }
+        progress.advance(solver.steps_done());
+    }
+    out.steps = solver.steps_done();
+    out.wall_seconds = start.elapsed().as_secs_f64();
+    progress.finish();
+    Ok(out)
+}
+
+fn accumulate(total: &mut ContactTally, t: &ContactTally) {
+    total.contact_nodes += t.contact_nodes;
+    total.no_normal_nodes += t.no_normal_nodes;
+    for f in 0..total.reaction.len() {
+        total.reaction[f][0] += t.reaction[f][0];
+        total.reaction[f][1] += t.reaction[f][1];
+    }
+}
+
+/// Write history.csv and summary.json for a finished (or failed) run.
+pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &RunOutcome) -> Result<(), RunError> {
+    let io = |path: &Path, e: std::io::Error| RunError::Output { path: path.display().to_string(), message: e.to_string() };
+    let hist = dir.join("history.csv");
+    write_atomic(&hist, history::to_csv(model, &outcome.history).as_bytes()).map_err(|e| io(&hist, e))?;
+    let summary = serde_json::json!({
+        "scene": model.scene.file,
+        "backend": solver.backend(),
+        "adapter": solver.adapter(),
+        "status": if outcome.failure.is_some() { "failed" } else { "ok" },
+        "failure": outcome.failure.as_ref().map(|e| e.to_string()),
+        "particles": model.particles.len(),
+        "nodes": model.n_nodes(),
+        "fields": model.fields.len(),
+        "method": model.config.method.name(),
+        "shape": model.config.shape.name(),
+        "steps": outcome.steps,
+        "dt": model.dt,
+        "end_time": outcome.steps as f64 * model.dt,
+        "wall_seconds": outcome.wall_seconds,
+        "particle_steps_per_second": outcome.particle_steps_per_second(model),
+        "contact_node_steps": outcome.contact.contact_nodes,
+        "no_normal_node_steps": outcome.contact.no_normal_nodes,
+        "snapshots": outcome.snapshots.len(),
+    });
+    let path = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
+    write_atomic(&path, text.as_bytes()).map_err(|e| io(&path, e))
+}

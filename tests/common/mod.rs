@@ -1,0 +1,45 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use mmpm::cpu::CpuSolver;
+use mmpm::sim::{run, NoProgress, RunOptions, RunOutcome};
+use mmpm::{Model, Scene};
+use std::path::PathBuf;
+
+pub fn scene_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
+}
+
+pub fn load(name: &str) -> Scene {
+    Scene::load(&scene_path(name)).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn parse(text: &str) -> Scene {
+    Scene::parse(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn model(scene: &Scene) -> Model {
+    Model::build(scene).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Run on the CPU path to the scene's end time, in memory.
+pub fn run_cpu(model: &Model) -> (RunOutcome, CpuSolver) {
+    let mut solver = CpuSolver::new(model);
+    let opts = RunOptions { out_dir: None, snapshots: false, max_steps: None };
+    let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");
+    if let Some(f) = &out.failure {
+        panic!("run failed: {f}");
+    }
+    (out, solver)
+}
+
+/// Times where `y(t)` crosses zero, by linear interpolation.
+pub fn zero_crossings(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for i in 1..t.len() {
+        if (y[i - 1] < 0.0) != (y[i] < 0.0) {
+            out.push(t[i - 1] + (t[i] - t[i - 1]) * y[i - 1] / (y[i - 1] - y[i]));
+        }
+    }
+    out
+}

@@ -1,0 +1,138 @@
+//! Bad input gets a clear error naming the file, the key and the fix.
+
+use mmpm::scene::SceneError;
+use mmpm::{Model, Scene};
+
+const GOOD: &str = r#"
+[run]
+end_time = 0.01
+output_interval = 0.001
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 0.5]
+cell = 0.05
+
+[[material]]
+name = "steel"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "steel"
+shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
+"#;
+
+fn err(text: &str) -> SceneError {
+    match Scene::parse(text, "bad.toml").and_then(|s| Model::build(&s)) {
+        Ok(_) => panic!("accepted a bad scene:\n{text}"),
+        Err(e) => e,
+    }
+}
+
+/// The message names the file, the key (when given) and has a fix line.
+fn check(text: &str, key: Option<&str>, words: &[&str]) {
+    let e = err(text);
+    let msg = e.to_string();
+    eprintln!("{msg}\n");
+    assert!(msg.starts_with("bad.toml"), "no file name in: {msg}");
+    assert!(msg.contains("fix:"), "no fix in: {msg}");
+    if let Some(k) = key {
+        assert_eq!(e.key(), Some(k), "wrong key in: {msg}");
+        assert!(msg.contains(k), "key not shown in: {msg}");
+    }
+    for w in words {
+        assert!(msg.contains(w), "'{w}' missing from: {msg}");
+    }
+}
+
+#[test]
+fn good_scene_is_accepted() {
+    let m = Model::build(&Scene::parse(GOOD, "good.toml").unwrap()).unwrap();
+    assert_eq!(m.particles.len(), 6 * 4 * 4);
+}
+
+#[test]
+fn toml_syntax_error_names_the_line() {
+    let text = GOOD.replace("nu = 0.3", "nu = = 0.3");
+    let e = err(&text);
+    let msg = e.to_string();
+    let line = text.lines().position(|l| l.contains("nu = = 0.3")).unwrap() + 1;
+    assert!(matches!(e, SceneError::Syntax { line: l, .. } if l == line), "{msg}");
+    assert!(msg.starts_with(&format!("bad.toml:{line}:")), "{msg}");
+}
+
+#[test]
+fn unknown_key_is_rejected_with_its_name() {
+    let text = GOOD.replace("nu = 0.3", "nu = 0.3\nyoung = 5.0");
+    let e = err(&text);
+    let msg = e.to_string();
+    assert!(msg.contains("unknown field `young`"), "{msg}");
+    assert!(msg.contains("fix: remove the key or correct its spelling"), "{msg}");
+    let line = text.lines().position(|l| l.starts_with("young")).unwrap() + 1;
+    assert!(msg.starts_with(&format!("bad.toml:{line}:")), "{msg}");
+}
+
+#[test]
+fn missing_required_keys() {
+    check(&GOOD.replace("end_time = 0.01\n", ""), Some("run.end_time"), &["required key is missing"]);
+    check(&GOOD.replace("rho = 1000.0\n", ""), Some("material[0].rho"), &["required key is missing"]);
+    check(&GOOD.replace("cell = 0.05\n", ""), Some("grid.cell"), &["required key is missing"]);
+    check(&GOOD.replace("material = \"steel\"\n", ""), Some("body[0].material"), &["required key is missing"]);
+}
+
+#[test]
+fn non_positive_modulus() {
+    check(&GOOD.replace("E = 1.0e6", "E = -5.0"), Some("material[0].E"), &["must be positive", "-5"]);
+    check(&GOOD.replace("E = 1.0e6", "E = 0.0"), Some("material[0].E"), &["must be positive"]);
+}
+
+#[test]
+fn poisson_ratio_out_of_range() {
+    check(&GOOD.replace("nu = 0.3", "nu = 0.5"), Some("material[0].nu"), &["-1 < nu < 0.5", "0.5"]);
+    check(&GOOD.replace("nu = 0.3", "nu = 0.7"), Some("material[0].nu"), &["-1 < nu < 0.5"]);
+    check(&GOOD.replace("nu = 0.3", "nu = -1.0"), Some("material[0].nu"), &["-1 < nu < 0.5"]);
+}
+
+#[test]
+fn non_positive_density() {
+    check(&GOOD.replace("rho = 1000.0", "rho = 0.0"), Some("material[0].rho"), &["density must be positive"]);
+}
+
+#[test]
+fn body_outside_the_grid() {
+    check(&GOOD.replace("max = [0.4, 0.3]", "max = [1.4, 0.3]"), Some("body[0].shape"), &["outside the grid", "enlarge grid.size"]);
+    let disk = GOOD.replace("{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }", "{ disk = { center = [0.5, 0.45], radius = 0.1 } }");
+    check(&disk, Some("body[0].shape"), &["outside the grid"]);
+}
+
+#[test]
+fn overlapping_bodies_are_rejected() {
+    let text = format!("{GOOD}\n[[body]]\nmaterial = \"steel\"\nshape = {{ disk = {{ center = [0.4, 0.3], radius = 0.05 }} }}\n");
+    check(&text, Some("body[1].shape"), &["overlaps body[0]"]);
+}
+
+#[test]
+fn time_step_above_the_stable_limit() {
+    // c = sqrt(E(1-nu)/(rho(1+nu)(1-2nu))) = 46.4 m/s, h = 0.05: limit 1.08e-3 s.
+    check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.005\ndt = 0.002"), Some("run.dt"), &["above the stable limit", "use dt ≤"]);
+    check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.001\ncfl = 1.5"), Some("run.cfl"), &["must be in (0, 1]"]);
+}
+
+#[test]
+fn unknown_material_in_a_body() {
+    check(&GOOD.replace("material = \"steel\"", "material = \"stell\""), Some("body[0].material"), &["unknown material 'stell'", "use one of: steel"]);
+}
+
+#[test]
+fn other_checks() {
+    check(&GOOD.replace("cell = 0.05", "cell = 0.03"), Some("grid.cell"), &["not a whole number of cells"]);
+    check(&GOOD.replace("kind = \"elastic\"", "kind = \"plastic\""), Some("material[0].kind"), &["unknown material kind 'plastic'"]);
+    check(&format!("{GOOD}\n[run2]\n"), None, &["unknown field `run2`"]);
+    check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.001\nmethod = \"MUSL\""), Some("run.method"), &["unknown method 'MUSL'", "USAVG+"]);
+    // Contact laws of the next issue are rejected, not ignored.
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\nfriction = 0.3\n"), Some("contact[0].law"), &["not implemented yet"]);
+    check(&format!("{GOOD}\n[[contact]]\nlaw = \"stick\"\n"), Some("contact"), &["need a [multimaterial] table"]);
+}
