@@ -1,14 +1,28 @@
 // atomics_cas.wgsl: the portable fallback for adapters without float atomics
 // (GL, older Vulkan drivers). The node buffer holds f32 bits in u32 atomics;
-// an add is a compare-exchange loop on the bit pattern.
+// an add is a compare-exchange loop on the bit pattern. So are the f32 tally
+// sums (binding 8, `ftally`).
 
 @group(0) @binding(4) var<storage, read_write> nodes: array<atomic<u32>>;
+@group(0) @binding(8) var<storage, read_write> ftally: array<atomic<u32>>;
 
 fn add_node(idx: u32, v: f32) {
     var old = atomicLoad(&nodes[idx]);
     loop {
         let new_bits = bitcast<u32>(bitcast<f32>(old) + v);
         let r = atomicCompareExchangeWeak(&nodes[idx], old, new_bits);
+        if r.exchanged {
+            break;
+        }
+        old = r.old_value;
+    }
+}
+
+fn add_ftally(idx: u32, v: f32) {
+    var old = atomicLoad(&ftally[idx]);
+    loop {
+        let new_bits = bitcast<u32>(bitcast<f32>(old) + v);
+        let r = atomicCompareExchangeWeak(&ftally[idx], old, new_bits);
         if r.exchanged {
             break;
         }

@@ -2,9 +2,11 @@
 // SHADER_FLOAT32_ATOMIC; a module that declares atomic<f32> does not validate
 // without it, so the portable fallback is its own file, atomics_cas.wgsl).
 // Scatters add with atomicAdd; node kernels read and write one (node, field)
-// per thread through relaxed atomic loads and stores.
+// per thread through relaxed atomic loads and stores. The f32 tally sums
+// (binding 8, `ftally`) add the same way.
 
 @group(0) @binding(4) var<storage, read_write> nodes: array<atomic<f32>>;
+@group(0) @binding(8) var<storage, read_write> ftally: array<atomic<f32>>;
 
 fn add_node(idx: u32, v: f32) {
     atomicAdd(&nodes[idx], v);
@@ -16,4 +18,8 @@ fn load_node(idx: u32) -> f32 {
 
 fn store_node(idx: u32, v: f32) {
     atomicStore(&nodes[idx], v);
+}
+
+fn add_ftally(idx: u32, v: f32) {
+    atomicAdd(&ftally[idx], v);
 }

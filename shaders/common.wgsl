@@ -30,6 +30,8 @@ const KIND_RIGID: u32 = 2u;
 
 const LAW_SINGLE: u32 = 0u;
 const LAW_STICK: u32 = 1u;
+const LAW_FRICTIONLESS: u32 = 2u;
+const LAW_COULOMB: u32 = 3u;
 
 const BC_FREE: u32 = 0u;
 const BC_SLIP: u32 = 1u;
@@ -39,15 +41,28 @@ const NORMALS_MAXGRAD: u32 = 0u;
 const NORMALS_MAXVOL: u32 = 1u;
 const NORMALS_AVGGRAD: u32 = 2u;
 const NORMALS_OWNGRAD: u32 = 3u;
+const NORMALS_SPECIFIED: u32 = 4u;
 
 // Status buffer slot 0: the lowest index of a faulty particle, or NO_FAULT.
 const NO_FAULT: u32 = 0xFFFFFFFFu;
 
-// Tally buffer (u32 words): contact nodes, no-normal nodes, then the rigid
-// reaction force per field as f32 bits (x, y).
+// Tally buffer (u32 words, gpu::buffers::TALLY_WORDS): contact nodes,
+// no-normal nodes, low-mass nodes, the largest penetration as f32 bits (kept
+// with atomicMax on the bits, which orders like the value for f32 >= 0), then
+// the rigid reaction force per field as f32 bits (x, y). The friction work is
+// an f32 sum of its own (`ftally`, binding 8, in the atomics file).
 const TALLY_CONTACT: u32 = 0u;
 const TALLY_NO_NORMAL: u32 = 1u;
-const TALLY_REACTION: u32 = 2u;
+const TALLY_LOW_MASS: u32 = 2u;
+const TALLY_MAX_PENETRATION: u32 = 3u;
+const TALLY_REACTION: u32 = 4u;
+const FTALLY_FRICTION_WORK: u32 = 0u;
+
+// Contact node list (binding 7, gpu::buffers::LIST_*): [0] the append counter
+// of `contact_nodes`, [1] the length of the last list built, then node indices.
+const LIST_COUNTER: u32 = 0u;
+const LIST_LEN: u32 = 1u;
+const LIST_NODES: u32 = 2u;
 
 // Options fixed per pipeline (PipelineCompilationOptions::constants), so a
 // kernel is built for exactly the scene's options.
@@ -60,6 +75,8 @@ override POSITION_VECTOR: bool = false; // contact vector: x (true) or x - x0
 override NORMALS: u32 = 2u;          // contact normals, Normals::index()
 override DCHECK: bool = false;       // contact gap check
 override PASS: u32 = 1u;             // contact correction 1, 2 or 3
+override COMPACT: bool = false;      // contact_correct: one thread per listed node (indirect dispatch)
+override MAX_GROUPS: u32 = 65535u;   // contact_args: workgroups per dispatch dimension
 override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
 
 // model::Particle (80 bytes).
@@ -121,11 +138,21 @@ struct StepParams {
     field_velocity: array<vec4<f32>, 8>,  // (vx, vy, 1 if rigid, 0)
 }
 
-// gpu::buffers::TablesGpu (512 bytes): material table and the contact law of
-// each ordered field pair, law(a, b) = laws[k / 4][k % 4] with k = a N_FIELDS + b.
+// model::PairLaw (32 bytes): the contact law of one ordered field pair (a, b).
+struct PairLaw {
+    law: u32,
+    friction: f32,        // dynamic Coulomb coefficient
+    static_friction: f32,
+    specified: u32,       // 1: use `normal` instead of the normal method
+    normal: vec2<f32>,    // from field a into field b
+    _pad: vec2<f32>,
+}
+
+// gpu::buffers::TablesGpu (2304 bytes): material table and the contact law of
+// each ordered field pair, law(a, b) = laws[a N_FIELDS + b].
 struct Tables {
     materials: array<Material, 16>,
-    laws: array<vec4<u32>, 16>,
+    laws: array<PairLaw, 64>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -135,6 +162,8 @@ struct Tables {
 // @group(0) @binding(4): nodes, in the atomics file.
 @group(0) @binding(5) var<storage, read_write> status: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> tally: array<atomic<u32>>;
+@group(0) @binding(7) var<storage, read_write> contact_list: array<atomic<u32>>;
+// @group(0) @binding(8): ftally, in the atomics file.
 
 // The flat thread index of a 1D or 2D dispatch of WG-wide workgroups (the host
 // folds dispatches over 65535 workgroups into rows).
@@ -147,9 +176,8 @@ fn node_offset(node: u32, field: u32) -> u32 {
     return (node * N_FIELDS + field) * NODE_STRIDE;
 }
 
-fn law(a: u32, b: u32) -> u32 {
-    let k = a * N_FIELDS + b;
-    return tables.laws[k / 4u][k % 4u];
+fn law(a: u32, b: u32) -> PairLaw {
+    return tables.laws[a * N_FIELDS + b];
 }
 
 // Finite without relying on NaN/Inf comparisons surviving the driver.

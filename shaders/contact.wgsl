@@ -3,6 +3,13 @@
 // `contact_pair`, `correct_node`. One thread per node; it owns every field of
 // its node, so only the tally needs atomics. NORMALS, DCHECK and PASS are
 // pipeline constants.
+//
+// Stream compaction (GPU only): `contact_nodes` lists the nodes where two or
+// more fields are present (the first test of `correct_node`), `contact_args`
+// turns the list's length into the indirect dispatch of `contact_correct`
+// (COMPACT), which then runs one thread per listed node instead of per grid
+// node. Without COMPACT (adapters without indirect dispatch) it runs over the
+// whole grid, as the CPU does.
 
 // One (field, node) as the contact code reads it (cpu::contact::Side).
 struct Side {
@@ -66,7 +73,7 @@ fn contact_normals(a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
     if b_rigid {
         // Rigid particles do not deform: their normal wins unless a's is clearly better.
         switch NORMALS {
-            case NORMALS_OWNGRAD: {
+            case NORMALS_OWNGRAD, NORMALS_SPECIFIED: {
                 return unit(ga);
             }
             case NORMALS_MAXGRAD: {
@@ -103,7 +110,7 @@ fn contact_normals(a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
             }
             return unit(-gb);
         }
-        case NORMALS_OWNGRAD: {
+        case NORMALS_OWNGRAD, NORMALS_SPECIFIED: {
             return unit(ga);
         }
         default: {
@@ -115,15 +122,24 @@ fn contact_normals(a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
 const PAIR_APPLY: u32 = 0u;
 const PAIR_SEPARATE: u32 = 1u;
 const PAIR_NO_NORMAL: u32 = 2u;
+const PAIR_LOW_MASS: u32 = 3u;
 
+// cpu::contact::PairResult: for PAIR_APPLY the momentum change of a, the
+// kinetic energy its tangential part removes, and the penetration (-gap).
 struct PairResult {
     kind: u32,
     d: vec2<f32>,
+    friction_work: f32,
+    penetration: f32,
+}
+
+fn pair_result(kind: u32) -> PairResult {
+    return PairResult(kind, vec2<f32>(0.0, 0.0), 0.0, 0.0);
 }
 
 // The momentum change of `a` against partner `b` (a rigid field moving at vr,
 // or the lumped rest of the deformable fields) under the pair's law.
-fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pair_law: u32) -> PairResult {
+fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> PairResult {
     var dp: vec2<f32>;
     var m_red: f32;
     var df: vec2<f32>;
@@ -141,24 +157,30 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pair_law: u32) -
         m_red = a.m * b.m / big_m;
         df = vec2<f32>((a.m * b.f.x - b.m * a.f.x) / big_m, (a.m * b.f.y - b.m * a.f.y) / big_m);
     }
-    if pair_law == LAW_SINGLE {
-        return PairResult(PAIR_APPLY, dp);
+    if pl.law == LAW_SINGLE {
+        return PairResult(PAIR_APPLY, dp, 0.0, 0.0);
     }
-    // Stick: only while the surfaces approach (and overlap, when checked).
-    let nn = contact_normals(a, b, b_rigid);
+    var nn: MaybeUnit;
+    if pl.specified != 0u {
+        nn = MaybeUnit(pl.normal, true);
+    } else {
+        nn = contact_normals(a, b, b_rigid);
+    }
     if !nn.ok {
-        return PairResult(PAIR_NO_NORMAL, vec2<f32>(0.0, 0.0));
+        return pair_result(PAIR_NO_NORMAL);
     }
     let n = nn.v;
+    // In contact only while approaching (and overlapping, when checked).
     let dn = dot2(dp, n);
     if !(dn < 0.0) {
-        return PairResult(PAIR_SEPARATE, vec2<f32>(0.0, 0.0));
+        return pair_result(PAIR_SEPARATE);
     }
+    var penetration = 0.0f;
     if DCHECK {
         if !b_rigid {
             let frac = a.m / big_m;
             if !(frac >= 1e-5f && frac <= 1.0f - 1e-5f) {
-                return PairResult(PAIR_SEPARATE, vec2<f32>(0.0, 0.0));
+                return pair_result(PAIR_LOW_MASS);
             }
         }
         let delta = vec2<f32>(b.c.x / b.m - a.c.x / a.m, b.c.y / b.m - a.c.y / a.m);
@@ -174,10 +196,47 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pair_law: u32) -
             gap += dt * (dn - 0.5 * dot2(df, n) * dt) / m_red;
         }
         if !(gap < 0.0) {
-            return PairResult(PAIR_SEPARATE, vec2<f32>(0.0, 0.0));
+            return pair_result(PAIR_SEPARATE);
         }
+        penetration = -gap;
     }
-    return PairResult(PAIR_APPLY, dp);
+    // Tangential part of the stick change, and the change the law allows.
+    let tan = vec2<f32>(dp.x - dn * n.x, dp.y - dn * n.y);
+    let dt_mag = len2(tan);
+    var change = dp;
+    if pl.law == LAW_FRICTIONLESS {
+        change = vec2<f32>(dn * n.x, dn * n.y);
+    } else if pl.law == LAW_COULOMB && dt_mag > pl.static_friction * -dn {
+        let s = pl.friction * -dn / dt_mag;
+        change = vec2<f32>(dn * n.x + s * tan.x, dn * n.y + s * tan.y);
+    }
+    // Kinetic energy the tangential part removes from the pair: (ct.tan - |ct|^2/2)/m_red.
+    let ct = vec2<f32>(change.x - dn * n.x, change.y - dn * n.y);
+    let friction_work = (dot2(ct, tan) - 0.5 * dot2(ct, ct)) / m_red;
+    return PairResult(PAIR_APPLY, change, friction_work, penetration);
+}
+
+// What `correct_node` gathers from its pairs (the CPU's `record` closure).
+struct Record {
+    applied: bool,
+    no_normal: bool,
+    low_mass: bool,
+    work: f32,
+    penetration: f32,
+}
+
+fn record(r: Record, res: PairResult) -> Record {
+    var o = r;
+    if res.kind == PAIR_APPLY {
+        o.applied = true;
+        o.work = r.work + res.friction_work;
+        o.penetration = max(r.penetration, res.penetration);
+    } else if res.kind == PAIR_NO_NORMAL {
+        o.no_normal = true;
+    } else if res.kind == PAIR_LOW_MASS {
+        o.low_mass = true;
+    }
+    return o;
 }
 
 // Correct one node's fields in place.
@@ -215,19 +274,16 @@ fn correct_node(n: u32) {
         return;
     }
     var change: array<vec2<f32>, 8>;
-    var applied = false;
-    var no_normal = false;
+    var rec = Record(false, false, false, 0.0, 0.0);
     if rigid >= 0 {
         let r = u32(rigid);
         let vr = step_params.field_velocity[r];
         for (var k = 0u; k < nd; k++) {
             let a = deformable[k];
             let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), law(a, r));
+            rec = record(rec, res);
             if res.kind == PAIR_APPLY {
                 change[a] = res.d;
-                applied = true;
-            } else if res.kind == PAIR_NO_NORMAL {
-                no_normal = true;
             }
         }
     } else if nd == 2u && NORMALS != NORMALS_OWNGRAD {
@@ -237,11 +293,9 @@ fn correct_node(n: u32) {
         let b = deformable[1];
         var d = vec2<f32>(0.0, 0.0);
         let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), law(a, b));
+        rec = record(rec, res);
         if res.kind == PAIR_APPLY {
             d = res.d;
-            applied = true;
-        } else if res.kind == PAIR_NO_NORMAL {
-            no_normal = true;
         }
         change[a] = d;
         change[b] = -d;
@@ -261,23 +315,35 @@ fn correct_node(n: u32) {
                 }
             }
             let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), law(a, main_b));
+            rec = record(rec, res);
             if res.kind == PAIR_APPLY {
                 change[a] = res.d;
-                applied = true;
-            } else if res.kind == PAIR_NO_NORMAL {
-                no_normal = true;
             }
         }
     }
-    // The tally counts the post-update pass only, as the CPU does.
-    if no_normal && PASS == 2u {
-        atomicAdd(&tally[TALLY_NO_NORMAL], 1u);
+    // The tally keeps the post-update pass only, as cpu::CpuSolver::contact_correct
+    // does (it adds the node tallies of pass 2 alone, penetration included).
+    if PASS == 2u {
+        if rec.no_normal {
+            atomicAdd(&tally[TALLY_NO_NORMAL], 1u);
+        }
+        if rec.low_mass {
+            atomicAdd(&tally[TALLY_LOW_MASS], 1u);
+        }
     }
-    if !applied {
+    if !rec.applied {
         return;
     }
     if PASS == 2u {
         atomicAdd(&tally[TALLY_CONTACT], 1u);
+        // Penetrations are >= 0 (and +0.0 has bits 0): the bits order like the values.
+        if rec.penetration > 0.0 {
+            atomicMax(&tally[TALLY_MAX_PENETRATION], bitcast<u32>(rec.penetration));
+        }
+        // Adding 0 changes no sum: skip the atomic (frictionless and single pairs).
+        if rec.work != 0.0 {
+            add_ftally(FTALLY_FRICTION_WORK, rec.work);
+        }
     }
     let dt = step_params.dt;
     for (var k = 0u; k < nd; k++) {
@@ -298,11 +364,75 @@ fn correct_node(n: u32) {
     }
 }
 
+// One thread per listed contact node (COMPACT, dispatched indirectly with the
+// arguments `contact_args` wrote), or per grid node.
 @compute @workgroup_size(64)
 fn contact_correct(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread_index(gid, nwg);
+    if COMPACT {
+        if i >= atomicLoad(&contact_list[LIST_LEN]) {
+            return;
+        }
+        correct_node(atomicLoad(&contact_list[LIST_NODES + i]));
+    } else {
+        if i >= params.n_nodes {
+            return;
+        }
+        correct_node(i);
+    }
+}
+
+// ---------------------------------------------------------------- compaction
+
+// The indirect dispatch arguments (x, y, z) of the compacted `contact_correct`.
+// Bound (group 1) only to `contact_args`: a buffer may not be written as
+// storage in the dispatch that reads it as INDIRECT.
+@group(1) @binding(0) var<storage, read_write> dispatch_args: array<u32>;
+
+// The first test of `correct_node`: two or more fields above their floor
+// (mass_floor for deformable fields, volume_floor for rigid ones).
+fn is_contact_node(n: u32) -> bool {
+    var count = 0u;
+    for (var f = 0u; f < N_FIELDS; f++) {
+        let is_rigid = step_params.field_velocity[f].z != 0.0;
+        let thresh = select(params.mass_floor, params.volume_floor, is_rigid);
+        if load_node(node_offset(n, f) + Q_MASS) > thresh {
+            count += 1u;
+        }
+    }
+    return count >= 2u;
+}
+
+// One thread per grid node: append the contact nodes to the list (in no
+// particular order; each node is corrected independently).
+@compute @workgroup_size(64)
+fn contact_nodes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let n = thread_index(gid, nwg);
     if n >= params.n_nodes {
         return;
     }
-    correct_node(n);
+    if is_contact_node(n) {
+        let k = atomicAdd(&contact_list[LIST_COUNTER], 1u);
+        atomicStore(&contact_list[LIST_NODES + k], n);
+    }
+}
+
+// One thread, after `contact_nodes`: freeze the list's length, rearm the
+// counter for the next list, and write the dispatch of WG-wide workgroups,
+// folded into rows of MAX_GROUPS as gpu::kernels::dispatch_size does.
+@compute @workgroup_size(1)
+fn contact_args() {
+    let count = atomicLoad(&contact_list[LIST_COUNTER]);
+    atomicStore(&contact_list[LIST_LEN], count);
+    atomicStore(&contact_list[LIST_COUNTER], 0u);
+    let groups = (count + WG - 1u) / WG;
+    var x = groups;
+    var y = 1u;
+    if groups > MAX_GROUPS {
+        x = MAX_GROUPS;
+        y = (groups + MAX_GROUPS - 1u) / MAX_GROUPS;
+    }
+    dispatch_args[0] = x;
+    dispatch_args[1] = y;
+    dispatch_args[2] = 1u;
 }

@@ -39,14 +39,35 @@ fn ln_f32(x: f32) -> f32 {
     return fe * 0.693145751953125 + (fe * 1.4286068e-6 + ln_m);
 }
 
+// u - 1, exact for 1/2 <= u <= 2 (as the subtraction is, by Sterbenz), but
+// from the bits of u: a driver free to simplify (1 + x) - 1 to x (lavapipe's
+// LLVM does) would otherwise drop the rounding of u that ln_1p cancels, an
+// error of up to 2^-24 in ln J, i.e. lambda 6e-8 in the pressure whatever the
+// strain (0.02 Pa at lambda = 7e5 Pa, where strains of 1e-6 give 1 Pa).
+fn minus_one_exact(u: f32) -> f32 {
+    let bits = bitcast<u32>(u);
+    let m = bits & 0x007fffffu;
+    let e = bits >> 23u;
+    if e == 127u {
+        // u = (2^23 + m) 2^-23 in [1, 2).
+        return f32(m) * 0x1p-23f;
+    }
+    if e == 126u {
+        // u = (2^23 + m) 2^-24 in [1/2, 1): 1 - u = (2^23 - m) 2^-24.
+        return -(f32(0x00800000u - m) * 0x1p-24f);
+    }
+    return u - 1.0;
+}
+
 // ln(1 + x), accurate for small x: with u = 1 + x rounded, ln(u) x / (u - 1)
-// cancels the rounding of u (src/cpu/materials.rs ln_1p).
+// cancels the rounding of u (src/cpu/materials.rs ln_1p; u - 1 == 0 is u == 1).
 fn ln_1p(x: f32) -> f32 {
     let u = 1.0 + x;
-    if u == 1.0 {
+    let um1 = minus_one_exact(u);
+    if um1 == 0.0 {
         return x;
     }
-    return ln_f32(u) * x / (u - 1.0);
+    return ln_f32(u) * x / um1;
 }
 
 // Cauchy stress (xx, yy, xy, zz) from H = F - I = (Hxx, Hxy, Hyx, Hyy), plane strain.

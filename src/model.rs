@@ -50,6 +50,22 @@ pub const KIND_RIGID: u32 = 2;
 /// Contact law codes in the field-pair table.
 pub const LAW_SINGLE: u32 = 0;
 pub const LAW_STICK: u32 = 1;
+pub const LAW_FRICTIONLESS: u32 = 2;
+pub const LAW_COULOMB: u32 = 3;
+
+/// The contact law of one ordered field pair (a, b). Mirrors `struct PairLaw`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct PairLaw {
+    pub law: u32,
+    /// Dynamic (sliding) and static Coulomb coefficients.
+    pub friction: f32,
+    pub static_friction: f32,
+    /// 1 when the pair has a fixed normal (from a into b) instead of the method's.
+    pub specified: u32,
+    pub normal: [f32; 2],
+    pub _pad: [f32; 2],
+}
 
 /// Quantities stored per (field, node), in this order. Single-field scenes keep
 /// only the first five: volumes, gradients and contact vectors only serve contact.
@@ -163,7 +179,7 @@ pub struct Model {
     pub materials: Vec<MaterialGpu>,
     pub fields: Vec<Field>,
     /// Contact law for each ordered field pair, `n_fields × n_fields`.
-    pub laws: Vec<u32>,
+    pub laws: Vec<PairLaw>,
     pub params: Params,
     pub config: StepConfig,
     pub dt: f64,
@@ -222,36 +238,60 @@ impl Model {
             .collect();
 
         // Contact law per field pair: pair rows override the default row.
-        let mut laws = vec![u32::MAX; nf * nf];
-        let code = |l: ContactLaw| match l {
-            ContactLaw::Single => LAW_SINGLE,
-            ContactLaw::Stick => LAW_STICK,
+        let unset = PairLaw { law: u32::MAX, ..Default::default() };
+        let mut laws = vec![unset; nf * nf];
+        let pair_law = |l: ContactLaw| {
+            let (law, friction, static_friction) = match l {
+                ContactLaw::Single => (LAW_SINGLE, 0.0, 0.0),
+                ContactLaw::Stick => (LAW_STICK, 0.0, 0.0),
+                ContactLaw::Frictionless => (LAW_FRICTIONLESS, 0.0, 0.0),
+                ContactLaw::Coulomb { friction, static_friction } => (LAW_COULOMB, friction as f32, static_friction as f32),
+            };
+            PairLaw { law, friction, static_friction, ..Default::default() }
         };
         if let Some(def) = scene.contacts.iter().find(|r| r.materials.is_none()) {
-            laws.iter_mut().for_each(|l| *l = code(def.law));
+            laws.iter_mut().for_each(|l| *l = pair_law(def.law));
         }
         for r in &scene.contacts {
             if let Some([a, b]) = r.materials {
                 let (fa, fb) = (material_field[a] as usize, material_field[b] as usize);
-                laws[fa * nf + fb] = code(r.law);
-                laws[fb * nf + fa] = code(r.law);
+                let mut ab = pair_law(r.law);
+                let mut ba = ab;
+                if let Some(n) = r.normal {
+                    ab.specified = 1;
+                    ab.normal = [n[0] as f32, n[1] as f32];
+                    ba.specified = 1;
+                    ba.normal = [-n[0] as f32, -n[1] as f32];
+                }
+                laws[fa * nf + fb] = ab;
+                laws[fb * nf + fa] = ba;
             }
         }
-        if scene.multimaterial.is_some() {
+        if let Some(mm) = scene.multimaterial {
             for a in 0..nf {
                 for b in 0..nf {
-                    if a != b && laws[a * nf + b] == u32::MAX {
+                    if a == b {
+                        continue;
+                    }
+                    if laws[a * nf + b].law == u32::MAX {
                         return Err(invalid(
                             "contact".into(),
                             format!("fields '{}' and '{}' have no contact law", fields[a].name, fields[b].name),
                             "add a default row [[contact]] law = \"...\" (without materials), or a row for this pair",
                         ));
                     }
+                    if mm.normals == crate::scene::Normals::Specified && laws[a * nf + b].specified == 0 {
+                        return Err(invalid(
+                            "multimaterial.normals".into(),
+                            format!("normals = \"specified\", but fields '{}' and '{}' have no normal", fields[a].name, fields[b].name),
+                            "give every [[contact]] pair row a normal = [nx, ny], or choose another normal method",
+                        ));
+                    }
                 }
             }
         }
         for a in 0..nf {
-            laws[a * nf + a] = LAW_SINGLE;
+            laws[a * nf + a] = pair_law(ContactLaw::Single);
         }
 
         let particles = fill_particles(scene, &material_field)?;

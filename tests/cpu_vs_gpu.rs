@@ -1,6 +1,9 @@
 //! The GPU path against the CPU reference: nodal quantities after P2G, particle
 //! state after tens of steps, every method × shape, native and CAS atomics,
-//! contact (stick between bodies, three fields, rigid partners) with tallies,
+//! contact (stick between bodies, three fields, rigid partners; frictionless,
+//! Coulomb with and without static friction, specified normals) with the whole
+//! tally, the compacted contact pass (its node lists against the CPU's
+//! multi-field nodes, rows of indirect workgroups, the full-grid fallback),
 //! stage by stage, faults, large dispatches, and the GL backend.
 //!
 //! Needs a GPU adapter (lavapipe in CI). With `CI` set a missing adapter fails
@@ -22,16 +25,26 @@
 //! CFL < 1 does not amplify them much, so after 60–80 steps positions must
 //! agree to 5e-5 of a cell (≈20 ulp of a coordinate near 1 with h = 0.025),
 //! velocities to 5e-4 of the largest speed, and stresses to 1e-3 of the largest
-//! stress. Measured on lavapipe: positions ≤ 4.8e-6, velocities ≤ 6.7e-5 (FLIP
-//! integrates the force noise of light edge nodes), stresses ≤ 4e-5, so the
-//! margins are 7× to 25×; nodes after one stage ≤ 1.1e-6 (9×). Contact adds thresholds (approach dn < 0, gap
-//! < 0) that a tiny difference can flip at a node where the value is ~0; the
-//! change applied there is then also ~0, so the same tolerances hold, with the
-//! tally's node counts allowed to differ by a few nodes in total.
+//! stress. Measured on lavapipe (Vulkan and GL): positions ≤ 3.6e-6, velocities
+//! ≤ 9e-6 (FLIP integrates the force noise of light edge nodes), stresses
+//! ≤ 3.3e-6, so the margins are 14× to 300×; nodes after one stage ≤ 1.5e-6
+//! (7×). (Stresses agreed only to 4e-5 before stress.wgsl computed u − 1 in
+//! ln_1p from the bits of u: lavapipe folded (1 + x) − 1 into x, an error of
+//! λ·6e-8 in the pressure whatever the strain, 1e-4 of the stress of the block
+//! resting on the floor below.) Contact adds thresholds (approach dn < 0, gap
+//! < 0, the static-friction cone) that a tiny difference can flip at a node
+//! where the value is ~0; the change applied there is then also ~0 (Coulomb's
+//! is continuous there), so the same tolerances hold, with the tally's node
+//! counts allowed to differ by 4 nodes plus 0.5% of the contact node-steps
+//! (resting contact holds nodes at dn ≈ 0 step after step; measured: identical
+//! counts but one node in 532). The tally's f32 sums and maxima (reaction,
+//! friction work, max penetration), summed over nodes and steps in f32 and
+//! atomic order on the GPU and in f64 on the CPU, must agree to 1e-3 relative
+//! (measured ≤ 1.2e-5 friction work, ≤ 7.8e-6 max penetration).
 
 use mmpm::cpu::{ContactTally, CpuSolver};
 use mmpm::gpu::kernels::dispatch_size;
-use mmpm::gpu::{test_adapter_or_skip, AtomicsMode, BackendChoice, GpuContext, GpuError, GpuOptions, GpuSolver};
+use mmpm::gpu::{test_adapter_or_skip, AtomicsMode, BackendChoice, ContactDispatch, GpuContext, GpuError, GpuOptions, GpuSolver};
 use mmpm::model::{node, Particle};
 use mmpm::scene::Method;
 use mmpm::step::{stages, Stage};
@@ -286,6 +299,112 @@ law = "{law}"
     model(&text, "rigid_plate.toml")
 }
 
+/// Two elastic disks colliding obliquely (the tangential velocities slip),
+/// `frictionless`, gap check with a position cutoff: USAVG+ runs all three
+/// contact passes.
+fn frictionless_disks() -> Model {
+    let text = r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USAVG+"
+shape = "uGIMP"
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.7, 0.5]
+cell = 0.025
+
+[[material]]
+name = "a"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "b"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "a"
+shape = { disk = { center = [0.25, 0.22], radius = 0.1 } }
+velocity = [2.0, 0.5]
+
+[[body]]
+material = "b"
+shape = { disk = { center = [0.45, 0.29], radius = 0.1 } }
+velocity = [-2.0, -0.5]
+
+[multimaterial]
+dcheck = true
+contact_position = 0.8
+
+[[contact]]
+law = "frictionless"
+"#;
+    model(text, "frictionless_disks.toml")
+}
+
+/// An elastic block on a rigid floor under gravity tilted by 30° and ramped in
+/// (scenes/slide_flat.toml, made small: 2 mm cells), with the given contact
+/// row(s) and `[multimaterial]` options.
+fn slide(contact: &str, multimaterial: &str) -> Model {
+    let text = format!(
+        r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USAVG+"
+shape = "uGIMP"
+gravity = [4.9, -8.5]
+gravity_ramp = 0.001
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.05, 0.024]
+cell = 0.002
+
+[[material]]
+name = "block"
+kind = "elastic"
+E = 1.0e6
+nu = 0.33
+rho = 1000.0
+
+[[material]]
+name = "floor"
+kind = "rigid"
+
+[[body]]
+material = "floor"
+shape = {{ rect = {{ min = [0.0, 0.0], max = [0.05, 0.004] }} }}
+
+[[body]]
+material = "block"
+shape = {{ rect = {{ min = [0.006, 0.004], max = [0.026, 0.014] }} }}
+
+[multimaterial]
+{multimaterial}
+
+{contact}
+"#
+    );
+    model(&text, "slide.toml")
+}
+
+const COULOMB: &str = "[[contact]]\nlaw = \"coulomb\"\nfriction = 0.3\n";
+const COULOMB_STATIC: &str = "[[contact]]\nlaw = \"coulomb\"\nfriction = 0.3\nstatic_friction = 0.8\n";
+const AVGGRAD: &str = "normals = \"avggrad\"";
+const SPECIFIED: &str = "normals = \"specified\"";
+const AVGGRAD_DCHECK: &str = "normals = \"avggrad\"\ndcheck = true\ncontact_position = 0.8";
+const COULOMB_SPECIFIED: &str = "[[contact]]\nmaterials = [\"block\", \"floor\"]\nlaw = \"coulomb\"\nfriction = 0.3\nnormal = [0.0, -1.0]\n";
+
 // ---------------------------------------------------------------- comparisons
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -355,20 +474,52 @@ fn assert_nodes_close(what: &str, d: &[f32], tol: f32) {
     assert!(worst <= tol, "{what}: CPU and GPU nodes differ by {worst:e} (> {tol:e}) of the quantity's largest value: {shown:?}");
 }
 
+/// Relative tolerance of the tally's f32 sums and maxima (reaction, friction
+/// work, max penetration): summed over nodes and steps in f32 in atomic order on
+/// the GPU, in f64 on the CPU, from node values that differ at the 1e-6 level.
+const TALLY_TOL: f64 = 1e-3;
+/// Node counts may differ by this fraction of the contact node-steps (besides a
+/// fixed few): nodes sit at a threshold (dn ≈ 0 in resting contact).
+const NODE_COUNT_TOL: f64 = 0.005;
+
 fn compare_tallies(what: &str, cpu: &ContactTally, gpu: &ContactTally, max_node_diff: u64) {
     eprintln!(
-        "{what}: tally cpu {} contact / {} no-normal nodes, gpu {} / {}; reaction cpu {:?} gpu {:?}",
-        cpu.contact_nodes, cpu.no_normal_nodes, gpu.contact_nodes, gpu.no_normal_nodes, cpu.reaction[1], gpu.reaction[1]
+        "{what}: tally cpu {} contact / {} no-normal / {} low-mass nodes, gpu {} / {} / {}; reaction cpu {:?} gpu {:?}",
+        cpu.contact_nodes, cpu.no_normal_nodes, cpu.low_mass_nodes, gpu.contact_nodes, gpu.no_normal_nodes, gpu.low_mass_nodes, cpu.reaction[1], gpu.reaction[1]
+    );
+    let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(1e-300);
+    eprintln!(
+        "{what}: friction work cpu {:e} gpu {:e} (rel {:.1e}); max penetration cpu {:e} gpu {:e} (rel {:.1e})",
+        cpu.friction_work,
+        gpu.friction_work,
+        rel(cpu.friction_work, gpu.friction_work),
+        cpu.max_penetration,
+        gpu.max_penetration,
+        rel(cpu.max_penetration as f64, gpu.max_penetration as f64)
     );
     assert!(cpu.contact_nodes > 0, "{what}: the scene never made contact on the CPU");
+    // Resting contact keeps nodes at dn ≈ 0 step after step, where either path
+    // may flip: allow a fraction of the node-steps besides the fixed count.
+    let max_node_diff = max_node_diff + (NODE_COUNT_TOL * cpu.contact_nodes as f64) as u64;
     assert!(cpu.contact_nodes.abs_diff(gpu.contact_nodes) <= max_node_diff, "{what}: contact node counts differ: {} vs {}", cpu.contact_nodes, gpu.contact_nodes);
     assert!(cpu.no_normal_nodes.abs_diff(gpu.no_normal_nodes) <= max_node_diff, "{what}: no-normal counts differ");
+    assert!(cpu.low_mass_nodes.abs_diff(gpu.low_mass_nodes) <= max_node_diff, "{what}: low-mass counts differ");
+    // A node that flips at a threshold adds its work too, but that work is ~0
+    // (the thresholds are where the change vanishes), so the relative bound holds.
+    assert!(
+        (cpu.friction_work - gpu.friction_work).abs() <= TALLY_TOL * cpu.friction_work.abs(),
+        "{what}: friction work differs: cpu {:e} gpu {:e}",
+        cpu.friction_work,
+        gpu.friction_work
+    );
+    let (pc, pg) = (cpu.max_penetration as f64, gpu.max_penetration as f64);
+    assert!((pc - pg).abs() <= TALLY_TOL * pc, "{what}: max penetration differs: cpu {pc:e} gpu {pg:e}");
     let rmax = cpu.reaction.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     for f in 0..cpu.reaction.len() {
         for k in 0..2 {
             let d = (cpu.reaction[f][k] - gpu.reaction[f][k]).abs();
             // Summed over nodes and steps in f32 on the GPU, f64 on the CPU.
-            assert!(d <= 1e-3 * rmax.max(1e-30), "{what}: reaction on field {f} differs: cpu {} gpu {}", cpu.reaction[f][k], gpu.reaction[f][k]);
+            assert!(d <= TALLY_TOL * rmax.max(1e-30), "{what}: reaction on field {f} differs: cpu {} gpu {}", cpu.reaction[f][k], gpu.reaction[f][k]);
         }
     }
 }
@@ -384,6 +535,64 @@ fn run_both(cpu: &mut CpuSolver, gpu: &mut GpuSolver, steps: usize) -> (Vec<Part
         gpu.step().unwrap_or_else(|e| panic!("GPU: {e}"));
     }
     (cpu.particles().unwrap(), gpu.particles().unwrap_or_else(|e| panic!("GPU: {e}")))
+}
+
+/// Step both `steps` times; compare the particles and the whole tally.
+fn compare_run(m: &Model, gpu: &mut GpuSolver, steps: usize, tag: &str, max_node_diff: u64) -> (Vec<Particle>, ContactTally) {
+    let mut cpu = CpuSolver::new(m);
+    let (a, b) = run_both(&mut cpu, gpu, steps);
+    assert_particles_close(&format!("{steps} steps {tag} ({} particles)", a.len()), compare_particles(m, &a, &b));
+    let (tc, tg) = (cpu.take_tally().unwrap(), gpu.take_tally().unwrap());
+    compare_tallies(tag, &tc, &tg, max_node_diff);
+    (a, tc)
+}
+
+/// Nodes where two or more fields have mass above the field's floor
+/// (volume_floor for rigid fields, mass_floor for the others), as the first
+/// test of the CPU's correct_node makes them, from a node buffer.
+fn multi_field_nodes(m: &Model, nodes: &[f32]) -> Vec<u32> {
+    let (nf, stride) = (m.fields.len(), m.config.node_stride());
+    (0..m.n_nodes())
+        .filter(|&n| {
+            let present = (0..nf).filter(|&f| nodes[(n * nf + f) * stride + node::MASS] > floor(m, f)).count();
+            present >= 2
+        })
+        .map(|n| n as u32)
+        .collect()
+}
+
+fn floor(m: &Model, f: usize) -> f32 {
+    if m.fields[f].rigid {
+        m.params.volume_floor
+    } else {
+        m.params.mass_floor
+    }
+}
+
+/// The device's last contact list against the multi-field nodes: exactly
+/// those of the device's own node buffer, and those of the CPU's except at a
+/// node where some field's mass lies within the nodal tolerance of its floor
+/// (the two paths' masses differ in their last bits). Returns the list length.
+fn check_contact_list(what: &str, m: &Model, gpu: &mut GpuSolver, cpu_nodes: &[f32]) -> usize {
+    let mut list = gpu.contact_list().unwrap().unwrap_or_else(|| panic!("{what}: the contact pass is not compacted"));
+    list.sort_unstable();
+    let n = list.len();
+    list.dedup();
+    assert_eq!(list.len(), n, "{what}: a node is listed twice");
+    let gpu_nodes = gpu.nodes().unwrap();
+    assert_eq!(list, multi_field_nodes(m, &gpu_nodes), "{what}: the list is not the device's set of multi-field nodes");
+    let want = multi_field_nodes(m, cpu_nodes);
+    let (nf, stride) = (m.fields.len(), m.config.node_stride());
+    let max_mass: Vec<f32> = (0..nf).map(|f| (0..m.n_nodes()).map(|k| cpu_nodes[(k * nf + f) * stride]).fold(0.0, f32::max)).collect();
+    let in_list = |k: &u32| list.binary_search(k).is_ok();
+    let differ: Vec<u32> = want.iter().filter(|k| !in_list(k)).chain(list.iter().filter(|k| want.binary_search(k).is_err())).copied().collect();
+    for k in &differ {
+        let k = *k as usize;
+        let near = (0..nf).any(|f| (cpu_nodes[(k * nf + f) * stride] - floor(m, f)).abs() <= NODE_TOL * max_mass[f]);
+        assert!(near, "{what}: node {k} is a multi-field node on one path only, and no mass there is near its floor");
+    }
+    eprintln!("{what}: {} contact nodes listed of {} grid nodes; CPU {} ({} differ, at a floor)", list.len(), m.n_nodes(), want.len(), differ.len());
+    list.len()
 }
 
 /// The model with the CPU's particles after `steps` steps, so a stage test
@@ -496,12 +705,183 @@ fn rigid_plate_contact_matches_cpu() {
     }
 }
 
+#[test]
+fn frictionless_oblique_disks_match_cpu() {
+    for ctx in contexts() {
+        let m = frictionless_disks();
+        let tag = format!("frictionless oblique disks USAVG+ uGIMP dcheck [{}]", ctx.atomics.name());
+        let mut gpu = gpu_solver(&ctx, &m);
+        let (_, tc) = compare_run(&m, &mut gpu, 80, &tag, 4);
+        assert!(tc.max_penetration > 0.0, "{tag}: the gap check never saw an overlap");
+        // Only the normal part is changed: no tangential work on the CPU.
+        assert_eq!(tc.friction_work, 0.0, "{tag}");
+    }
+}
+
+/// The block under tilted gravity on the rigid floor: Coulomb sliding (μ = 0.3
+/// < tan 30°), the same held by static friction (μs = 0.8), and a specified
+/// normal, from a pair row and with `normals = "specified"` (NORMALS = 4).
+#[test]
+fn coulomb_block_on_rigid_floor_matches_cpu() {
+    let cases = [
+        ("coulomb 0.3", COULOMB, AVGGRAD),
+        ("coulomb 0.3 static 0.8", COULOMB_STATIC, AVGGRAD),
+        ("coulomb 0.3 pair normal", COULOMB_SPECIFIED, AVGGRAD),
+        ("coulomb 0.3 normals=specified", COULOMB_SPECIFIED, SPECIFIED),
+        ("coulomb 0.3 dcheck", COULOMB, AVGGRAD_DCHECK),
+    ];
+    for ctx in contexts() {
+        let mut mean_vx = Vec::new();
+        for (name, row, mm) in cases {
+            let m = slide(row, mm);
+            let tag = format!("slide, {name} [{}]", ctx.atomics.name());
+            let mut gpu = gpu_solver(&ctx, &m);
+            let (a, tc) = compare_run(&m, &mut gpu, 300, &tag, 4);
+            assert!(tc.friction_work > 0.0, "{tag}: no friction work");
+            assert_eq!(tc.max_penetration > 0.0, m.params.dcheck != 0, "{tag}: penetration {}", tc.max_penetration);
+            // Field 1 is the floor: pushed down, and dragged along +x by the block.
+            assert!(tc.reaction[1][1] < 0.0 && tc.reaction[1][0] > 0.0, "{tag}: the block should push the floor down and along: {:?}", tc.reaction[1]);
+            let block: Vec<(&Particle, &Particle)> = a.iter().zip(&m.particles).filter(|(p, _)| !m.fields[p.field as usize].rigid).collect();
+            let vx = block.iter().map(|(p, _)| p.v[0] as f64).sum::<f64>() / block.len() as f64;
+            let bottom: Vec<f64> = block.iter().filter(|(_, q)| q.x[1] < 0.005).map(|(p, q)| (p.x[0] - q.x[0]) as f64).collect();
+            let ux = bottom.iter().sum::<f64>() / bottom.len() as f64;
+            mean_vx.push((vx, ux, 300.0 * m.dt));
+        }
+        eprintln!("slide [{}]: (mean block vx, mean bottom-row ux, t) {:?}", ctx.atomics.name(), mean_vx);
+        // Static friction holds the bottom back more than sliding friction.
+        assert!(mean_vx[1].1 < mean_vx[0].1, "{mean_vx:?}");
+        // With the floor's own normal the block slides as theory says once
+        // gravity is in: v = (g_t − μ g_n)(t − T/2) for the (1 − cos) ramp over T.
+        let (vx, _, t) = mean_vx[2];
+        let theory = (4.9 - 0.3 * 8.5) * (t - 0.0005);
+        assert!((vx - theory).abs() < 0.1 * theory, "specified normal: mean vx {vx} vs {theory}");
+    }
+}
+
+/// The compacted contact pass: each list is exactly the set of nodes with two
+/// or more fields present after the P2G before it (pass 1 builds it, pass 2
+/// reuses it, pass 3 builds a new one after the second P2G), and the CPU's set
+/// up to nodes at a mass floor.
+#[test]
+fn compacted_contact_list_is_the_cpu_multi_field_set() {
+    for ctx in contexts() {
+        for m in [two_disks(Method::UsavgPlus, "uGIMP"), rigid_plate("stick"), three_fields(), slide(COULOMB, AVGGRAD), two_disks(Method::Usf, "linear")] {
+            let (m, t) = advanced(&m, 30);
+            let mut cpu = CpuSolver::new(&m);
+            let mut gpu = gpu_solver(&ctx, &m);
+            assert_eq!(gpu.contact_dispatch(), ContactDispatch::Compacted, "{}: no indirect dispatch", ctx.describe());
+            cpu.set_time(t);
+            gpu.set_time(t);
+            let mut passes = 0;
+            for stage in stages(&m.config) {
+                cpu.run_stage(stage);
+                gpu.run_stage(stage);
+                if let Stage::ContactCorrect(pass) = stage {
+                    let what = format!("{} {:?} [{}]", m.scene.file, pass, ctx.atomics.name());
+                    let n = check_contact_list(&what, &m, &mut gpu, &cpu.nodes().unwrap());
+                    assert!(n > 0 && 4 * n < m.n_nodes(), "{what}: {n} of {} nodes listed", m.n_nodes());
+                    passes += 1;
+                }
+            }
+            // One list per P2G, not per pass.
+            let p2gs = stages(&m.config).iter().filter(|s| matches!(s, Stage::P2g { .. })).count() as u64;
+            assert!(passes >= 2);
+            assert_eq!(gpu.contact_lists_built(), p2gs, "{}", m.scene.file);
+            gpu.step().unwrap();
+            assert_eq!(gpu.contact_lists_built(), 2 * p2gs, "{}", m.scene.file);
+        }
+    }
+}
+
+/// The fallback for adapters without indirect dispatch: `contact_correct`
+/// over the whole grid, as the CPU loops.
+#[test]
+fn full_grid_contact_fallback_matches_cpu() {
+    for ctx in contexts() {
+        let m = slide(COULOMB, AVGGRAD);
+        let mut gpu = GpuSolver::with_contact_dispatch(ctx.clone(), &m, ContactDispatch::FullGrid).unwrap();
+        assert_eq!(gpu.contact_dispatch(), ContactDispatch::FullGrid);
+        assert!(gpu.contact_list().unwrap().is_none());
+        compare_run(&m, &mut gpu, 100, &format!("slide, coulomb 0.3, full grid [{}]", ctx.atomics.name()), 4);
+        assert_eq!(gpu.contact_lists_built(), 0);
+    }
+}
+
+/// More contact nodes than one row of workgroups holds: the indirect dispatch
+/// folds into rows (here of one workgroup, as a contact surface of over
+/// 65535·64 nodes would on real limits) and still reaches every listed node.
+#[test]
+fn compacted_contact_dispatch_folds_into_rows() {
+    // A wide block on a rigid floor, 1 mm cells: about 90 contact nodes.
+    let text = r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USF"
+shape = "linear"
+gravity = [4.9, -8.5]
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.1, 0.012]
+cell = 0.001
+
+[[material]]
+name = "block"
+kind = "elastic"
+E = 1.0e6
+nu = 0.33
+rho = 1000.0
+
+[[material]]
+name = "floor"
+kind = "rigid"
+
+[[body]]
+material = "floor"
+shape = { rect = { min = [0.0, 0.0], max = [0.1, 0.003] } }
+
+[[body]]
+material = "block"
+shape = { rect = { min = [0.005, 0.003], max = [0.095, 0.008] } }
+
+[multimaterial]
+
+[[contact]]
+law = "coulomb"
+friction = 0.3
+"#;
+    let m = model(text, "wide_block.toml");
+    for ctx in contexts() {
+        let mut gpu = GpuSolver::with_contact_rows(ctx.clone(), &m, ContactDispatch::Compacted, 1).unwrap();
+        let tag = format!("wide block, rows of one workgroup [{}]", ctx.atomics.name());
+        let (_, tc) = compare_run(&m, &mut gpu, 20, &tag, 4);
+        let mut cpu = CpuSolver::new(&m);
+        for _ in 0..20 {
+            cpu.step().unwrap();
+        }
+        let n = check_contact_list(&tag, &m, &mut gpu, &cpu.nodes().unwrap());
+        assert!(n > 64, "{tag}: {n} contact nodes fit one workgroup");
+        // Every listed node was corrected in every step's post-update pass.
+        assert!(tc.contact_nodes > 20 * 64, "{tag}: {} contact node-steps", tc.contact_nodes);
+    }
+}
+
 /// One step of the contact scene, comparing the grid after every stage: any
 /// disagreement is pinned on the stage that made it.
 #[test]
 fn contact_step_matches_cpu_stage_by_stage() {
     let Some(ctx) = context(AtomicsMode::Auto) else { return };
-    for m in [single_body(Method::UslMinus, "linear"), two_disks(Method::UsavgPlus, "uGIMP"), rigid_plate("stick"), three_fields()] {
+    for m in [
+        single_body(Method::UslMinus, "linear"),
+        two_disks(Method::UsavgPlus, "uGIMP"),
+        rigid_plate("stick"),
+        three_fields(),
+        frictionless_disks(),
+        slide(COULOMB, AVGGRAD),
+        slide(COULOMB_SPECIFIED, SPECIFIED),
+    ] {
         let (m, t) = advanced(&m, 30);
         let mut cpu = CpuSolver::new(&m);
         let mut gpu = gpu_solver(&ctx, &m);
@@ -652,6 +1032,26 @@ fn gl_backend_with_cas_matches_cpu() {
         let (a, b) = run_both(&mut cpu, &mut gpu, 30);
         assert_particles_close(&format!("GL 30 steps {}", m.scene.file), compare_particles(&m, &a, &b));
     }
+    // Frictional contact through the compacted pass: the indirect dispatch
+    // (and the list its arguments come from) works on GL.
+    eprintln!("GL limits: {} storage buffers per stage", ctx.device.limits().max_storage_buffers_per_shader_stage);
+    for (m, steps) in [(slide(COULOMB_SPECIFIED, AVGGRAD), 150), (frictionless_disks(), 60)] {
+        let mut gpu = gpu_solver(&ctx, &m);
+        assert_eq!(gpu.contact_dispatch(), ContactDispatch::Compacted, "GL: no indirect dispatch on {}", ctx.describe());
+        compare_run(&m, &mut gpu, steps, &format!("GL {}", m.scene.file), 4);
+        let (mc, t) = advanced(&m, steps);
+        let mut cpu = CpuSolver::new(&mc);
+        let mut gpu = gpu_solver(&ctx, &mc);
+        cpu.set_time(t);
+        gpu.set_time(t);
+        for stage in stages(&mc.config) {
+            cpu.run_stage(stage);
+            gpu.run_stage(stage);
+            if let Stage::ContactCorrect(pass) = stage {
+                check_contact_list(&format!("GL {} {pass:?}", mc.scene.file), &mc, &mut gpu, &cpu.nodes().unwrap());
+            }
+        }
+    }
 }
 
 #[test]
@@ -692,15 +1092,18 @@ fn stage_timings_cover_the_step() {
 }
 
 /// Pipelines are built per distinct (kernel, constants): USAVG+ with contact
-/// runs 13 stages on 10 kernels (reset_grid, p2g and update_stress twice; three
-/// contact passes), and a second solver on the device builds none.
+/// runs 13 stages on 12 kernels (reset_grid, p2g and update_stress twice; three
+/// contact passes, and the two list builders of the compacted contact pass),
+/// and a second solver on the device builds none.
 #[test]
 fn one_pipeline_per_distinct_kernel() {
     let Some(ctx) = test_adapter_or_skip(&GpuOptions::default()) else { return };
     let m = two_disks(Method::UsavgPlus, "uGIMP");
     assert_eq!(stages(&m.config).len(), 13);
-    let _a = gpu_solver(&ctx, &m);
-    assert_eq!(ctx.pipelines_built(), 10);
+    let a = gpu_solver(&ctx, &m);
+    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 12 } else { 10 };
+    assert_eq!(ctx.pipelines_built(), n);
     let _b = gpu_solver(&ctx, &m);
-    assert_eq!(ctx.pipelines_built(), 10);
+    assert_eq!(ctx.pipelines_built(), n);
 }
+

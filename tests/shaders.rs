@@ -5,9 +5,9 @@
 //! adapter needed.
 
 use mmpm::gpu::buffers::TablesGpu;
-use mmpm::gpu::kernels::{module_source, stage_kernel, ShaderFile};
+use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, stage_kernel, KernelSpec, ShaderFile};
 use mmpm::gpu::AtomicsMode;
-use mmpm::model::{MaterialGpu, Params, Particle, StepConfig, StepParams};
+use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, StepConfig, StepParams};
 use mmpm::scene::{Method, MultimaterialSpec, Normals, ShapeFunction};
 use mmpm::step::stages;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
@@ -63,7 +63,7 @@ fn configs() -> Vec<StepConfig> {
     for method in Method::ALL {
         for shape in [ShapeFunction::Linear, ShapeFunction::Ugimp] {
             out.push(StepConfig { method, shape, n_fields: 1, contact: None, has_rigid: false });
-            for normals in [Normals::MaxGrad, Normals::MaxVol, Normals::AvgGrad, Normals::OwnGrad] {
+            for normals in [Normals::MaxGrad, Normals::MaxVol, Normals::AvgGrad, Normals::OwnGrad, Normals::Specified] {
                 for (dcheck, position) in [(false, None), (true, None), (true, Some(0.8))] {
                     for (n_fields, has_rigid) in [(2, false), (3, true)] {
                         let contact = Some(MultimaterialSpec { vmin: 0.0, dcheck, normals, rigid_bias: 1.0, contact_position: position });
@@ -96,23 +96,32 @@ fn every_pipeline_constant_combination_validates() {
                 assert!(config.contact.is_none(), "{stage:?} has no kernel with contact on");
                 continue;
             };
-            for mode in MODES {
-                if !seen.insert(spec.key(mode)) {
-                    continue;
+            // A compacted contact pass also runs the list builders; the
+            // full-grid variant is the fallback without indirect dispatch.
+            let mut specs: Vec<KernelSpec> = vec![spec.clone(), full_grid(spec)];
+            if matches!(stage, mmpm::step::Stage::ContactCorrect(_)) {
+                specs.extend(compaction_kernels(&config, 65535).expect("contact mode has compaction kernels"));
+            }
+            for spec in specs {
+                for mode in MODES {
+                    if !seen.insert(spec.key(mode)) {
+                        continue;
+                    }
+                    let (module, info) = &modules.iter().find(|((f, m), _)| *f == spec.file && *m == mode).unwrap().1;
+                    let mut constants = naga::back::PipelineConstants::default();
+                    for (k, v) in &spec.constants {
+                        assert!(module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(*k)), "{}: no override named {k}", spec.file.file_name());
+                        constants.insert(k.to_string(), *v);
+                    }
+                    naga::back::pipeline_constants::process_overrides(module, info, Some((naga::ShaderStage::Compute, spec.entry)), &constants)
+                        .unwrap_or_else(|e| panic!("{}: {e:?}", spec.key(mode)));
                 }
-                let (module, info) = &modules.iter().find(|((f, m), _)| *f == spec.file && *m == mode).unwrap().1;
-                let mut constants = naga::back::PipelineConstants::default();
-                for (k, v) in &spec.constants {
-                    assert!(module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(*k)), "{}: no override named {k}", spec.file.file_name());
-                    constants.insert(k.to_string(), *v);
-                }
-                naga::back::pipeline_constants::process_overrides(module, info, Some((naga::ShaderStage::Compute, spec.entry)), &constants)
-                    .unwrap_or_else(|e| panic!("{}: {e:?}", spec.key(mode)));
             }
         }
     }
     // Both atomics modes of: 3 grid kernels, p2g (shape × contact × forces ×
-    // position), grid_forces, contact (normals × dcheck × pass × fields), stress, g2p.
+    // position), grid_forces, contact (normals × dcheck × pass × fields ×
+    // compacted or not), contact_nodes, contact_args, stress, g2p.
     assert!(seen.len() > 100, "only {} kernel variants checked", seen.len());
 }
 
@@ -173,5 +182,9 @@ fn wgsl_structs_mirror_the_rust_layouts() {
             bc_left, bc_right, bc_bottom, bc_top, thickness, flip, mass_floor, vmin_volume, rigid_bias, contact_position, volume_floor, dcheck),
     );
     check_layout(&module, "StepParams", size_of::<StepParams>(), fields!(StepParams: time, dt, gravity_x, gravity_y, field_velocity));
+    check_layout(&module, "PairLaw", size_of::<PairLaw>(), fields!(PairLaw: law, friction, static_friction, specified, normal, _pad));
     check_layout(&module, "Tables", size_of::<TablesGpu>(), fields!(TablesGpu: materials, laws));
+    // The law table is a uniform array: its stride must be a multiple of 16.
+    assert_eq!(size_of::<PairLaw>() % 16, 0);
+    assert_eq!(size_of::<TablesGpu>(), 16 * size_of::<MaterialGpu>() + 64 * size_of::<PairLaw>());
 }

@@ -3,7 +3,7 @@
 //! is shaders/contact.wgsl with the same functions in the same order.
 
 use super::CpuSolver;
-use crate::model::{node, Params, StepParams, LAW_SINGLE, MAX_FIELDS};
+use crate::model::{node, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
 use rayon::prelude::*;
@@ -15,14 +15,24 @@ pub struct ContactTally {
     pub contact_nodes: u64,
     /// Nodes skipped because a normal was zero or not finite.
     pub no_normal_nodes: u64,
+    /// Nodes skipped by the gap check's low-mass screen.
+    pub low_mass_nodes: u64,
+    /// Largest interpenetration (−gap, m) at a node in contact; only with `dcheck`.
+    pub max_penetration: f32,
+    /// Kinetic energy removed by the tangential (friction or stick) part of the
+    /// corrections after the momentum update, J.
+    pub friction_work: f64,
     /// Force on each rigid field from the deformable ones (pass 2 only).
     pub reaction: [[f64; 2]; MAX_FIELDS],
 }
 
 impl ContactTally {
-    fn add(&mut self, o: &ContactTally) {
+    pub fn add(&mut self, o: &ContactTally) {
         self.contact_nodes += o.contact_nodes;
         self.no_normal_nodes += o.no_normal_nodes;
+        self.low_mass_nodes += o.low_mass_nodes;
+        self.max_penetration = self.max_penetration.max(o.max_penetration);
+        self.friction_work += o.friction_work;
         for f in 0..MAX_FIELDS {
             self.reaction[f][0] += o.reaction[f][0];
             self.reaction[f][1] += o.reaction[f][1];
@@ -33,7 +43,7 @@ impl ContactTally {
 struct Ctx<'a> {
     params: &'a Params,
     spec: MultimaterialSpec,
-    laws: &'a [u32],
+    laws: &'a [PairLaw],
     nf: usize,
     stride: usize,
     pass: ContactPass,
@@ -99,7 +109,7 @@ fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid
         // Rigid particles do not deform: their normal wins unless a's is clearly better.
         let rigid_n = || unit(neg(gb));
         return match method {
-            Normals::OwnGrad => unit(ga),
+            Normals::OwnGrad | Normals::Specified => unit(ga),
             Normals::MaxGrad => {
                 if len(ga) >= rigid_bias * len(gb) { unit(ga) } else { rigid_n() }
             }
@@ -120,19 +130,21 @@ fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid
             if a.vol >= b.vol { unit(ga) } else { unit(neg(gb)) }
         }
         Normals::AvgGrad => unit([ga[0] - gb[0], ga[1] - gb[1]]),
-        Normals::OwnGrad => unit(ga),
+        Normals::OwnGrad | Normals::Specified => unit(ga),
     }
 }
 
 enum PairResult {
-    Apply([f32; 2]),
+    /// The momentum change of a, and the kinetic energy its tangential part removes.
+    Apply { dp: [f32; 2], friction_work: f32, penetration: f32 },
     Separate,
     NoNormal,
+    LowMass,
 }
 
 /// The momentum change of `a` against partner `b` (a rigid field, or the lumped
 /// rest of the deformable fields) under the pair's law.
-fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: u32) -> PairResult {
+fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &PairLaw) -> PairResult {
     let (dp, m_red, df, big_m) = match b_rigid {
         Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
         None => {
@@ -148,22 +160,24 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: u
             )
         }
     };
-    if law == LAW_SINGLE {
-        return PairResult::Apply(dp);
+    if law.law == LAW_SINGLE {
+        return PairResult::Apply { dp, friction_work: 0.0, penetration: 0.0 };
     }
-    // Stick: only while the surfaces approach (and overlap, when checked).
-    let Some(n) = contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some()) else {
+    let normal = if law.specified != 0 { Some(law.normal) } else { contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some()) };
+    let Some(n) = normal else {
         return PairResult::NoNormal;
     };
+    // In contact only while approaching (and overlapping, when checked).
     let dn = dot(dp, n);
     if !(dn < 0.0) {
         return PairResult::Separate;
     }
+    let mut penetration = 0.0f32;
     if ctx.params.dcheck != 0 {
         if b_rigid.is_none() {
             let frac = a.m / big_m;
             if !(1e-5..=1.0 - 1e-5).contains(&frac) {
-                return PairResult::Separate;
+                return PairResult::LowMass;
             }
         }
         let delta = [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m];
@@ -179,8 +193,23 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: u
         if !(gap < 0.0) {
             return PairResult::Separate;
         }
+        penetration = -gap;
     }
-    PairResult::Apply(dp)
+    // Tangential part of the stick change, and the change the law allows.
+    let tan = [dp[0] - dn * n[0], dp[1] - dn * n[1]];
+    let dt_mag = len(tan);
+    let change = match law.law {
+        LAW_FRICTIONLESS => [dn * n[0], dn * n[1]],
+        LAW_COULOMB if dt_mag > law.static_friction * -dn => {
+            let s = law.friction * -dn / dt_mag;
+            [dn * n[0] + s * tan[0], dn * n[1] + s * tan[1]]
+        }
+        _ => dp,
+    };
+    // Kinetic energy the tangential part removes from the pair: (Δt·dpt − |Δt|²/2)/m_red.
+    let ct = [change[0] - dn * n[0], change[1] - dn * n[1]];
+    let friction_work = (dot(ct, tan) - 0.5 * dot(ct, ct)) / m_red;
+    PairResult::Apply { dp: change, friction_work, penetration }
 }
 
 /// Correct one node's fields in place.
@@ -212,20 +241,23 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
         return;
     }
     let mut change = [[0.0f32; 2]; MAX_FIELDS];
-    let mut applied = false;
-    let mut no_normal = false;
+    let (mut applied, mut no_normal, mut low_mass) = (false, false, false);
+    let (mut work, mut penetration) = (0.0f32, 0.0f32);
     let mut record = |r: PairResult, out: &mut [f32; 2]| match r {
-        PairResult::Apply(d) => {
-            *out = d;
+        PairResult::Apply { dp, friction_work, penetration: pen } => {
+            *out = dp;
             applied = true;
+            work += friction_work;
+            penetration = penetration.max(pen);
         }
         PairResult::NoNormal => no_normal = true,
+        PairResult::LowMass => low_mass = true,
         PairResult::Separate => {}
     };
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
         for &a in &deformable {
-            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), ctx.laws[a * nf + r]);
+            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), &ctx.laws[a * nf + r]);
             record(res, &mut change[a]);
         }
     } else if deformable.len() == 2 && ctx.spec.normals != Normals::OwnGrad {
@@ -233,7 +265,7 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
         // conserved to round-off.
         let (a, b) = (deformable[0], deformable[1]);
         let mut d = [0.0f32; 2];
-        record(contact_pair(ctx, &side[a], &side[b], None, ctx.laws[a * nf + b]), &mut d);
+        record(contact_pair(ctx, &side[a], &side[b], None, &ctx.laws[a * nf + b]), &mut d);
         change[a] = d;
         change[b] = neg(d);
     } else {
@@ -249,17 +281,24 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
                     }
                 }
             }
-            let res = contact_pair(ctx, &side[a], &rest, None, ctx.laws[a * nf + main]);
+            let res = contact_pair(ctx, &side[a], &rest, None, &ctx.laws[a * nf + main]);
             record(res, &mut change[a]);
         }
     }
     if no_normal {
         tally.no_normal_nodes += 1;
     }
+    if low_mass {
+        tally.low_mass_nodes += 1;
+    }
     if !applied {
         return;
     }
     tally.contact_nodes += 1;
+    tally.max_penetration = tally.max_penetration.max(penetration);
+    if ctx.pass == ContactPass::PostUpdate {
+        tally.friction_work += work as f64;
+    }
     let dt = ctx.step.dt;
     for &a in &deformable {
         let d = change[a];

@@ -2,22 +2,26 @@
 //!
 //! Bindings (group 0), shared by every kernel (shaders/common.wgsl):
 //! 0 `Params` (uniform), 1 `StepParams` (uniform), 2 `Tables` (uniform),
-//! 3 particles, 4 nodes, 5 status, 6 tally (storage). Four storage buffers per
-//! kernel: within the minimum GL ES 3.1 allows.
+//! 3 particles, 4 nodes, 5 status, 6 tally, 7 contact node list, 8 f32 tally
+//! (storage). Group 1, bound only by `contact_args`: 0 the indirect dispatch
+//! arguments of the compacted contact pass (a buffer cannot be storage and
+//! INDIRECT in one dispatch, so it stays out of group 0). Six storage buffers
+//! per kernel, seven for `contact_args`: within the 8 that GL adapters offer
+//! (wgpu's default limit), above the bare GL ES 3.1 minimum of 4.
 
 use super::GpuError;
-use crate::model::{MaterialGpu, Model, Params, Particle, StepParams, MAX_FIELDS, MAX_MATERIALS};
+use crate::model::{MaterialGpu, Model, PairLaw, Params, Particle, StepParams, MAX_FIELDS, MAX_MATERIALS};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 /// Material table and field-pair contact laws. Mirrors `struct Tables` in
-/// shaders/common.wgsl: laws are packed four to a 16-byte row, as uniform
-/// arrays need, `law(a, b) = laws[k / 4][k % 4]` with `k = a n_fields + b`.
+/// shaders/common.wgsl: `law(a, b) = laws[a n_fields + b]`; a `PairLaw` is 32
+/// bytes, a multiple of the 16 that uniform array strides need (2 KiB in all).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct TablesGpu {
     pub materials: [MaterialGpu; MAX_MATERIALS],
-    pub laws: [[u32; 4]; MAX_FIELDS * MAX_FIELDS / 4],
+    pub laws: [PairLaw; MAX_FIELDS * MAX_FIELDS],
 }
 
 impl TablesGpu {
@@ -27,15 +31,30 @@ impl TablesGpu {
             t.materials[i] = *m;
         }
         for (k, l) in model.laws.iter().enumerate().take(MAX_FIELDS * MAX_FIELDS) {
-            t.laws[k / 4][k % 4] = *l;
+            t.laws[k] = *l;
         }
         t
     }
 }
 
-/// Words in the tally buffer: contact nodes, no-normal nodes, reaction (x, y)
-/// per field as f32 bits.
-pub const TALLY_WORDS: usize = 2 + 2 * MAX_FIELDS;
+/// Words in the tally buffer: contact nodes, no-normal nodes, low-mass nodes,
+/// the largest penetration as f32 bits, then the reaction (x, y) per field as
+/// f32 bits. (`TALLY_*` in shaders/common.wgsl.)
+pub const TALLY_WORDS: usize = 4 + 2 * MAX_FIELDS;
+pub const TALLY_CONTACT: usize = 0;
+pub const TALLY_NO_NORMAL: usize = 1;
+pub const TALLY_LOW_MASS: usize = 2;
+pub const TALLY_MAX_PENETRATION: usize = 3;
+pub const TALLY_REACTION: usize = 4;
+/// Words in the f32 tally buffer: [0] the friction work.
+pub const FTALLY_WORDS: usize = 4;
+/// Contact node list: [LIST_COUNTER] the append counter, [LIST_LEN] the length
+/// of the last list, then node indices from LIST_NODES.
+pub const LIST_COUNTER: usize = 0;
+pub const LIST_LEN: usize = 1;
+pub const LIST_NODES: usize = 2;
+/// The indirect dispatch arguments before any list is built: no workgroups.
+pub const NO_DISPATCH: [u32; 4] = [0, 1, 1, 0];
 /// Words in the status buffer: [0] first faulty particle (or u32::MAX).
 pub const STATUS_WORDS: usize = 4;
 pub const NO_FAULT: u32 = u32::MAX;
@@ -48,8 +67,15 @@ pub struct GpuBuffers {
     pub nodes: wgpu::Buffer,
     pub status: wgpu::Buffer,
     pub tally: wgpu::Buffer,
+    /// The contact node list (contact mode; one word otherwise).
+    pub contact_list: wgpu::Buffer,
+    pub ftally: wgpu::Buffer,
+    /// Indirect dispatch arguments of the compacted `contact_correct`.
+    pub dispatch_args: wgpu::Buffer,
     pub layout: wgpu::BindGroupLayout,
     pub bind_group: wgpu::BindGroup,
+    /// Group 1 of `contact_args`: `dispatch_args` as storage.
+    pub args_bind_group: wgpu::BindGroup,
     pub n_particles: usize,
     /// f32 words in the node buffer.
     pub node_words: usize,
@@ -73,16 +99,37 @@ fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
-/// The one bind group layout every kernel uses.
+/// The bind group layout every kernel uses (group 0).
 pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("mmpm bindings"),
-        entries: &[uniform_entry(0), uniform_entry(1), uniform_entry(2), storage_entry(3), storage_entry(4), storage_entry(5), storage_entry(6)],
+        entries: &[
+            uniform_entry(0),
+            uniform_entry(1),
+            uniform_entry(2),
+            storage_entry(3),
+            storage_entry(4),
+            storage_entry(5),
+            storage_entry(6),
+            storage_entry(7),
+            storage_entry(8),
+        ],
     })
 }
 
+/// Group 1 of `contact_args` alone: the indirect dispatch arguments.
+pub fn args_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("mmpm dispatch args"), entries: &[storage_entry(0)] })
+}
+
 impl GpuBuffers {
-    pub fn new(device: &wgpu::Device, limits: &wgpu::Limits, layout: &wgpu::BindGroupLayout, model: &Model) -> Result<GpuBuffers, GpuError> {
+    pub fn new(
+        device: &wgpu::Device,
+        limits: &wgpu::Limits,
+        layout: &wgpu::BindGroupLayout,
+        args_layout: &wgpu::BindGroupLayout,
+        model: &Model,
+    ) -> Result<GpuBuffers, GpuError> {
         if model.materials.len() > MAX_MATERIALS || model.fields.len() > MAX_FIELDS {
             return Err(GpuError::Unsupported(format!(
                 "{} materials and {} fields: the kernels' tables hold {MAX_MATERIALS} and {MAX_FIELDS}",
@@ -110,15 +157,50 @@ impl GpuBuffers {
         let nodes = device.create_buffer(&wgpu::BufferDescriptor { label: Some("nodes"), size: (node_words.max(1) * 4) as u64, usage: storage, mapped_at_creation: false });
         let status = init("status", bytemuck::cast_slice(&[NO_FAULT; STATUS_WORDS]), storage);
         let tally = init("tally", bytemuck::cast_slice(&[0u32; TALLY_WORDS]), storage);
+        let list_words = if model.config.contact.is_some() { LIST_NODES + model.n_nodes() } else { LIST_NODES };
+        let contact_list = init("contact list", bytemuck::cast_slice(&vec![0u32; list_words]), storage);
+        let ftally = init("f32 tally", bytemuck::cast_slice(&[0u32; FTALLY_WORDS]), storage);
+        let dispatch_args = init("contact dispatch args", bytemuck::cast_slice(&NO_DISPATCH), storage | wgpu::BufferUsages::INDIRECT);
         fn entry(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
             wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() }
         }
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mmpm bind group"),
             layout,
-            entries: &[entry(0, &params), entry(1, &step), entry(2, &tables), entry(3, &particles), entry(4, &nodes), entry(5, &status), entry(6, &tally)],
+            entries: &[
+                entry(0, &params),
+                entry(1, &step),
+                entry(2, &tables),
+                entry(3, &particles),
+                entry(4, &nodes),
+                entry(5, &status),
+                entry(6, &tally),
+                entry(7, &contact_list),
+                entry(8, &ftally),
+            ],
         });
-        Ok(GpuBuffers { params, step, tables, particles, nodes, status, tally, layout: layout.clone(), bind_group, n_particles: model.particles.len(), node_words })
+        let args_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("mmpm dispatch args"),
+            layout: args_layout,
+            entries: &[entry(0, &dispatch_args)],
+        });
+        Ok(GpuBuffers {
+            params,
+            step,
+            tables,
+            particles,
+            nodes,
+            status,
+            tally,
+            contact_list,
+            ftally,
+            dispatch_args,
+            layout: layout.clone(),
+            bind_group,
+            args_bind_group,
+            n_particles: model.particles.len(),
+            node_words,
+        })
     }
 
     pub fn write_step(&self, queue: &wgpu::Queue, sp: &StepParams) {

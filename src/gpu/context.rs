@@ -7,6 +7,9 @@ use super::GpuError;
 use std::fmt;
 use std::sync::{Arc, Mutex};
 
+/// Storage buffers the kernels bind per shader stage (see gpu::buffers).
+pub const STORAGE_BUFFERS_NEEDED: u32 = 7;
+
 /// How the scatters add into the node buffer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum AtomicsMode {
@@ -314,6 +317,15 @@ impl GpuContext {
         }
         if timestamps {
             required_features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        // Group 0 binds six storage buffers, `contact_args` a seventh (gpu::buffers).
+        let storage = adapter.limits().max_storage_buffers_per_shader_stage;
+        if storage < STORAGE_BUFFERS_NEEDED {
+            return Err(GpuError::Unsupported(format!(
+                "{} ({}) binds {storage} storage buffers per shader stage; the kernels need {STORAGE_BUFFERS_NEEDED}",
+                info.name,
+                backend_name(info.backend)
+            )));
         }
         let desc = wgpu::DeviceDescriptor {
             label: Some("mmpm"),

@@ -53,7 +53,7 @@ impl ShaderFile {
         match self {
             ShaderFile::Grid => &["reset_grid", "update_momenta", "grid_bc"],
             ShaderFile::P2g => &["p2g", "grid_forces"],
-            ShaderFile::Contact => &["contact_correct"],
+            ShaderFile::Contact => &["contact_correct", "contact_nodes", "contact_args"],
             ShaderFile::Stress => &["update_stress"],
             ShaderFile::G2p => &["g2p"],
         }
@@ -79,6 +79,11 @@ pub enum Threads {
     NodeFields,
     /// Every word of the node buffer.
     NodeWords,
+    /// The nodes of the contact list: an indirect dispatch whose size the GPU
+    /// wrote (`contact_args`); the whole grid where it falls back to a direct one.
+    ContactList,
+    /// A single thread.
+    One,
 }
 
 /// One kernel: entry point and the pipeline constants it is built with.
@@ -88,6 +93,8 @@ pub struct KernelSpec {
     pub entry: &'static str,
     pub constants: Vec<(&'static str, f64)>,
     pub threads: Threads,
+    /// Binds group 1 (the indirect dispatch arguments) besides group 0.
+    pub dispatch_args: bool,
 }
 
 impl KernelSpec {
@@ -122,7 +129,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
         c.extend_from_slice(extra);
         c
     };
-    let spec = |file, entry, constants, threads| Some(KernelSpec { file, entry, constants, threads });
+    let spec = |file, entry, constants, threads| Some(KernelSpec { file, entry, constants, threads, dispatch_args: false });
     match stage {
         Stage::ResetGrid => spec(ShaderFile::Grid, "reset_grid", grid.clone(), Threads::NodeWords),
         Stage::UpdateMomenta => spec(ShaderFile::Grid, "update_momenta", grid.clone(), Threads::NodeFields),
@@ -147,13 +154,46 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             spec(
                 ShaderFile::Contact,
                 "contact_correct",
-                with(&[("NORMALS", c.normals.index() as f64), ("DCHECK", b(c.dcheck)), ("PASS", pass)]),
-                Threads::Nodes,
+                with(&[("NORMALS", c.normals.index() as f64), ("DCHECK", b(c.dcheck)), ("PASS", pass), ("COMPACT", 1.0)]),
+                Threads::ContactList,
             )
         }
         Stage::UpdateStress { fraction } => spec(ShaderFile::Stress, "update_stress", with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]), Threads::Particles),
         Stage::G2p => spec(ShaderFile::G2p, "g2p", with(&[("SHAPE", shape)]), Threads::Particles),
     }
+}
+
+/// `contact_correct` over the whole grid instead of the contact list (the
+/// fallback where indirect dispatch is missing, and for comparisons).
+pub fn full_grid(mut spec: KernelSpec) -> KernelSpec {
+    if spec.threads == Threads::ContactList {
+        for (n, v) in &mut spec.constants {
+            if *n == "COMPACT" {
+                *v = 0.0;
+            }
+        }
+        spec.threads = Threads::Nodes;
+    }
+    spec
+}
+
+/// The two kernels that build the contact list of a compacted contact pass:
+/// `contact_nodes` (one thread per node, appends the nodes with two or more
+/// fields present) and `contact_args` (one thread: the indirect dispatch
+/// arguments, rows of at most `max_groups` workgroups). `None` without contact.
+pub fn compaction_kernels(config: &StepConfig, max_groups: u32) -> Option<[KernelSpec; 2]> {
+    config.contact?;
+    let grid = vec![("N_FIELDS", config.n_fields as f64), ("NODE_STRIDE", config.node_stride() as f64)];
+    Some([
+        KernelSpec { file: ShaderFile::Contact, entry: "contact_nodes", constants: grid, threads: Threads::Nodes, dispatch_args: false },
+        KernelSpec {
+            file: ShaderFile::Contact,
+            entry: "contact_args",
+            constants: vec![("MAX_GROUPS", max_groups as f64)],
+            threads: Threads::One,
+            dispatch_args: true,
+        },
+    ])
 }
 
 /// Workgroups for `threads` threads: one row while it fits the per-dimension
@@ -173,7 +213,10 @@ pub fn dispatch_size(threads: u32, max_dim: u32) -> Result<(u32, u32), GpuError>
 /// Shader modules and pipelines of one device, built on first use.
 pub(crate) struct KernelCache {
     pub layout: wgpu::BindGroupLayout,
+    pub args_layout: wgpu::BindGroupLayout,
     pipeline_layout: wgpu::PipelineLayout,
+    /// Groups 0 and 1, for `contact_args`.
+    args_pipeline_layout: wgpu::PipelineLayout,
     modules: HashMap<(ShaderFile, bool), wgpu::ShaderModule>,
     pipelines: HashMap<String, wgpu::ComputePipeline>,
 }
@@ -181,12 +224,18 @@ pub(crate) struct KernelCache {
 impl KernelCache {
     pub fn new(device: &wgpu::Device) -> KernelCache {
         let layout = super::buffers::bind_group_layout(device);
+        let args_layout = super::buffers::args_bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("mmpm pipeline layout"),
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        KernelCache { layout, pipeline_layout, modules: HashMap::new(), pipelines: HashMap::new() }
+        let args_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("mmpm dispatch-args pipeline layout"),
+            bind_group_layouts: &[Some(&layout), Some(&args_layout)],
+            immediate_size: 0,
+        });
+        KernelCache { layout, args_layout, pipeline_layout, args_pipeline_layout, modules: HashMap::new(), pipelines: HashMap::new() }
     }
 
     pub fn pipeline(&mut self, device: &wgpu::Device, atomics: AtomicsMode, spec: &KernelSpec) -> Result<wgpu::ComputePipeline, GpuError> {
@@ -211,7 +260,7 @@ impl KernelCache {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&key),
-            layout: Some(&self.pipeline_layout),
+            layout: Some(if spec.dispatch_args { &self.args_pipeline_layout } else { &self.pipeline_layout }),
             module,
             entry_point: Some(spec.entry),
             compilation_options: wgpu::PipelineCompilationOptions { constants: &spec.constants, zero_initialize_workgroup_memory: false },

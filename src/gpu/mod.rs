@@ -7,6 +7,16 @@
 //! [`Solver::nodes`], [`Solver::take_tally`] (and [`GpuSolver::stage_timings`])
 //! read back, and `particles()` is where a particle fault found by `g2p`
 //! surfaces.
+//!
+//! Contact correction follows the contact surface, not the grid: where the
+//! adapter has indirect dispatch, the `ContactCorrect` stage first lists the
+//! nodes with two or more fields present (`contact_nodes`, `contact_args`, on
+//! the device) and then corrects only those (`contact_correct` dispatched
+//! indirectly). A list is built by the first contact pass after a P2G (or
+//! reset) and reused by the next ones: the post-update pass reuses the
+//! post-extrapolation pass's list (masses do not change in between), the
+//! re-extrapolation pass after the second P2G builds a new one. The stages and
+//! their order are still those of [`crate::step::stages`].
 
 pub mod buffers;
 pub mod context;
@@ -18,8 +28,11 @@ use crate::cpu::ContactTally;
 use crate::model::{Model, Particle, MAX_FIELDS};
 use crate::solver::{Solver, SolverError};
 use crate::step::{stages, Stage};
-use buffers::{read_buffer, read_buffers, GpuBuffers, NO_FAULT, STATUS_WORDS, TALLY_WORDS};
-use kernels::{dispatch_size, stage_kernel, KernelSpec, Threads};
+use buffers::{
+    read_buffer, read_buffers, GpuBuffers, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT, STATUS_WORDS, TALLY_CONTACT, TALLY_LOW_MASS, TALLY_MAX_PENETRATION,
+    TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
+};
+use kernels::{compaction_kernels, dispatch_size, full_grid, stage_kernel, KernelSpec, Threads};
 use std::sync::Arc;
 
 #[derive(Debug, thiserror::Error)]
@@ -44,11 +57,31 @@ impl From<GpuError> for SolverError {
     }
 }
 
+/// How `contact_correct` is dispatched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactDispatch {
+    /// Over the list of contact nodes built on the device, by an indirect
+    /// dispatch whose size the device wrote.
+    Compacted,
+    /// Over every grid node, as the CPU loops (adapters without indirect
+    /// dispatch; also on request, for comparisons).
+    FullGrid,
+}
+
+/// The list-building kernels of a compacted contact pass.
+struct Compaction {
+    nodes: wgpu::ComputePipeline,
+    nodes_groups: (u32, u32),
+    args: wgpu::ComputePipeline,
+}
+
 /// One stage of the step list, ready to dispatch.
 struct Planned {
     stage: Stage,
     pipeline: wgpu::ComputePipeline,
     groups: (u32, u32),
+    /// A compacted contact pass: dispatched indirectly after (maybe) building its list.
+    compaction: Option<Compaction>,
 }
 
 struct Timestamps {
@@ -72,6 +105,14 @@ pub struct GpuSolver {
     /// An error from `run_stage`, which cannot return one; reported next.
     pending: Option<GpuError>,
     timestamps: Option<Timestamps>,
+    contact_dispatch: ContactDispatch,
+    /// Most workgroups per row of the compacted contact dispatch.
+    contact_rows: u32,
+    /// The contact list describes the nodes as they are now (no reset or P2G
+    /// encoded since it was built).
+    list_valid: bool,
+    /// Contact lists built so far.
+    lists_built: u64,
 }
 
 impl GpuSolver {
@@ -82,12 +123,51 @@ impl GpuSolver {
     }
 
     /// A solver on an open device; pipelines built for earlier solvers on it
-    /// are reused.
+    /// are reused. Contact is compacted where the adapter can dispatch
+    /// indirectly.
     pub fn with_context(ctx: Arc<GpuContext>, model: &Model) -> Result<GpuSolver, GpuError> {
+        GpuSolver::with_contact_dispatch(ctx, model, ContactDispatch::Compacted)
+    }
+
+    /// As [`GpuSolver::with_context`], with the contact pass dispatched as
+    /// `dispatch` asks (`Compacted` falls back to `FullGrid` on an adapter
+    /// without indirect dispatch: see [`GpuSolver::contact_dispatch`]).
+    pub fn with_contact_dispatch(ctx: Arc<GpuContext>, model: &Model, dispatch: ContactDispatch) -> Result<GpuSolver, GpuError> {
+        let rows = ctx.device.limits().max_compute_workgroups_per_dimension;
+        GpuSolver::with_contact_rows(ctx, model, dispatch, rows)
+    }
+
+    /// For tests: the compacted contact dispatch folded into rows of at most
+    /// `max_groups` workgroups (the device's limit otherwise), so that a small
+    /// scene exercises the 2D indirect dispatch a huge contact surface needs.
+    #[doc(hidden)]
+    pub fn with_contact_rows(ctx: Arc<GpuContext>, model: &Model, dispatch: ContactDispatch, max_groups: u32) -> Result<GpuSolver, GpuError> {
         let limits = ctx.device.limits();
-        let layout = ctx.kernels.lock().unwrap_or_else(|e| e.into_inner()).layout.clone();
-        let buffers = GpuBuffers::new(&ctx.device, &limits, &layout, model)?;
-        let mut s = GpuSolver { ctx, model: model.clone(), buffers, plan: Vec::new(), n_step: 0, step: 0, checked: 0, pending: None, timestamps: None };
+        if max_groups == 0 || max_groups > limits.max_compute_workgroups_per_dimension {
+            return Err(GpuError::Options(format!("contact rows of {max_groups} workgroups: use 1 to {}", limits.max_compute_workgroups_per_dimension)));
+        }
+        let (layout, args_layout) = {
+            let k = ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
+            (k.layout.clone(), k.args_layout.clone())
+        };
+        let buffers = GpuBuffers::new(&ctx.device, &limits, &layout, &args_layout, model)?;
+        let indirect = ctx.adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION);
+        let contact_dispatch = if indirect { dispatch } else { ContactDispatch::FullGrid };
+        let mut s = GpuSolver {
+            ctx,
+            model: model.clone(),
+            buffers,
+            plan: Vec::new(),
+            n_step: 0,
+            step: 0,
+            checked: 0,
+            pending: None,
+            timestamps: None,
+            contact_dispatch,
+            contact_rows: max_groups,
+            list_valid: false,
+            lists_built: 0,
+        };
         for stage in stages(&model.config) {
             if let Some(p) = s.plan_stage(stage)? {
                 s.plan.push(p);
@@ -117,6 +197,33 @@ impl GpuSolver {
         &self.model
     }
 
+    /// How this solver dispatches the contact correction.
+    pub fn contact_dispatch(&self) -> ContactDispatch {
+        self.contact_dispatch
+    }
+
+    /// Contact node lists built (encoded) so far: one per P2G that a contact
+    /// pass follows, 0 without compaction.
+    pub fn contact_lists_built(&self) -> u64 {
+        self.lists_built
+    }
+
+    /// The nodes of the last contact list the device built, in the order it
+    /// listed them (arbitrary); `None` where the contact pass is not compacted.
+    /// Waits for the GPU.
+    pub fn contact_list(&mut self) -> Result<Option<Vec<u32>>, SolverError> {
+        if self.contact_dispatch != ContactDispatch::Compacted || self.model.config.contact.is_none() {
+            return Ok(None);
+        }
+        self.check()?;
+        let words = LIST_NODES + self.model.n_nodes();
+        let bytes = read_buffer(&self.ctx.device, &self.ctx.queue, &self.buffers.contact_list, (words * 4) as u64)?;
+        let list: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        self.check()?;
+        let len = (list[LIST_LEN] as usize).min(self.model.n_nodes());
+        Ok(Some(list[LIST_NODES..LIST_NODES + len].to_vec()))
+    }
+
     fn threads(&self, t: Threads) -> u32 {
         let p = &self.model.params;
         match t {
@@ -124,18 +231,54 @@ impl GpuSolver {
             Threads::Nodes => p.n_nodes,
             Threads::NodeFields => p.n_nodes * p.n_fields,
             Threads::NodeWords => self.buffers.node_words as u32,
+            // The direct dispatch of a contact pass over the whole grid.
+            Threads::ContactList => p.n_nodes,
+            Threads::One => 1,
         }
     }
 
     fn plan_stage(&self, stage: Stage) -> Result<Option<Planned>, GpuError> {
         let Some(spec): Option<KernelSpec> = stage_kernel(stage, &self.model.config) else { return Ok(None) };
-        let pipeline = self.ctx.kernels.lock().unwrap_or_else(|e| e.into_inner()).pipeline(&self.ctx.device, self.ctx.atomics, &spec)?;
+        let compact = spec.threads == Threads::ContactList && self.contact_dispatch == ContactDispatch::Compacted;
+        let spec = if compact { spec } else { full_grid(spec) };
         let max_dim = self.ctx.device.limits().max_compute_workgroups_per_dimension;
+        let mut kernels = self.ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
+        let pipeline = kernels.pipeline(&self.ctx.device, self.ctx.atomics, &spec)?;
         let groups = dispatch_size(self.threads(spec.threads), max_dim)?;
-        Ok(Some(Planned { stage, pipeline, groups }))
+        let compaction = match compaction_kernels(&self.model.config, self.contact_rows) {
+            Some([nodes, args]) if compact => Some(Compaction {
+                nodes: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &nodes)?,
+                nodes_groups: dispatch_size(self.threads(nodes.threads), max_dim)?,
+                args: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &args)?,
+            }),
+            _ => None,
+        };
+        Ok(Some(Planned { stage, pipeline, groups, compaction }))
     }
 
-    fn encode(&self, encoder: &mut wgpu::CommandEncoder, planned: &[&Planned], timed: bool) {
+    /// For each stage about to be encoded, whether its contact pass must build
+    /// a new list: the first contact pass after a reset or P2G does, the next
+    /// ones reuse it (the masses it tests do not change in between).
+    fn list_builds(&mut self, stages: &[Stage]) -> Vec<bool> {
+        stages
+            .iter()
+            .map(|s| match s {
+                Stage::ResetGrid | Stage::P2g { .. } => {
+                    self.list_valid = false;
+                    false
+                }
+                Stage::ContactCorrect(_) if self.contact_dispatch == ContactDispatch::Compacted && self.model.config.contact.is_some() => {
+                    let build = !self.list_valid;
+                    self.list_valid = true;
+                    self.lists_built += build as u64;
+                    build
+                }
+                _ => false,
+            })
+            .collect()
+    }
+
+    fn encode(&self, encoder: &mut wgpu::CommandEncoder, planned: &[&Planned], builds: &[bool], timed: bool) {
         for (i, p) in planned.iter().enumerate() {
             if p.groups.0 == 0 {
                 continue;
@@ -149,9 +292,27 @@ impl GpuSolver {
                 _ => None,
             };
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(p.stage.name()), timestamp_writes });
-            pass.set_pipeline(&p.pipeline);
             pass.set_bind_group(0, &self.buffers.bind_group, &[]);
-            pass.dispatch_workgroups(p.groups.0, p.groups.1, 1);
+            match &p.compaction {
+                Some(c) => {
+                    // All in the stage's one pass (one timestamp pair); wgpu
+                    // orders the dispatches with barriers where they share buffers.
+                    if builds[i] {
+                        pass.set_pipeline(&c.nodes);
+                        pass.dispatch_workgroups(c.nodes_groups.0, c.nodes_groups.1, 1);
+                        pass.set_pipeline(&c.args);
+                        pass.set_bind_group(1, &self.buffers.args_bind_group, &[]);
+                        pass.dispatch_workgroups(1, 1, 1);
+                    }
+                    // Its layout has group 0 only: the arguments are not bound as storage here.
+                    pass.set_pipeline(&p.pipeline);
+                    pass.dispatch_workgroups_indirect(&self.buffers.dispatch_args, 0);
+                }
+                None => {
+                    pass.set_pipeline(&p.pipeline);
+                    pass.dispatch_workgroups(p.groups.0, p.groups.1, 1);
+                }
+            }
         }
     }
 
@@ -211,19 +372,22 @@ impl Solver for GpuSolver {
                 }
             },
         };
+        let builds = self.list_builds(&[stage]);
         let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(stage.name()) });
-        self.encode(&mut encoder, &[&self.plan[planned]], false);
+        self.encode(&mut encoder, &[&self.plan[planned]], &builds, false);
         self.ctx.queue.submit([encoder.finish()]);
     }
 
     fn step(&mut self) -> Result<(), SolverError> {
         self.check()?;
         self.set_time(self.step as f64 * self.model.dt);
+        let stages: Vec<Stage> = self.plan[..self.n_step].iter().map(|p| p.stage).collect();
+        let builds = self.list_builds(&stages);
         let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
         {
             // The step's stages are the first `n_step` entries of the plan, in order.
             let planned: Vec<&Planned> = self.plan[..self.n_step].iter().collect();
-            self.encode(&mut encoder, &planned, true);
+            self.encode(&mut encoder, &planned, &builds, true);
             if let Some(t) = &self.timestamps {
                 let n = 2 * planned.len() as u32;
                 if n > 0 {
@@ -272,12 +436,26 @@ impl Solver for GpuSolver {
 
     fn take_tally(&mut self) -> Result<ContactTally, SolverError> {
         self.check()?;
-        let bytes = read_buffer(&self.ctx.device, &self.ctx.queue, &self.buffers.tally, (TALLY_WORDS * 4) as u64)?;
-        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        let out = read_buffers(
+            &self.ctx.device,
+            &self.ctx.queue,
+            &[(&self.buffers.tally, (TALLY_WORDS * 4) as u64), (&self.buffers.ftally, (FTALLY_WORDS * 4) as u64)],
+        )?;
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&out[0]);
+        let fwords: Vec<f32> = bytemuck::pod_collect_to_vec(&out[1]);
         self.ctx.queue.write_buffer(&self.buffers.tally, 0, bytemuck::cast_slice(&[0u32; TALLY_WORDS]));
-        let mut t = ContactTally { contact_nodes: words[0] as u64, no_normal_nodes: words[1] as u64, ..Default::default() };
+        self.ctx.queue.write_buffer(&self.buffers.ftally, 0, bytemuck::cast_slice(&[0u32; FTALLY_WORDS]));
+        let mut t = ContactTally {
+            contact_nodes: words[TALLY_CONTACT] as u64,
+            no_normal_nodes: words[TALLY_NO_NORMAL] as u64,
+            low_mass_nodes: words[TALLY_LOW_MASS] as u64,
+            max_penetration: f32::from_bits(words[TALLY_MAX_PENETRATION]),
+            friction_work: fwords[0] as f64,
+            ..Default::default()
+        };
         for f in 0..MAX_FIELDS {
-            t.reaction[f] = [f32::from_bits(words[2 + 2 * f]) as f64, f32::from_bits(words[3 + 2 * f]) as f64];
+            let r = TALLY_REACTION + 2 * f;
+            t.reaction[f] = [f32::from_bits(words[r]) as f64, f32::from_bits(words[r + 1]) as f64];
         }
         self.check()?;
         Ok(t)

@@ -216,6 +216,8 @@ pub enum Normals {
     MaxVol,
     AvgGrad,
     OwnGrad,
+    /// Every pair uses the fixed `normal` of its [[contact]] row.
+    Specified,
 }
 
 impl Normals {
@@ -225,10 +227,11 @@ impl Normals {
             Normals::MaxVol => 1,
             Normals::AvgGrad => 2,
             Normals::OwnGrad => 3,
+            Normals::Specified => 4,
         }
     }
     pub fn name(self) -> &'static str {
-        ["maxgrad", "maxvol", "avggrad", "owngrad"][self.index() as usize]
+        ["maxgrad", "maxvol", "avggrad", "owngrad", "specified"][self.index() as usize]
     }
 }
 
@@ -248,6 +251,11 @@ pub enum ContactLaw {
     Single,
     /// Centre-of-mass velocity while in contact, free when separating.
     Stick,
+    /// Only the normal approach is removed while in contact.
+    Frictionless,
+    /// Coulomb friction: stick while the tangential change is within
+    /// `static_friction`·|normal change|, else slide with `friction`.
+    Coulomb { friction: f64, static_friction: f64 },
 }
 
 impl ContactLaw {
@@ -255,6 +263,8 @@ impl ContactLaw {
         match self {
             ContactLaw::Single => "single",
             ContactLaw::Stick => "stick",
+            ContactLaw::Frictionless => "frictionless",
+            ContactLaw::Coulomb { .. } => "coulomb",
         }
     }
 }
@@ -264,6 +274,8 @@ pub struct ContactRow {
     /// Material indices; `None` is the default row.
     pub materials: Option<[usize; 2]>,
     pub law: ContactLaw,
+    /// A fixed normal from the first material into the second (`specified`).
+    pub normal: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -695,7 +707,8 @@ impl Validator<'_> {
                 "maxvol" => Normals::MaxVol,
                 "avggrad" => Normals::AvgGrad,
                 "owngrad" => Normals::OwnGrad,
-                other => return Err(self.err("multimaterial.normals", format!("unknown normal method '{other}'"), "use maxgrad, maxvol, avggrad or owngrad (or 0–3)")),
+                "specified" => Normals::Specified,
+                other => return Err(self.err("multimaterial.normals", format!("unknown normal method '{other}'"), "use maxgrad, maxvol, avggrad, owngrad (or 0–3), or specified")),
             },
             Some(NormalsValue::Number(k)) => match k {
                 0 => Normals::MaxGrad,
@@ -730,20 +743,47 @@ impl Validator<'_> {
         let mut out: Vec<ContactRow> = Vec::new();
         for (i, r) in rows.into_iter().enumerate() {
             let key = |k: &str| format!("contact[{i}].{k}");
-            let law_name = self.required(r.law, &key("law"), "add law = \"stick\" or \"single\"")?;
+            let law_name = self.required(r.law, &key("law"), "add law = \"frictionless\", \"coulomb\", \"stick\" or \"single\"")?;
             let law = match law_name.as_str() {
                 "stick" => ContactLaw::Stick,
                 "single" => ContactLaw::Single,
-                "frictionless" | "coulomb" | "interface" => {
-                    return Err(self.err(key("law"), format!("the contact law '{law_name}' is not implemented yet"), "use stick or single until frictional contact lands"))
+                "frictionless" => ContactLaw::Frictionless,
+                "coulomb" => {
+                    let friction = self.required(r.friction, &key("friction"), "add friction = <Coulomb coefficient μ ≥ 0>")?;
+                    if !(friction.is_finite() && friction >= 0.0) {
+                        return Err(self.err(key("friction"), format!("must be ≥ 0, got {friction}"), "give the dynamic friction coefficient, e.g. 0.3"));
+                    }
+                    let static_friction = r.static_friction.unwrap_or(friction);
+                    if !(static_friction.is_finite() && static_friction >= friction) {
+                        return Err(self.err(key("static_friction"), format!("must be ≥ friction ({friction}), got {static_friction}"), "give μ_s ≥ μ_d, or remove static_friction to use friction for both"));
+                    }
+                    ContactLaw::Coulomb { friction, static_friction }
                 }
-                other => return Err(self.err(key("law"), format!("unknown contact law '{other}'"), "use stick or single")),
+                "interface" => {
+                    return Err(self.err(key("law"), "the contact law 'interface' (imperfect interfaces) is not implemented yet", "use frictionless, coulomb, stick or single"))
+                }
+                other => return Err(self.err(key("law"), format!("unknown contact law '{other}'"), "use frictionless, coulomb, stick or single")),
             };
-            for (k, v) in [("friction", r.friction), ("static_friction", r.static_friction)] {
-                if v.is_some() {
-                    return Err(self.err(key(k), format!("the law '{law_name}' takes no {k}"), format!("remove {k}")));
+            if !matches!(law, ContactLaw::Coulomb { .. }) {
+                for (k, v) in [("friction", r.friction), ("static_friction", r.static_friction)] {
+                    if v.is_some() {
+                        return Err(self.err(key(k), format!("the law '{law_name}' takes no {k}"), format!("remove {k}, or use law = \"coulomb\"")));
+                    }
                 }
             }
+            let normal = match r.normal {
+                None => None,
+                Some(n) => {
+                    let l = (n[0] * n[0] + n[1] * n[1]).sqrt();
+                    if !(l.is_finite() && l > 0.0) {
+                        return Err(self.err(key("normal"), format!("must be a non-zero direction, got {n:?}"), "give the direction from the first material into the second, e.g. [0, 1]"));
+                    }
+                    if r.materials.is_none() {
+                        return Err(self.err(key("normal"), "a specified normal needs a material pair", "add materials = [\"a\", \"b\"]: the normal points from a into b"));
+                    }
+                    Some([n[0] / l, n[1] / l])
+                }
+            };
             let materials = match r.materials {
                 None => None,
                 Some([a, b]) => {
@@ -768,7 +808,7 @@ impl Validator<'_> {
             if dup {
                 return Err(self.err(key("materials"), "a row for this pair (or a second default row) is already given", "keep one row per material pair and one default row"));
             }
-            out.push(ContactRow { materials, law });
+            out.push(ContactRow { materials, law, normal });
         }
         Ok(out)
     }

@@ -142,6 +142,7 @@ pub struct RawContact {
     pub law: Option<String>,
     pub friction: Option<f64>,
     pub static_friction: Option<f64>,
+    pub normal: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Deserialize)]
