@@ -2,7 +2,7 @@
 //! the `#[repr(C)]` layouts that cross the CPU/GPU boundary (each mirrored by one
 //! WGSL struct in `shaders/common.wgsl`).
 
-use crate::scene::{Bc, ContactLaw, MaterialKind, Method, MultimaterialSpec, Scene, SceneError, ShapeFunction};
+use crate::scene::{Bc, BodySpec, ContactLaw, Lattice, MaterialKind, Method, MultimaterialSpec, Scene, SceneError, ShapeFunction};
 use bytemuck::{Pod, Zeroable};
 
 /// Most materials and fields the kernels' fixed-size tables hold.
@@ -398,27 +398,87 @@ pub fn lame(e: f64, nu: f64) -> (f64, f64) {
 /// Particles on a lattice aligned with the grid cells, `ppc` per cell and
 /// direction, kept where the lattice point lies inside the body. A point inside
 /// an earlier body is an overlap and rejected.
+/// Candidate particle positions of a body (inside its shape) and their spacing
+/// (each particle's area is the product).
+fn lattice_points(b: &BodySpec, g: &crate::scene::GridSpec, n: f64) -> (Vec<[f64; 2]>, [f64; 2]) {
+    let d = [g.cell[0] / n, g.cell[1] / n];
+    match b.lattice {
+        Lattice::Polar => {
+            let crate::scene::Shape::Disk { center, radius } = b.shape else { unreachable!("validated: polar lattices are disks") };
+            // Rings of width w; ring k holds round(2π r_k / w) particles of equal area
+            // 2π r_k w / n_k, so the spacing is reported as a square of that area.
+            let w = (d[0] * d[1]).sqrt();
+            let rings = (radius / w).round().max(1.0) as usize;
+            let w = radius / rings as f64;
+            let mut pts = Vec::new();
+            let area = std::f64::consts::PI * radius * radius;
+            for k in 0..rings {
+                let r = (k as f64 + 0.5) * w;
+                let nk = ((2.0 * std::f64::consts::PI * r / w).round() as usize).max(1);
+                // Stagger the rings so no spoke of particles lines up.
+                let phase = 0.5 * (k % 2) as f64;
+                for i in 0..nk {
+                    let a = 2.0 * std::f64::consts::PI * (i as f64 + phase) / nk as f64 - std::f64::consts::FRAC_PI_2;
+                    pts.push([center[0] + r * a.cos(), center[1] + r * a.sin()]);
+                }
+            }
+            // Equal areas that sum to the disk's.
+            let s = (area / pts.len() as f64).sqrt();
+            (pts, [s, s])
+        }
+        Lattice::Grid => {
+            let (lo, hi) = b.shape.bounds();
+            let i0 = ((lo[0] - g.origin[0]) / d[0]).floor().max(0.0) as i64;
+            let i1 = ((hi[0] - g.origin[0]) / d[0]).ceil() as i64;
+            let j0 = ((lo[1] - g.origin[1]) / d[1]).floor().max(0.0) as i64;
+            let j1 = ((hi[1] - g.origin[1]) / d[1]).ceil() as i64;
+            let mut pts = Vec::new();
+            for j in j0..j1 {
+                for i in i0..i1 {
+                    let p = [g.origin[0] + (i as f64 + 0.5) * d[0], g.origin[1] + (j as f64 + 0.5) * d[1]];
+                    if b.shape.contains(p) {
+                        pts.push(p);
+                    }
+                }
+            }
+            (pts, d)
+        }
+        Lattice::Body => {
+            let (origin, angle) = b.shape.frame();
+            let (lo, hi) = b.shape.local_bounds();
+            // A rect is filled exactly: the spacing is stretched to a whole count.
+            let counts = [((hi[0] - lo[0]) / d[0]).round().max(1.0), ((hi[1] - lo[1]) / d[1]).round().max(1.0)];
+            let d = if matches!(b.shape, crate::scene::Shape::Rect { .. }) { [(hi[0] - lo[0]) / counts[0], (hi[1] - lo[1]) / counts[1]] } else { d };
+            let (s, c) = angle.sin_cos();
+            let ni = ((hi[0] - lo[0]) / d[0]).ceil() as i64;
+            let nj = ((hi[1] - lo[1]) / d[1]).ceil() as i64;
+            let mut pts = Vec::new();
+            for j in 0..nj {
+                for i in 0..ni {
+                    let q = [lo[0] + (i as f64 + 0.5) * d[0], lo[1] + (j as f64 + 0.5) * d[1]];
+                    let p = [origin[0] + c * q[0] - s * q[1], origin[1] + s * q[0] + c * q[1]];
+                    if b.shape.contains(p) {
+                        pts.push(p);
+                    }
+                }
+            }
+            (pts, d)
+        }
+    }
+}
+
 fn fill_particles(scene: &Scene, material_field: &[u32]) -> Result<Vec<Particle>, SceneError> {
     let g = &scene.grid;
     let mut out = Vec::new();
     for (bi, b) in scene.bodies.iter().enumerate() {
         let n = b.particles_per_cell as f64;
-        let d = [g.cell[0] / n, g.cell[1] / n];
-        let (lo, hi) = b.shape.bounds();
-        let i0 = ((lo[0] - g.origin[0]) / d[0]).floor().max(0.0) as i64;
-        let i1 = ((hi[0] - g.origin[0]) / d[0]).ceil() as i64;
-        let j0 = ((lo[1] - g.origin[1]) / d[1]).floor().max(0.0) as i64;
-        let j1 = ((hi[1] - g.origin[1]) / d[1]).ceil() as i64;
+        let (points, d) = lattice_points(b, g, n);
         let vol0 = d[0] * d[1] * g.thickness;
         let mat = &scene.materials[b.material];
         let rho = mat.density().unwrap_or(0.0);
         let start = out.len();
-        for j in j0..j1 {
-            for i in i0..i1 {
-                let p = [g.origin[0] + (i as f64 + 0.5) * d[0], g.origin[1] + (j as f64 + 0.5) * d[1]];
-                if !b.shape.contains(p) {
-                    continue;
-                }
+        {
+            for p in points {
                 if let Some(other) = scene.bodies[..bi].iter().position(|o| o.shape.contains(p)) {
                     return Err(SceneError::Invalid {
                         file: scene.file.clone(),

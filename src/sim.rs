@@ -3,7 +3,7 @@
 
 use crate::cpu::ContactTally;
 use crate::model::Model;
-use crate::output::history::{self, HistoryRow};
+use crate::output::history::{self, ContactColumns, HistoryRow};
 use crate::output::snapshot::{self, SnapshotStyle};
 use crate::output::write_atomic;
 use crate::solver::{Solver, SolverError};
@@ -80,8 +80,15 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
             // Tallies are sums over the steps since the last output: report per-step means.
             let span = (step - last_output_step).max(1) as f64;
             let reaction: Vec<[f64; 2]> = tally.reaction.iter().map(|f| [f[0] / span, f[1] / span]).collect();
-            out.history.extend(history::measure(model, &particles, step, time, &reaction, (tally.contact_nodes as f64 / span, tally.no_normal_nodes as f64 / span)));
-            accumulate(&mut out.contact, &tally);
+            out.contact.add(&tally);
+            let columns = ContactColumns {
+                contact_nodes: tally.contact_nodes as f64 / span,
+                no_normal_nodes: tally.no_normal_nodes as f64 / span,
+                low_mass_nodes: tally.low_mass_nodes as f64 / span,
+                friction_work: out.contact.friction_work,
+                penetration: tally.max_penetration as f64,
+            };
+            out.history.extend(history::measure(model, &particles, step, time, &reaction, columns));
             last_output_step = step;
             if snapshots {
                 let dir = opts.out_dir.expect("checked above");
@@ -107,15 +114,6 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
     Ok(out)
 }
 
-fn accumulate(total: &mut ContactTally, t: &ContactTally) {
-    total.contact_nodes += t.contact_nodes;
-    total.no_normal_nodes += t.no_normal_nodes;
-    for f in 0..total.reaction.len() {
-        total.reaction[f][0] += t.reaction[f][0];
-        total.reaction[f][1] += t.reaction[f][1];
-    }
-}
-
 /// Write history.csv and summary.json for a finished (or failed) run.
 pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &RunOutcome) -> Result<(), RunError> {
     let io = |path: &Path, e: std::io::Error| RunError::Output { path: path.display().to_string(), message: e.to_string() };
@@ -139,6 +137,9 @@ pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &R
         "particle_steps_per_second": outcome.particle_steps_per_second(model),
         "contact_node_steps": outcome.contact.contact_nodes,
         "no_normal_node_steps": outcome.contact.no_normal_nodes,
+        "low_mass_node_steps": outcome.contact.low_mass_nodes,
+        "friction_work": outcome.contact.friction_work,
+        "max_penetration": if model.config.contact.is_some_and(|c| c.dcheck) { Some(outcome.contact.max_penetration) } else { None },
         "snapshots": outcome.snapshots.len(),
     });
     let path = dir.join("summary.json");

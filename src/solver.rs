@@ -56,4 +56,9 @@ pub trait Solver {
     fn nodes(&mut self) -> Result<Vec<f32>, SolverError>;
     /// Contact counts and rigid reaction since the last call (summed over steps).
     fn take_tally(&mut self) -> Result<ContactTally, SolverError>;
+    /// Seconds spent in each stage of the step list since the last call (CPU
+    /// timers, or GPU timestamp queries), when the solver was asked to time.
+    fn stage_timings(&mut self) -> Result<Option<Vec<(&'static str, f64)>>, SolverError> {
+        Ok(None)
+    }
 }

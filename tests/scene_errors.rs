@@ -132,7 +132,12 @@ fn other_checks() {
     check(&GOOD.replace("kind = \"elastic\"", "kind = \"plastic\""), Some("material[0].kind"), &["unknown material kind 'plastic'"]);
     check(&format!("{GOOD}\n[run2]\n"), None, &["unknown field `run2`"]);
     check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.001\nmethod = \"MUSL\""), Some("run.method"), &["unknown method 'MUSL'", "USAVG+"]);
-    // Contact laws of the next issue are rejected, not ignored.
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\nfriction = 0.3\n"), Some("contact[0].law"), &["not implemented yet"]);
+    // Laws not implemented yet are rejected, not ignored.
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"), Some("contact[0].law"), &["not implemented yet"]);
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\n"), Some("contact[0].friction"), &["required key is missing"]);
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\nfriction = 0.5\nstatic_friction = 0.2\n"), Some("contact[0].static_friction"), &["must be ≥ friction"]);
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\nfriction = 0.5\n"), Some("contact[0].friction"), &["takes no friction"]);
+    check(&format!("{GOOD}\n[multimaterial]\nnormals = \"specified\"\n[[contact]]\nlaw = \"stick\"\n[[material]]\nname = \"m2\"\nkind = \"rigid\"\n[[body]]\nmaterial = \"m2\"\nshape = {{ rect = {{ min = [0.5, 0.0], max = [0.6, 0.1] }} }}\n"), Some("multimaterial.normals"), &["have no normal"]);
+    check(&format!("{GOOD}\n[[body]]\nmaterial = \"steel\"\nshape = {{ rect = {{ min = [0.5, 0.1], max = [0.6, 0.2] }} }}\nlattice = \"polar\"\n"), Some("body[1].lattice"), &["disks only"]);
     check(&format!("{GOOD}\n[[contact]]\nlaw = \"stick\"\n"), Some("contact"), &["need a [multimaterial] table"]);
 }

@@ -17,7 +17,8 @@ pub struct ContactTally {
     pub no_normal_nodes: u64,
     /// Nodes skipped by the gap check's low-mass screen.
     pub low_mass_nodes: u64,
-    /// Largest interpenetration (−gap, m) at a node in contact; only with `dcheck`.
+    /// Largest interpenetration (−gap, m) at a node in contact after the
+    /// momentum update (pass 2); only with `dcheck`.
     pub max_penetration: f32,
     /// Kinetic energy removed by the tangential (friction or stick) part of the
     /// corrections after the momentum update, J.

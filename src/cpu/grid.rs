@@ -11,8 +11,15 @@ use rayon::prelude::*;
 #[inline(always)]
 pub fn bc_mask(params: &Params, node_index: usize) -> (bool, bool) {
     let nx = params.nodes_x as usize;
-    let i = (node_index % nx) as i64 - 1;
-    let j = (node_index / nx) as i64 - 1;
+    bc_mask_ij(params, (node_index % nx) as i64 - 1, (node_index / nx) as i64 - 1)
+}
+
+/// `bc_mask` for a node given by its grid indices (ghost layer at −1).
+#[inline(always)]
+pub fn bc_mask_ij(params: &Params, i: i64, j: i64) -> (bool, bool) {
+    if i > 0 && j > 0 && i < params.cells_x as i64 && j < params.cells_y as i64 {
+        return (false, false);
+    }
     let (mut hx, mut hy) = (false, false);
     let mut apply = |bc: u32, normal_is_x: bool| match bc {
         BC_FIXED => {
@@ -47,12 +54,12 @@ pub fn bc_mask(params: &Params, node_index: usize) -> (bool, bool) {
 /// Velocity of one (field, node) with the boundary conditions applied; zero on
 /// nodes without mass.
 #[inline(always)]
-pub fn node_velocity(params: &Params, q: &[f32], node_index: usize) -> [f32; 2] {
+pub fn node_velocity(params: &Params, q: &[f32], i: i64, j: i64) -> [f32; 2] {
     let m = q[node::MASS];
     if !(m > params.mass_floor) {
         return [0.0, 0.0];
     }
-    let (hx, hy) = bc_mask(params, node_index);
+    let (hx, hy) = bc_mask_ij(params, i, j);
     [if hx { 0.0 } else { q[node::PX] / m }, if hy { 0.0 } else { q[node::PY] / m }]
 }
 

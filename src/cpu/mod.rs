@@ -30,6 +30,8 @@ pub struct CpuSolver {
     pub(crate) fault: Option<u32>,
     stages: Vec<Stage>,
     step: u64,
+    /// Wall seconds per stage of the step list, summed over steps, when timing.
+    timings: Option<Vec<f64>>,
 }
 
 impl CpuSolver {
@@ -46,7 +48,13 @@ impl CpuSolver {
             fault: None,
             stages: stages(&model.config),
             step: 0,
+            timings: None,
         }
+    }
+
+    /// Time every stage from now on (a benchmark's per-stage breakdown).
+    pub fn enable_timings(&mut self) {
+        self.timings = Some(vec![0.0; self.stages.len()]);
     }
 }
 
@@ -75,7 +83,11 @@ impl Solver for CpuSolver {
     fn step(&mut self) -> Result<(), SolverError> {
         self.set_time(self.step as f64 * self.model.dt);
         for i in 0..self.stages.len() {
+            let start = self.timings.is_some().then(std::time::Instant::now);
             self.run_stage(self.stages[i]);
+            if let (Some(t), Some(s)) = (self.timings.as_mut(), start) {
+                t[i] += s.elapsed().as_secs_f64();
+            }
         }
         self.step += 1;
         if let Some(p) = self.fault {
@@ -98,5 +110,13 @@ impl Solver for CpuSolver {
 
     fn take_tally(&mut self) -> Result<ContactTally, SolverError> {
         Ok(std::mem::take(&mut self.tally))
+    }
+
+    fn stage_timings(&mut self) -> Result<Option<Vec<(&'static str, f64)>>, SolverError> {
+        Ok(self.timings.as_mut().map(|t| {
+            let out = self.stages.iter().zip(t.iter()).map(|(s, secs)| (s.name(), *secs)).collect();
+            t.iter_mut().for_each(|x| *x = 0.0);
+            out
+        }))
     }
 }

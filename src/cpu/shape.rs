@@ -16,6 +16,22 @@ pub struct Stencil {
 }
 
 impl Stencil {
+    /// Like `for_each`, also passing the node's grid indices (i, j), ghost
+    /// layer at −1, so callers need no division to find a node's position.
+    #[inline(always)]
+    pub fn for_each_ij(&self, params: &Params, mut f: impl FnMut(usize, i64, i64, f32, f32, f32)) {
+        let nx = params.nodes_x as usize;
+        for b in 0..self.n {
+            let jj = self.base[1] as usize + b;
+            let row = jj * nx;
+            for a in 0..self.n {
+                let ii = self.base[0] as usize + a;
+                let s = self.w[0][a] * self.w[1][b];
+                f(row + ii, ii as i64 - 1, jj as i64 - 1, s, self.dw[0][a] * self.w[1][b], self.w[0][a] * self.dw[1][b]);
+            }
+        }
+    }
+
     /// Linear node index and (S, ∂S/∂x, ∂S/∂y) for each touched node.
     #[inline(always)]
     pub fn for_each(&self, params: &Params, mut f: impl FnMut(usize, f32, f32, f32)) {
@@ -28,6 +44,18 @@ impl Stencil {
                 f(node, s, self.dw[0][a] * self.w[1][b], self.w[0][a] * self.dw[1][b]);
             }
         }
+    }
+}
+
+/// floor for the range stencils use (x ≥ −1): a cast and a fix-up instead of
+/// libm's `floorf` call on CPUs without SSE4.1 rounding.
+#[inline(always)]
+fn floor(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x {
+        t - 1.0
+    } else {
+        t
     }
 }
 
@@ -45,7 +73,7 @@ pub fn stencil(shape: ShapeFunction, params: &Params, p: &Particle) -> Option<St
         }
         match shape {
             ShapeFunction::Linear => {
-                let i = xi.floor();
+                let i = floor(xi);
                 let fr = xi - i;
                 st.n = 2;
                 // +1: node index 0 is the ghost node left of the origin.
@@ -54,7 +82,7 @@ pub fn stencil(shape: ShapeFunction, params: &Params, p: &Particle) -> Option<St
                 st.dw[k] = [-1.0 / h[k], 1.0 / h[k], 0.0];
             }
             ShapeFunction::Ugimp => {
-                let i = (xi + 0.5).floor() - 1.0;
+                let i = floor(xi + 0.5) - 1.0;
                 st.n = 3;
                 st.base[k] = i as i32 + 1;
                 let lp = p.half[k];

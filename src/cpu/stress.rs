@@ -24,8 +24,8 @@ impl CpuSolver {
             }
             let Some(st) = stencil(shape, &params, p) else { return };
             let mut l = [0.0f32; 4];
-            st.for_each(&params, |n, _w, gx, gy| {
-                let v = node_velocity(&params, &nodes[(n * nf + p.field as usize) * stride..][..stride], n);
+            st.for_each_ij(&params, |n, i, j, _w, gx, gy| {
+                let v = node_velocity(&params, &nodes[(n * nf + p.field as usize) * stride..][..stride], i, j);
                 l[0] += v[0] * gx;
                 l[1] += v[0] * gy;
                 l[2] += v[1] * gx;

@@ -345,6 +345,10 @@ impl GpuSolver {
 }
 
 impl Solver for GpuSolver {
+    fn stage_timings(&mut self) -> Result<Option<Vec<(&'static str, f64)>>, SolverError> {
+        GpuSolver::stage_timings(self)
+    }
+
     fn adapter(&self) -> Option<String> {
         Some(self.ctx.info.name.clone())
     }

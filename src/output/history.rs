@@ -23,15 +23,28 @@ pub struct HistoryRow {
     pub p: [f64; 2],
     /// Reaction force on a rigid material, averaged since the last output.
     pub f: [f64; 2],
-    /// Nodes in contact and nodes without a usable normal, per step since the last output.
-    pub contact_nodes: f64,
-    pub no_normal_nodes: f64,
+    pub contact: ContactColumns,
 }
 
-pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes";
+/// Contact diagnostics at an output time (the same for every material's row).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContactColumns {
+    /// Nodes in contact, without a usable normal, and screened for low mass:
+    /// per step, averaged since the last output.
+    pub contact_nodes: f64,
+    pub no_normal_nodes: f64,
+    pub low_mass_nodes: f64,
+    /// Kinetic energy removed by friction (the tangential part of the
+    /// corrections) since the start, J: the friction term of the energy balance.
+    pub friction_work: f64,
+    /// Largest interpenetration since the last output, m (with `dcheck` only).
+    pub penetration: f64,
+}
 
-/// Measure every material. `reaction` is per field; `contact` is (contact, no-normal) nodes per step.
-pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reaction: &[[f64; 2]], contact: (f64, f64)) -> Vec<HistoryRow> {
+pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration";
+
+/// Measure every material. `reaction` is the force on each field.
+pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reaction: &[[f64; 2]], contact: ContactColumns) -> Vec<HistoryRow> {
     let g = model.gravity_at(time);
     (0..model.materials.len())
         .map(|mi| {
@@ -78,8 +91,7 @@ pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reac
                 gravity_energy: ge,
                 p: [mass * v[0], mass * v[1]],
                 f,
-                contact_nodes: contact.0,
-                no_normal_nodes: contact.1,
+                contact,
             }
         })
         .collect()
@@ -92,7 +104,7 @@ pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3}",
+            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e}",
             r.step,
             r.time,
             model.scene.materials[r.material].name,
@@ -109,8 +121,11 @@ pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
             r.p[1],
             r.f[0],
             r.f[1],
-            r.contact_nodes,
-            r.no_normal_nodes
+            r.contact.contact_nodes,
+            r.contact.no_normal_nodes,
+            r.contact.low_mass_nodes,
+            r.contact.friction_work,
+            r.contact.penetration
         );
     }
     s

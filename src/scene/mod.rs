@@ -201,6 +201,19 @@ pub struct SineVelocity {
     pub phase_deg: f64,
 }
 
+/// Where a body's particles sit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Lattice {
+    /// On a lattice aligned with the grid cells (a rotated body gets a staircase edge).
+    Grid,
+    /// On a lattice aligned with the body's own axes (a rect fills exactly, so a
+    /// rotated body keeps straight faces).
+    Body,
+    /// Disks only: on concentric rings one spacing apart, so the rim is round
+    /// instead of a staircase with flats that resist rolling.
+    Polar,
+}
+
 #[derive(Debug, Clone)]
 pub struct BodySpec {
     pub material: usize,
@@ -208,6 +221,7 @@ pub struct BodySpec {
     pub velocity: [f64; 2],
     pub velocity_sine: Option<SineVelocity>,
     pub particles_per_cell: u32,
+    pub lattice: Lattice,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -692,7 +706,18 @@ impl Validator<'_> {
         if !(1..=8).contains(&ppc) {
             return Err(self.err(key("particles_per_cell"), format!("must be 1 to 8 per direction, got {ppc}"), "use 2 (4 particles per cell in 2D) for most problems"));
         }
-        Ok(BodySpec { material, shape, velocity, velocity_sine, particles_per_cell: ppc as u32 })
+        let lattice = match b.lattice.as_deref().unwrap_or("grid") {
+            "grid" => Lattice::Grid,
+            "body" => Lattice::Body,
+            "polar" => {
+                if !matches!(shape, Shape::Disk { .. }) {
+                    return Err(self.err(key("lattice"), "the polar lattice is for disks only", "use grid or body for this shape"));
+                }
+                Lattice::Polar
+            }
+            other => return Err(self.err(key("lattice"), format!("unknown lattice '{other}'"), "use grid (aligned with the cells), body (aligned with the body's axes) or polar (disks)")),
+        };
+        Ok(BodySpec { material, shape, velocity, velocity_sine, particles_per_cell: ppc as u32, lattice })
     }
 
     fn multimaterial(&self, m: RawMultimaterial) -> Result<MultimaterialSpec, SceneError> {

@@ -87,6 +87,7 @@ pub struct RawBody {
     pub velocity: Option<[f64; 2]>,
     pub velocity_sine: Option<RawSine>,
     pub particles_per_cell: Option<i64>,
+    pub lattice: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -89,6 +89,37 @@ impl Shape {
         }
     }
 
+    /// The body frame for a body-aligned lattice: (origin, angle in radians).
+    pub fn frame(&self) -> ([f64; 2], f64) {
+        match self {
+            Shape::Rect { center, angle, .. } | Shape::Ellipse { center, angle, .. } => (*center, *angle),
+            Shape::Disk { center, .. } => (*center, 0.0),
+            Shape::Polygon(v) => (v[0], (v[1][1] - v[0][1]).atan2(v[1][0] - v[0][0])),
+        }
+    }
+
+    /// Bounding box (min, max) in the frame of `frame()`.
+    pub fn local_bounds(&self) -> ([f64; 2], [f64; 2]) {
+        match self {
+            Shape::Rect { half, .. } => ([-half[0], -half[1]], *half),
+            Shape::Ellipse { radii, .. } => ([-radii[0], -radii[1]], *radii),
+            Shape::Disk { radius, .. } => ([-radius, -radius], [*radius, *radius]),
+            Shape::Polygon(v) => {
+                let (o, a) = self.frame();
+                let mut lo = [f64::INFINITY; 2];
+                let mut hi = [f64::NEG_INFINITY; 2];
+                for p in v {
+                    let l = to_local(*p, o, a);
+                    for k in 0..2 {
+                        lo[k] = lo[k].min(l[k]);
+                        hi[k] = hi[k].max(l[k]);
+                    }
+                }
+                (lo, hi)
+            }
+        }
+    }
+
     /// Axis-aligned bounding box (min, max).
     pub fn bounds(&self) -> ([f64; 2], [f64; 2]) {
         match self {
