@@ -7,7 +7,9 @@ use mmpm::{Model, Scene};
 use std::path::PathBuf;
 
 pub fn scene_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
 }
 
 pub fn load(name: &str) -> Scene {
@@ -25,12 +27,48 @@ pub fn model(scene: &Scene) -> Model {
 /// Run on the CPU path to the scene's end time, in memory.
 pub fn run_cpu(model: &Model) -> (RunOutcome, CpuSolver) {
     let mut solver = CpuSolver::new(model);
-    let opts = RunOptions { out_dir: None, snapshots: false, max_steps: None };
+    let opts = RunOptions {
+        out_dir: None,
+        snapshots: false,
+        max_steps: None,
+    };
     let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");
     if let Some(f) = &out.failure {
         panic!("run failed: {f}");
     }
     (out, solver)
+}
+
+/// The two solver paths a verification test runs on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Path {
+    Cpu,
+    Gpu,
+}
+
+/// Run to the end time on one path; `None` when the GPU test is skipped (no
+/// adapter on a developer machine; in CI a missing adapter fails instead).
+pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
+    match path {
+        Path::Cpu => Some(run_cpu(model).0),
+        Path::Gpu => {
+            let ctx = mmpm::gpu::test_adapter_or_skip(
+                &mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"),
+            )?;
+            let mut solver =
+                mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}"));
+            let opts = RunOptions {
+                out_dir: None,
+                snapshots: false,
+                max_steps: None,
+            };
+            let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");
+            if let Some(f) = &out.failure {
+                panic!("GPU run failed: {f}");
+            }
+            Some(out)
+        }
+    }
 }
 
 /// Times where `y(t)` crosses zero, by linear interpolation.
