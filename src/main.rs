@@ -92,12 +92,33 @@ fn check(path: &Path) -> Result<()> {
     let s = &m.scene;
     println!("scene      {}", s.file);
     println!("particles  {}", m.particles.len());
-    println!("grid       {} × {} cells of {} × {} m ({} nodes with the ghost layer)", s.grid.cells[0], s.grid.cells[1], s.grid.cell[0], s.grid.cell[1], m.n_nodes());
-    let fields: Vec<String> = m.fields.iter().map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() }).collect();
+    println!(
+        "grid       {} × {} cells of {} × {} m ({} nodes with the ghost layer)",
+        s.grid.cells[0],
+        s.grid.cells[1],
+        s.grid.cell[0],
+        s.grid.cell[1],
+        m.n_nodes()
+    );
+    let fields: Vec<String> = m
+        .fields
+        .iter()
+        .map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() })
+        .collect();
     println!("fields     {} ({})", m.fields.len(), fields.join(", "));
-    println!("method     {}, {} shape functions, flip {}", m.config.method.name(), m.config.shape.name(), s.run.flip);
+    println!(
+        "method     {}, {} shape functions, flip {}",
+        m.config.method.name(),
+        m.config.shape.name(),
+        s.run.flip
+    );
     println!("wave speed {:.6e} m/s (fastest material)", s.max_wave_speed());
-    println!("dt         {:.6e} s ({:.3} of the stable limit {:.6e} s)", m.dt, m.dt / s.stable_dt(), s.stable_dt());
+    println!(
+        "dt         {:.6e} s ({:.3} of the stable limit {:.6e} s)",
+        m.dt,
+        m.dt / s.stable_dt(),
+        s.stable_dt()
+    );
     println!("steps      {} to t = {} s, output every {} s", m.n_steps, s.run.end_time, m.output_interval);
     println!(
         "memory     {:.2} MiB on the device ({} B per particle, {} B per node and field)",
@@ -119,7 +140,11 @@ fn gpu_options(args: &GpuArgs) -> GpuOptions {
         Atomics::Native => AtomicsMode::Native,
         Atomics::Cas => AtomicsMode::Cas,
     };
-    GpuOptions { adapter: args.adapter.clone(), atomics, ..Default::default() }
+    GpuOptions {
+        adapter: args.adapter.clone(),
+        atomics,
+        ..Default::default()
+    }
 }
 
 /// The solver the arguments ask for. `auto` prefers a hardware GPU, then a
@@ -133,7 +158,11 @@ fn make_solver(model: &Model, args: &GpuArgs) -> Result<Box<dyn Solver>> {
         }
         Backend::Auto => match GpuSolver::new(model, &gpu_options(args)) {
             Ok(s) => {
-                let kind = if s.context().is_software() { "software adapter (no hardware GPU found)" } else { "hardware GPU" };
+                let kind = if s.context().is_software() {
+                    "software adapter (no hardware GPU found)"
+                } else {
+                    "hardware GPU"
+                };
                 eprintln!("mmpm: backend auto: took the {kind} {}", s.context().describe());
                 Ok(Box::new(s))
             }
@@ -174,7 +203,15 @@ fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool) -> 
     let mut solver = make_solver(&model, gpu)?;
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(path.file_stem().unwrap_or_default()));
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
-    eprintln!("mmpm: {} on {} — {} particles, {} fields, {} steps of {:.3e} s", model.scene.file, solver.backend(), model.particles.len(), model.fields.len(), model.n_steps, model.dt);
+    eprintln!(
+        "mmpm: {} on {} — {} particles, {} fields, {} steps of {:.3e} s",
+        model.scene.file,
+        solver.backend(),
+        model.particles.len(),
+        model.fields.len(),
+        model.n_steps,
+        model.dt
+    );
     let bar = if std::io::stderr().is_terminal() {
         let b = indicatif::ProgressBar::new(model.n_steps);
         b.set_style(indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  eta {eta}").expect("static template"));
@@ -182,7 +219,11 @@ fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool) -> 
     } else {
         Bar(None)
     };
-    let opts = RunOptions { out_dir: Some(&out), snapshots: !no_snapshots, max_steps: None };
+    let opts = RunOptions {
+        out_dir: Some(&out),
+        snapshots: !no_snapshots,
+        max_steps: None,
+    };
     let outcome = sim::run(&model, solver.as_mut(), &opts, &bar)?;
     sim::write_outputs(&out, &model, solver.as_ref(), &outcome)?;
     eprintln!(

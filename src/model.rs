@@ -197,7 +197,11 @@ impl Model {
             fix: fix.to_string(),
         };
         if scene.materials.len() > MAX_MATERIALS {
-            return Err(invalid("material".into(), format!("{} materials, more than the {MAX_MATERIALS} mmpm supports", scene.materials.len()), "merge materials with equal properties"));
+            return Err(invalid(
+                "material".into(),
+                format!("{} materials, more than the {MAX_MATERIALS} mmpm supports", scene.materials.len()),
+                "merge materials with equal properties",
+            ));
         }
         // Fields, in order of first appearance.
         let mut fields: Vec<Field> = Vec::new();
@@ -206,7 +210,11 @@ impl Model {
             let fi = match fields.iter().position(|f| f.name == m.field) {
                 Some(i) => i,
                 None => {
-                    fields.push(Field { name: m.field.clone(), rigid: m.is_rigid(), rigid_material: m.is_rigid().then_some(mi) });
+                    fields.push(Field {
+                        name: m.field.clone(),
+                        rigid: m.is_rigid(),
+                        rigid_material: m.is_rigid().then_some(mi),
+                    });
                     fields.len() - 1
                 }
             };
@@ -219,7 +227,11 @@ impl Model {
             material_field.iter_mut().for_each(|f| *f = 0);
         }
         if fields.len() > MAX_FIELDS {
-            return Err(invalid("material".into(), format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()), "put materials that never touch into one field with `field = \"...\"`"));
+            return Err(invalid(
+                "material".into(),
+                format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()),
+                "put materials that never touch into one field with `field = \"...\"`",
+            ));
         }
         let nf = fields.len();
 
@@ -230,15 +242,32 @@ impl Model {
             .map(|(m, &field)| match m.kind {
                 MaterialKind::Elastic { e, nu, .. } | MaterialKind::LinearElastic { e, nu, .. } => {
                     let (lambda, mu) = lame(e, nu);
-                    let kind = if matches!(m.kind, MaterialKind::Elastic { .. }) { KIND_NEO_HOOKEAN } else { KIND_LINEAR };
-                    MaterialGpu { lambda: lambda as f32, mu: mu as f32, kind, field }
+                    let kind = if matches!(m.kind, MaterialKind::Elastic { .. }) {
+                        KIND_NEO_HOOKEAN
+                    } else {
+                        KIND_LINEAR
+                    };
+                    MaterialGpu {
+                        lambda: lambda as f32,
+                        mu: mu as f32,
+                        kind,
+                        field,
+                    }
                 }
-                MaterialKind::Rigid { .. } => MaterialGpu { lambda: 0.0, mu: 0.0, kind: KIND_RIGID, field },
+                MaterialKind::Rigid { .. } => MaterialGpu {
+                    lambda: 0.0,
+                    mu: 0.0,
+                    kind: KIND_RIGID,
+                    field,
+                },
             })
             .collect();
 
         // Contact law per field pair: pair rows override the default row.
-        let unset = PairLaw { law: u32::MAX, ..Default::default() };
+        let unset = PairLaw {
+            law: u32::MAX,
+            ..Default::default()
+        };
         let mut laws = vec![unset; nf * nf];
         let pair_law = |l: ContactLaw| {
             let (law, friction, static_friction) = match l {
@@ -247,7 +276,12 @@ impl Model {
                 ContactLaw::Frictionless => (LAW_FRICTIONLESS, 0.0, 0.0),
                 ContactLaw::Coulomb { friction, static_friction } => (LAW_COULOMB, friction as f32, static_friction as f32),
             };
-            PairLaw { law, friction, static_friction, ..Default::default() }
+            PairLaw {
+                law,
+                friction,
+                static_friction,
+                ..Default::default()
+            }
         };
         if let Some(def) = scene.contacts.iter().find(|r| r.materials.is_none()) {
             laws.iter_mut().for_each(|l| *l = pair_law(def.law));
@@ -283,7 +317,10 @@ impl Model {
                     if mm.normals == crate::scene::Normals::Specified && laws[a * nf + b].specified == 0 {
                         return Err(invalid(
                             "multimaterial.normals".into(),
-                            format!("normals = \"specified\", but fields '{}' and '{}' have no normal", fields[a].name, fields[b].name),
+                            format!(
+                                "normals = \"specified\", but fields '{}' and '{}' have no normal",
+                                fields[a].name, fields[b].name
+                            ),
                             "give every [[contact]] pair row a normal = [nx, ny], or choose another normal method",
                         ));
                     }
@@ -340,7 +377,18 @@ impl Model {
             volume_floor: (1e-10 * cell_volume) as f32,
             dcheck: mm.map_or(0, |m| m.dcheck as u32),
         };
-        Ok(Model { scene: scene.clone(), particles, materials, fields, laws, params, config, dt, n_steps, output_interval: scene.run.output_interval })
+        Ok(Model {
+            scene: scene.clone(),
+            particles,
+            materials,
+            fields,
+            laws,
+            params,
+            config,
+            dt,
+            n_steps,
+            output_interval: scene.run.output_interval,
+        })
     }
 
     /// Whether the state after `step` steps is an output: the first, the last,
@@ -358,14 +406,24 @@ impl Model {
     pub fn gravity_at(&self, t: f64) -> [f64; 2] {
         let g = self.scene.run.gravity;
         let ramp = self.scene.run.gravity_ramp;
-        let s = if ramp > 0.0 && t < ramp { 0.5 * (1.0 - (std::f64::consts::PI * t / ramp).cos()) } else { 1.0 };
+        let s = if ramp > 0.0 && t < ramp {
+            0.5 * (1.0 - (std::f64::consts::PI * t / ramp).cos())
+        } else {
+            1.0
+        };
         [g[0] * s, g[1] * s]
     }
 
     /// The per-step constants at time t (the start of the step).
     pub fn step_params(&self, t: f64) -> StepParams {
         let g = self.gravity_at(t);
-        let mut p = StepParams { time: t as f32, dt: self.dt as f32, gravity_x: g[0] as f32, gravity_y: g[1] as f32, ..Default::default() };
+        let mut p = StepParams {
+            time: t as f32,
+            dt: self.dt as f32,
+            gravity_x: g[0] as f32,
+            gravity_y: g[1] as f32,
+            ..Default::default()
+        };
         for (fi, f) in self.fields.iter().enumerate() {
             if let Some(mi) = f.rigid_material {
                 if let MaterialKind::Rigid { velocity } = &self.scene.materials[mi].kind {
@@ -404,7 +462,9 @@ fn lattice_points(b: &BodySpec, g: &crate::scene::GridSpec, n: f64) -> (Vec<[f64
     let d = [g.cell[0] / n, g.cell[1] / n];
     match b.lattice {
         Lattice::Polar => {
-            let crate::scene::Shape::Disk { center, radius } = b.shape else { unreachable!("validated: polar lattices are disks") };
+            let crate::scene::Shape::Disk { center, radius } = b.shape else {
+                unreachable!("validated: polar lattices are disks")
+            };
             // Rings of width w; ring k holds round(2π r_k / w) particles of equal area
             // 2π r_k w / n_k, so the spacing is reported as a square of that area.
             let w = (d[0] * d[1]).sqrt();
@@ -448,7 +508,11 @@ fn lattice_points(b: &BodySpec, g: &crate::scene::GridSpec, n: f64) -> (Vec<[f64
             let (lo, hi) = b.shape.local_bounds();
             // A rect is filled exactly: the spacing is stretched to a whole count.
             let counts = [((hi[0] - lo[0]) / d[0]).round().max(1.0), ((hi[1] - lo[1]) / d[1]).round().max(1.0)];
-            let d = if matches!(b.shape, crate::scene::Shape::Rect { .. }) { [(hi[0] - lo[0]) / counts[0], (hi[1] - lo[1]) / counts[1]] } else { d };
+            let d = if matches!(b.shape, crate::scene::Shape::Rect { .. }) {
+                [(hi[0] - lo[0]) / counts[0], (hi[1] - lo[1]) / counts[1]]
+            } else {
+                d
+            };
             let (s, c) = angle.sin_cos();
             let ni = ((hi[0] - lo[0]) / d[0]).ceil() as i64;
             let nj = ((hi[1] - lo[1]) / d[1]).ceil() as i64;

@@ -59,7 +59,14 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
     let n_steps = opts.max_steps.unwrap_or(model.n_steps).min(model.n_steps);
     let style = SnapshotStyle::from_output(&model.scene.output);
     let snapshots = opts.snapshots && model.scene.output.snapshots && opts.out_dir.is_some();
-    let mut out = RunOutcome { history: Vec::new(), steps: 0, wall_seconds: 0.0, snapshots: Vec::new(), contact: ContactTally::default(), failure: None };
+    let mut out = RunOutcome {
+        history: Vec::new(),
+        steps: 0,
+        wall_seconds: 0.0,
+        snapshots: Vec::new(),
+        contact: ContactTally::default(),
+        failure: None,
+    };
     let mut last_output_step = 0u64;
     progress.start(n_steps);
     let start = Instant::now();
@@ -94,7 +101,10 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
                 let dir = opts.out_dir.expect("checked above");
                 let path = dir.join(format!("snap_{frame:05}.png"));
                 let img = snapshot::render(model, &particles, time, &style);
-                snapshot::write_png(&path, &img).map_err(|e| RunError::Output { path: path.display().to_string(), message: e.to_string() })?;
+                snapshot::write_png(&path, &img).map_err(|e| RunError::Output {
+                    path: path.display().to_string(),
+                    message: e.to_string(),
+                })?;
                 out.snapshots.push(path);
             }
             frame += 1;
@@ -116,7 +126,10 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
 
 /// Write history.csv and summary.json for a finished (or failed) run.
 pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &RunOutcome) -> Result<(), RunError> {
-    let io = |path: &Path, e: std::io::Error| RunError::Output { path: path.display().to_string(), message: e.to_string() };
+    let io = |path: &Path, e: std::io::Error| RunError::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
     let hist = dir.join("history.csv");
     write_atomic(&hist, history::to_csv(model, &outcome.history).as_bytes()).map_err(|e| io(&hist, e))?;
     let summary = serde_json::json!({

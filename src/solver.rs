@@ -7,7 +7,14 @@ use crate::step::Stage;
 #[derive(Debug, thiserror::Error)]
 pub enum SolverError {
     #[error("the run became unstable between steps {from} and {to}: particle {particle} (material '{material}') {what}\n  likely cause: {cause}")]
-    Unstable { from: u64, to: u64, particle: u32, material: String, what: String, cause: String },
+    Unstable {
+        from: u64,
+        to: u64,
+        particle: u32,
+        material: String,
+        what: String,
+        cause: String,
+    },
     #[error("GPU error: {0}")]
     Gpu(String),
 }
@@ -24,14 +31,24 @@ impl SolverError {
                 "a time step too large for the material (lower run.cfl), or a stiff contact or interface".to_string(),
             )
         } else if !(j > 0.0) {
-            (format!("is inverted (det F = {j:e})"), "an excessive deformation in one step: lower run.cfl or refine the grid".to_string())
+            (
+                format!("is inverted (det F = {j:e})"),
+                "an excessive deformation in one step: lower run.cfl or refine the grid".to_string(),
+            )
         } else {
             (
                 format!("left the grid at ({}, {}) with velocity ({}, {})", p.x[0], p.x[1], p.v[0], p.v[1]),
                 "the body moved out of [grid]: enlarge the grid, add a wall (grid.bc), or shorten end_time".to_string(),
             )
         };
-        SolverError::Unstable { from, to, particle: index, material, what, cause }
+        SolverError::Unstable {
+            from,
+            to,
+            particle: index,
+            material,
+            what,
+            cause,
+        }
     }
 }
 

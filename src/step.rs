@@ -56,7 +56,12 @@ impl Stage {
 pub fn stages(config: &StepConfig) -> Vec<Stage> {
     use Stage::*;
     let contact = config.contact.is_some();
-    let mut s = vec![ResetGrid, P2g { forces: config.forces_in_p2g() }];
+    let mut s = vec![
+        ResetGrid,
+        P2g {
+            forces: config.forces_in_p2g(),
+        },
+    ];
     if contact {
         s.push(ContactCorrect(ContactPass::PostExtrapolation));
     }

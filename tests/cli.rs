@@ -15,11 +15,18 @@ fn scene(name: &str) -> String {
 fn run_on_cpu_writes_history_summary_and_snapshots() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("bar");
-    let o = mmpm().args(["run", &scene("identity_stick.toml"), "--backend", "cpu", "--out"]).arg(&out).output().unwrap();
+    let o = mmpm()
+        .args(["run", &scene("identity_stick.toml"), "--backend", "cpu", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let hist = std::fs::read_to_string(out.join("history.csv")).unwrap();
     let header = hist.lines().next().unwrap();
-    assert!(header.starts_with("step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy"), "{header}");
+    assert!(
+        header.starts_with("step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy"),
+        "{header}"
+    );
     for col in ["px", "py", "fx", "fy"] {
         assert!(header.split(',').any(|c| c == col), "no column {col}");
     }
@@ -32,10 +39,15 @@ fn run_on_cpu_writes_history_summary_and_snapshots() {
         assert!(summary[key].is_number(), "summary.json lacks {key}: {summary}");
     }
     assert_eq!(summary["fields"], 2);
-    let snaps = std::fs::read_dir(&out).unwrap().filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("snap_")).count();
+    let snaps = std::fs::read_dir(&out)
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("snap_"))
+        .count();
     assert_eq!(snaps, 11);
     assert!(out.join("snap_00000.png").exists() && out.join("snap_00010.png").exists());
-    assert!(!std::fs::read_dir(&out).unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains("partial")));
+    assert!(!std::fs::read_dir(&out)
+        .unwrap()
+        .any(|e| e.unwrap().file_name().to_string_lossy().contains("partial")));
 }
 
 #[test]
@@ -76,7 +88,15 @@ fn gpu_backend_without_a_matching_adapter_fails_cleanly() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let o = mmpm()
-        .args(["run", &scene("bar_vibration.toml"), "--backend", "gpu", "--adapter", "no-such-adapter-xyz", "--out"])
+        .args([
+            "run",
+            &scene("bar_vibration.toml"),
+            "--backend",
+            "gpu",
+            "--adapter",
+            "no-such-adapter-xyz",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();

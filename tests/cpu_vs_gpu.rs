@@ -442,8 +442,14 @@ fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> Parti
 }
 
 fn assert_particles_close(what: &str, d: ParticleDiff) {
-    eprintln!("{what}: max |dx|/h = {:.2e}, |dv|/vmax = {:.2e}, |dsigma|/smax = {:.2e}, |dF| = {:.2e}", d.x, d.v, d.s, d.f);
-    assert!(d.x <= X_TOL && d.v <= V_TOL && d.s <= S_TOL, "{what}: CPU and GPU particles differ beyond tolerance: {d:?}");
+    eprintln!(
+        "{what}: max |dx|/h = {:.2e}, |dv|/vmax = {:.2e}, |dsigma|/smax = {:.2e}, |dF| = {:.2e}",
+        d.x, d.v, d.s, d.f
+    );
+    assert!(
+        d.x <= X_TOL && d.v <= V_TOL && d.s <= S_TOL,
+        "{what}: CPU and GPU particles differ beyond tolerance: {d:?}"
+    );
 }
 
 /// Per node quantity: max |Δ| / max |cpu value| of that quantity.
@@ -471,7 +477,10 @@ fn assert_nodes_close(what: &str, d: &[f32], tol: f32) {
     let shown: Vec<String> = d.iter().zip(names).map(|(v, n)| format!("{n} {v:.1e}")).collect();
     eprintln!("{what}: relative node differences: {}", shown.join(", "));
     let worst = d.iter().cloned().fold(0.0f32, f32::max);
-    assert!(worst <= tol, "{what}: CPU and GPU nodes differ by {worst:e} (> {tol:e}) of the quantity's largest value: {shown:?}");
+    assert!(
+        worst <= tol,
+        "{what}: CPU and GPU nodes differ by {worst:e} (> {tol:e}) of the quantity's largest value: {shown:?}"
+    );
 }
 
 /// Relative tolerance of the tally's f32 sums and maxima (reaction, friction
@@ -485,7 +494,14 @@ const NODE_COUNT_TOL: f64 = 0.005;
 fn compare_tallies(what: &str, cpu: &ContactTally, gpu: &ContactTally, max_node_diff: u64) {
     eprintln!(
         "{what}: tally cpu {} contact / {} no-normal / {} low-mass nodes, gpu {} / {} / {}; reaction cpu {:?} gpu {:?}",
-        cpu.contact_nodes, cpu.no_normal_nodes, cpu.low_mass_nodes, gpu.contact_nodes, gpu.no_normal_nodes, gpu.low_mass_nodes, cpu.reaction[1], gpu.reaction[1]
+        cpu.contact_nodes,
+        cpu.no_normal_nodes,
+        cpu.low_mass_nodes,
+        gpu.contact_nodes,
+        gpu.no_normal_nodes,
+        gpu.low_mass_nodes,
+        cpu.reaction[1],
+        gpu.reaction[1]
     );
     let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(1e-300);
     eprintln!(
@@ -501,9 +517,20 @@ fn compare_tallies(what: &str, cpu: &ContactTally, gpu: &ContactTally, max_node_
     // Resting contact keeps nodes at dn ≈ 0 step after step, where either path
     // may flip: allow a fraction of the node-steps besides the fixed count.
     let max_node_diff = max_node_diff + (NODE_COUNT_TOL * cpu.contact_nodes as f64) as u64;
-    assert!(cpu.contact_nodes.abs_diff(gpu.contact_nodes) <= max_node_diff, "{what}: contact node counts differ: {} vs {}", cpu.contact_nodes, gpu.contact_nodes);
-    assert!(cpu.no_normal_nodes.abs_diff(gpu.no_normal_nodes) <= max_node_diff, "{what}: no-normal counts differ");
-    assert!(cpu.low_mass_nodes.abs_diff(gpu.low_mass_nodes) <= max_node_diff, "{what}: low-mass counts differ");
+    assert!(
+        cpu.contact_nodes.abs_diff(gpu.contact_nodes) <= max_node_diff,
+        "{what}: contact node counts differ: {} vs {}",
+        cpu.contact_nodes,
+        gpu.contact_nodes
+    );
+    assert!(
+        cpu.no_normal_nodes.abs_diff(gpu.no_normal_nodes) <= max_node_diff,
+        "{what}: no-normal counts differ"
+    );
+    assert!(
+        cpu.low_mass_nodes.abs_diff(gpu.low_mass_nodes) <= max_node_diff,
+        "{what}: low-mass counts differ"
+    );
     // A node that flips at a threshold adds its work too, but that work is ~0
     // (the thresholds are where the change vanishes), so the relative bound holds.
     assert!(
@@ -519,7 +546,12 @@ fn compare_tallies(what: &str, cpu: &ContactTally, gpu: &ContactTally, max_node_
         for k in 0..2 {
             let d = (cpu.reaction[f][k] - gpu.reaction[f][k]).abs();
             // Summed over nodes and steps in f32 on the GPU, f64 on the CPU.
-            assert!(d <= TALLY_TOL * rmax.max(1e-30), "{what}: reaction on field {f} differs: cpu {} gpu {}", cpu.reaction[f][k], gpu.reaction[f][k]);
+            assert!(
+                d <= TALLY_TOL * rmax.max(1e-30),
+                "{what}: reaction on field {f} differs: cpu {} gpu {}",
+                cpu.reaction[f][k],
+                gpu.reaction[f][k]
+            );
         }
     }
 }
@@ -574,24 +606,47 @@ fn floor(m: &Model, f: usize) -> f32 {
 /// node where some field's mass lies within the nodal tolerance of its floor
 /// (the two paths' masses differ in their last bits). Returns the list length.
 fn check_contact_list(what: &str, m: &Model, gpu: &mut GpuSolver, cpu_nodes: &[f32]) -> usize {
-    let mut list = gpu.contact_list().unwrap().unwrap_or_else(|| panic!("{what}: the contact pass is not compacted"));
+    let mut list = gpu
+        .contact_list()
+        .unwrap()
+        .unwrap_or_else(|| panic!("{what}: the contact pass is not compacted"));
     list.sort_unstable();
     let n = list.len();
     list.dedup();
     assert_eq!(list.len(), n, "{what}: a node is listed twice");
     let gpu_nodes = gpu.nodes().unwrap();
-    assert_eq!(list, multi_field_nodes(m, &gpu_nodes), "{what}: the list is not the device's set of multi-field nodes");
+    assert_eq!(
+        list,
+        multi_field_nodes(m, &gpu_nodes),
+        "{what}: the list is not the device's set of multi-field nodes"
+    );
     let want = multi_field_nodes(m, cpu_nodes);
     let (nf, stride) = (m.fields.len(), m.config.node_stride());
-    let max_mass: Vec<f32> = (0..nf).map(|f| (0..m.n_nodes()).map(|k| cpu_nodes[(k * nf + f) * stride]).fold(0.0, f32::max)).collect();
+    let max_mass: Vec<f32> = (0..nf)
+        .map(|f| (0..m.n_nodes()).map(|k| cpu_nodes[(k * nf + f) * stride]).fold(0.0, f32::max))
+        .collect();
     let in_list = |k: &u32| list.binary_search(k).is_ok();
-    let differ: Vec<u32> = want.iter().filter(|k| !in_list(k)).chain(list.iter().filter(|k| want.binary_search(k).is_err())).copied().collect();
+    let differ: Vec<u32> = want
+        .iter()
+        .filter(|k| !in_list(k))
+        .chain(list.iter().filter(|k| want.binary_search(k).is_err()))
+        .copied()
+        .collect();
     for k in &differ {
         let k = *k as usize;
         let near = (0..nf).any(|f| (cpu_nodes[(k * nf + f) * stride] - floor(m, f)).abs() <= NODE_TOL * max_mass[f]);
-        assert!(near, "{what}: node {k} is a multi-field node on one path only, and no mass there is near its floor");
+        assert!(
+            near,
+            "{what}: node {k} is a multi-field node on one path only, and no mass there is near its floor"
+        );
     }
-    eprintln!("{what}: {} contact nodes listed of {} grid nodes; CPU {} ({} differ, at a floor)", list.len(), m.n_nodes(), want.len(), differ.len());
+    eprintln!(
+        "{what}: {} contact nodes listed of {} grid nodes; CPU {} ({} differ, at a floor)",
+        list.len(),
+        m.n_nodes(),
+        want.len(),
+        differ.len()
+    );
     list.len()
 }
 
@@ -740,7 +795,11 @@ fn coulomb_block_on_rigid_floor_matches_cpu() {
             assert!(tc.friction_work > 0.0, "{tag}: no friction work");
             assert_eq!(tc.max_penetration > 0.0, m.params.dcheck != 0, "{tag}: penetration {}", tc.max_penetration);
             // Field 1 is the floor: pushed down, and dragged along +x by the block.
-            assert!(tc.reaction[1][1] < 0.0 && tc.reaction[1][0] > 0.0, "{tag}: the block should push the floor down and along: {:?}", tc.reaction[1]);
+            assert!(
+                tc.reaction[1][1] < 0.0 && tc.reaction[1][0] > 0.0,
+                "{tag}: the block should push the floor down and along: {:?}",
+                tc.reaction[1]
+            );
             let block: Vec<(&Particle, &Particle)> = a.iter().zip(&m.particles).filter(|(p, _)| !m.fields[p.field as usize].rigid).collect();
             let vx = block.iter().map(|(p, _)| p.v[0] as f64).sum::<f64>() / block.len() as f64;
             let bottom: Vec<f64> = block.iter().filter(|(_, q)| q.x[1] < 0.005).map(|(p, q)| (p.x[0] - q.x[0]) as f64).collect();
@@ -765,7 +824,13 @@ fn coulomb_block_on_rigid_floor_matches_cpu() {
 #[test]
 fn compacted_contact_list_is_the_cpu_multi_field_set() {
     for ctx in contexts() {
-        for m in [two_disks(Method::UsavgPlus, "uGIMP"), rigid_plate("stick"), three_fields(), slide(COULOMB, AVGGRAD), two_disks(Method::Usf, "linear")] {
+        for m in [
+            two_disks(Method::UsavgPlus, "uGIMP"),
+            rigid_plate("stick"),
+            three_fields(),
+            slide(COULOMB, AVGGRAD),
+            two_disks(Method::Usf, "linear"),
+        ] {
             let (m, t) = advanced(&m, 30);
             let mut cpu = CpuSolver::new(&m);
             let mut gpu = gpu_solver(&ctx, &m);
@@ -872,7 +937,9 @@ friction = 0.3
 /// disagreement is pinned on the stage that made it.
 #[test]
 fn contact_step_matches_cpu_stage_by_stage() {
-    let Some(ctx) = context(AtomicsMode::Auto) else { return };
+    let Some(ctx) = context(AtomicsMode::Auto) else {
+        return;
+    };
     for m in [
         single_body(Method::UslMinus, "linear"),
         two_disks(Method::UsavgPlus, "uGIMP"),
@@ -904,7 +971,9 @@ fn contact_step_matches_cpu_stage_by_stage() {
 /// same particle as the CPU.
 #[test]
 fn particle_fault_is_reported_like_the_cpu() {
-    let Some(ctx) = context(AtomicsMode::Auto) else { return };
+    let Some(ctx) = context(AtomicsMode::Auto) else {
+        return;
+    };
     let mut m = single_body(Method::Usf, "linear");
     // Throw the block at the slip wall fast enough to leave the grid... through
     // the free top: give every particle a large upward speed.
@@ -942,7 +1011,9 @@ fn large_dispatch_reaches_every_node() {
     assert_eq!(dispatch_size(65535 * 64, 65535).unwrap(), (65535, 1));
     assert_eq!(dispatch_size(65535 * 64 + 1, 65535).unwrap(), (65535, 2));
     assert!(dispatch_size(u32::MAX, 16).is_err());
-    let Some(ctx) = context(AtomicsMode::Auto) else { return };
+    let Some(ctx) = context(AtomicsMode::Auto) else {
+        return;
+    };
     let text = r#"
 [run]
 end_time = 1.0
@@ -990,7 +1061,10 @@ shape = { rect = { min = [0.99, 0.99], max = [0.998, 0.998] } }
 /// Errors name what was wanted and what exists, instead of panicking.
 #[test]
 fn adapter_errors_are_clear() {
-    let opts = GpuOptions { adapter: Some("no-such-adapter-anywhere".into()), ..Default::default() };
+    let opts = GpuOptions {
+        adapter: Some("no-such-adapter-anywhere".into()),
+        ..Default::default()
+    };
     match GpuContext::new(&opts) {
         Err(e @ GpuError::NoAdapter { .. }) => {
             let msg = e.to_string();
@@ -1014,13 +1088,23 @@ fn gl_backend_with_cas_matches_cpu() {
         eprintln!("*** SKIPPING the GL backend test: MMPM_SKIP_GL is set");
         return;
     }
-    let gl = GpuOptions { backend: BackendChoice::Gl, atomics: AtomicsMode::Cas, ..Default::default() };
-    let Some(ctx) = test_adapter_or_skip(&gl) else { return };
+    let gl = GpuOptions {
+        backend: BackendChoice::Gl,
+        atomics: AtomicsMode::Cas,
+        ..Default::default()
+    };
+    let Some(ctx) = test_adapter_or_skip(&gl) else {
+        return;
+    };
     eprintln!("GL context: {}", ctx.describe());
     assert!(ctx.is_gl());
     // Native atomics on this adapter: a clear error, not a panic.
     if !ctx.adapter.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC) {
-        let e = GpuContext::new(&GpuOptions { atomics: AtomicsMode::Native, ..gl.clone() }).expect_err("native atomics on GL");
+        let e = GpuContext::new(&GpuOptions {
+            atomics: AtomicsMode::Native,
+            ..gl.clone()
+        })
+        .expect_err("native atomics on GL");
         eprintln!("{e}");
         assert!(matches!(e, GpuError::MissingFeature { .. }), "{e}");
     }
@@ -1034,10 +1118,18 @@ fn gl_backend_with_cas_matches_cpu() {
     }
     // Frictional contact through the compacted pass: the indirect dispatch
     // (and the list its arguments come from) works on GL.
-    eprintln!("GL limits: {} storage buffers per stage", ctx.device.limits().max_storage_buffers_per_shader_stage);
+    eprintln!(
+        "GL limits: {} storage buffers per stage",
+        ctx.device.limits().max_storage_buffers_per_shader_stage
+    );
     for (m, steps) in [(slide(COULOMB_SPECIFIED, AVGGRAD), 150), (frictionless_disks(), 60)] {
         let mut gpu = gpu_solver(&ctx, &m);
-        assert_eq!(gpu.contact_dispatch(), ContactDispatch::Compacted, "GL: no indirect dispatch on {}", ctx.describe());
+        assert_eq!(
+            gpu.contact_dispatch(),
+            ContactDispatch::Compacted,
+            "GL: no indirect dispatch on {}",
+            ctx.describe()
+        );
         compare_run(&m, &mut gpu, steps, &format!("GL {}", m.scene.file), 4);
         let (mc, t) = advanced(&m, steps);
         let mut cpu = CpuSolver::new(&mc);
@@ -1056,7 +1148,9 @@ fn gl_backend_with_cas_matches_cpu() {
 
 #[test]
 fn backend_names_the_adapter_and_mode() {
-    let Some(ctx) = context(AtomicsMode::Cas) else { return };
+    let Some(ctx) = context(AtomicsMode::Cas) else {
+        return;
+    };
     let m = single_body(Method::Usf, "linear");
     let gpu = gpu_solver(&ctx, &m);
     let b = gpu.backend();
@@ -1065,12 +1159,16 @@ fn backend_names_the_adapter_and_mode() {
     let _ = node::MASS;
 }
 
-
 /// Per-stage GPU timings through timestamp queries, where the adapter has them.
 #[test]
 fn stage_timings_cover_the_step() {
-    let opts = GpuOptions { timestamps: true, ..Default::default() };
-    let Some(ctx) = test_adapter_or_skip(&opts) else { return };
+    let opts = GpuOptions {
+        timestamps: true,
+        ..Default::default()
+    };
+    let Some(ctx) = test_adapter_or_skip(&opts) else {
+        return;
+    };
     let m = two_disks(Method::UsavgPlus, "uGIMP");
     let mut gpu = gpu_solver(&ctx, &m);
     for _ in 0..3 {
@@ -1078,7 +1176,10 @@ fn stage_timings_cover_the_step() {
     }
     match gpu.stage_timings().unwrap() {
         None => {
-            assert!(!ctx.adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY), "timestamps asked for and available, but none taken");
+            assert!(
+                !ctx.adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY),
+                "timestamps asked for and available, but none taken"
+            );
             eprintln!("no timestamp queries on {}", ctx.describe());
         }
         Some(t) => {
@@ -1086,7 +1187,11 @@ fn stage_timings_cover_the_step() {
             let want: Vec<&str> = stages(&m.config).iter().map(|s| s.name()).collect();
             assert_eq!(names, want);
             assert!(t.iter().all(|(_, s)| s.is_finite() && *s >= 0.0), "{t:?}");
-            eprintln!("stage timings on {}: {:?}", ctx.describe(), t.iter().map(|(n, s)| format!("{n} {:.1} us", s * 1e6)).collect::<Vec<_>>());
+            eprintln!(
+                "stage timings on {}: {:?}",
+                ctx.describe(),
+                t.iter().map(|(n, s)| format!("{n} {:.1} us", s * 1e6)).collect::<Vec<_>>()
+            );
         }
     }
 }
@@ -1097,7 +1202,9 @@ fn stage_timings_cover_the_step() {
 /// and a second solver on the device builds none.
 #[test]
 fn one_pipeline_per_distinct_kernel() {
-    let Some(ctx) = test_adapter_or_skip(&GpuOptions::default()) else { return };
+    let Some(ctx) = test_adapter_or_skip(&GpuOptions::default()) else {
+        return;
+    };
     let m = two_disks(Method::UsavgPlus, "uGIMP");
     assert_eq!(stages(&m.config).len(), 13);
     let a = gpu_solver(&ctx, &m);
@@ -1106,4 +1213,3 @@ fn one_pipeline_per_distinct_kernel() {
     let _b = gpu_solver(&ctx, &m);
     assert_eq!(ctx.pipelines_built(), n);
 }
-

@@ -80,7 +80,11 @@ fn missing_required_keys() {
     check(&GOOD.replace("end_time = 0.01\n", ""), Some("run.end_time"), &["required key is missing"]);
     check(&GOOD.replace("rho = 1000.0\n", ""), Some("material[0].rho"), &["required key is missing"]);
     check(&GOOD.replace("cell = 0.05\n", ""), Some("grid.cell"), &["required key is missing"]);
-    check(&GOOD.replace("material = \"steel\"\n", ""), Some("body[0].material"), &["required key is missing"]);
+    check(
+        &GOOD.replace("material = \"steel\"\n", ""),
+        Some("body[0].material"),
+        &["required key is missing"],
+    );
 }
 
 #[test]
@@ -98,13 +102,24 @@ fn poisson_ratio_out_of_range() {
 
 #[test]
 fn non_positive_density() {
-    check(&GOOD.replace("rho = 1000.0", "rho = 0.0"), Some("material[0].rho"), &["density must be positive"]);
+    check(
+        &GOOD.replace("rho = 1000.0", "rho = 0.0"),
+        Some("material[0].rho"),
+        &["density must be positive"],
+    );
 }
 
 #[test]
 fn body_outside_the_grid() {
-    check(&GOOD.replace("max = [0.4, 0.3]", "max = [1.4, 0.3]"), Some("body[0].shape"), &["outside the grid", "enlarge grid.size"]);
-    let disk = GOOD.replace("{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }", "{ disk = { center = [0.5, 0.45], radius = 0.1 } }");
+    check(
+        &GOOD.replace("max = [0.4, 0.3]", "max = [1.4, 0.3]"),
+        Some("body[0].shape"),
+        &["outside the grid", "enlarge grid.size"],
+    );
+    let disk = GOOD.replace(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ disk = { center = [0.5, 0.45], radius = 0.1 } }",
+    );
     check(&disk, Some("body[0].shape"), &["outside the grid"]);
 }
 
@@ -117,27 +132,71 @@ fn overlapping_bodies_are_rejected() {
 #[test]
 fn time_step_above_the_stable_limit() {
     // c = sqrt(E(1-nu)/(rho(1+nu)(1-2nu))) = 46.4 m/s, h = 0.05: limit 1.08e-3 s.
-    check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.005\ndt = 0.002"), Some("run.dt"), &["above the stable limit", "use dt ≤"]);
-    check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.001\ncfl = 1.5"), Some("run.cfl"), &["must be in (0, 1]"]);
+    check(
+        &GOOD.replace("output_interval = 0.001", "output_interval = 0.005\ndt = 0.002"),
+        Some("run.dt"),
+        &["above the stable limit", "use dt ≤"],
+    );
+    check(
+        &GOOD.replace("output_interval = 0.001", "output_interval = 0.001\ncfl = 1.5"),
+        Some("run.cfl"),
+        &["must be in (0, 1]"],
+    );
 }
 
 #[test]
 fn unknown_material_in_a_body() {
-    check(&GOOD.replace("material = \"steel\"", "material = \"stell\""), Some("body[0].material"), &["unknown material 'stell'", "use one of: steel"]);
+    check(
+        &GOOD.replace("material = \"steel\"", "material = \"stell\""),
+        Some("body[0].material"),
+        &["unknown material 'stell'", "use one of: steel"],
+    );
 }
 
 #[test]
 fn other_checks() {
     check(&GOOD.replace("cell = 0.05", "cell = 0.03"), Some("grid.cell"), &["not a whole number of cells"]);
-    check(&GOOD.replace("kind = \"elastic\"", "kind = \"plastic\""), Some("material[0].kind"), &["unknown material kind 'plastic'"]);
+    check(
+        &GOOD.replace("kind = \"elastic\"", "kind = \"plastic\""),
+        Some("material[0].kind"),
+        &["unknown material kind 'plastic'"],
+    );
     check(&format!("{GOOD}\n[run2]\n"), None, &["unknown field `run2`"]);
-    check(&GOOD.replace("output_interval = 0.001", "output_interval = 0.001\nmethod = \"MUSL\""), Some("run.method"), &["unknown method 'MUSL'", "USAVG+"]);
+    check(
+        &GOOD.replace("output_interval = 0.001", "output_interval = 0.001\nmethod = \"MUSL\""),
+        Some("run.method"),
+        &["unknown method 'MUSL'", "USAVG+"],
+    );
     // Laws not implemented yet are rejected, not ignored.
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"), Some("contact[0].law"), &["not implemented yet"]);
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\n"), Some("contact[0].friction"), &["required key is missing"]);
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\nfriction = 0.5\nstatic_friction = 0.2\n"), Some("contact[0].static_friction"), &["must be ≥ friction"]);
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\nfriction = 0.5\n"), Some("contact[0].friction"), &["takes no friction"]);
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"),
+        Some("contact[0].law"),
+        &["not implemented yet"],
+    );
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\n"),
+        Some("contact[0].friction"),
+        &["required key is missing"],
+    );
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\nfriction = 0.5\nstatic_friction = 0.2\n"),
+        Some("contact[0].static_friction"),
+        &["must be ≥ friction"],
+    );
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\nfriction = 0.5\n"),
+        Some("contact[0].friction"),
+        &["takes no friction"],
+    );
     check(&format!("{GOOD}\n[multimaterial]\nnormals = \"specified\"\n[[contact]]\nlaw = \"stick\"\n[[material]]\nname = \"m2\"\nkind = \"rigid\"\n[[body]]\nmaterial = \"m2\"\nshape = {{ rect = {{ min = [0.5, 0.0], max = [0.6, 0.1] }} }}\n"), Some("multimaterial.normals"), &["have no normal"]);
-    check(&format!("{GOOD}\n[[body]]\nmaterial = \"steel\"\nshape = {{ rect = {{ min = [0.5, 0.1], max = [0.6, 0.2] }} }}\nlattice = \"polar\"\n"), Some("body[1].lattice"), &["disks only"]);
-    check(&format!("{GOOD}\n[[contact]]\nlaw = \"stick\"\n"), Some("contact"), &["need a [multimaterial] table"]);
+    check(
+        &format!("{GOOD}\n[[body]]\nmaterial = \"steel\"\nshape = {{ rect = {{ min = [0.5, 0.1], max = [0.6, 0.2] }} }}\nlattice = \"polar\"\n"),
+        Some("body[1].lattice"),
+        &["disks only"],
+    );
+    check(
+        &format!("{GOOD}\n[[contact]]\nlaw = \"stick\"\n"),
+        Some("contact"),
+        &["need a [multimaterial] table"],
+    );
 }

@@ -29,7 +29,9 @@ fn parse(file: ShaderFile, mode: AtomicsMode) -> naga::Module {
 
 fn validate(file: ShaderFile, mode: AtomicsMode, module: &naga::Module, caps: Capabilities) -> Result<naga::valid::ModuleInfo, String> {
     let src = module_source(file, mode);
-    Validator::new(ValidationFlags::all(), caps).validate(module).map_err(|e| e.emit_to_string(&src))
+    Validator::new(ValidationFlags::all(), caps)
+        .validate(module)
+        .map_err(|e| e.emit_to_string(&src))
 }
 
 #[test]
@@ -54,7 +56,10 @@ fn every_module_parses_and_validates() {
 #[test]
 fn native_atomics_need_the_capability_and_cas_does_not() {
     let module = parse(ShaderFile::P2g, AtomicsMode::Native);
-    assert!(validate(ShaderFile::P2g, AtomicsMode::Native, &module, Capabilities::empty()).is_err(), "native atomics validated without SHADER_FLOAT32_ATOMIC");
+    assert!(
+        validate(ShaderFile::P2g, AtomicsMode::Native, &module, Capabilities::empty()).is_err(),
+        "native atomics validated without SHADER_FLOAT32_ATOMIC"
+    );
     assert!(!module_source(ShaderFile::P2g, AtomicsMode::Cas).contains("atomic<f32>"));
 }
 
@@ -62,12 +67,30 @@ fn configs() -> Vec<StepConfig> {
     let mut out = Vec::new();
     for method in Method::ALL {
         for shape in [ShapeFunction::Linear, ShapeFunction::Ugimp] {
-            out.push(StepConfig { method, shape, n_fields: 1, contact: None, has_rigid: false });
+            out.push(StepConfig {
+                method,
+                shape,
+                n_fields: 1,
+                contact: None,
+                has_rigid: false,
+            });
             for normals in [Normals::MaxGrad, Normals::MaxVol, Normals::AvgGrad, Normals::OwnGrad, Normals::Specified] {
                 for (dcheck, position) in [(false, None), (true, None), (true, Some(0.8))] {
                     for (n_fields, has_rigid) in [(2, false), (3, true)] {
-                        let contact = Some(MultimaterialSpec { vmin: 0.0, dcheck, normals, rigid_bias: 1.0, contact_position: position });
-                        out.push(StepConfig { method, shape, n_fields, contact, has_rigid });
+                        let contact = Some(MultimaterialSpec {
+                            vmin: 0.0,
+                            dcheck,
+                            normals,
+                            rigid_bias: 1.0,
+                            contact_position: position,
+                        });
+                        out.push(StepConfig {
+                            method,
+                            shape,
+                            n_fields,
+                            contact,
+                            has_rigid,
+                        });
                     }
                 }
             }
@@ -110,7 +133,11 @@ fn every_pipeline_constant_combination_validates() {
                     let (module, info) = &modules.iter().find(|((f, m), _)| *f == spec.file && *m == mode).unwrap().1;
                     let mut constants = naga::back::PipelineConstants::default();
                     for (k, v) in &spec.constants {
-                        assert!(module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(*k)), "{}: no override named {k}", spec.file.file_name());
+                        assert!(
+                            module.overrides.iter().any(|(_, o)| o.name.as_deref() == Some(*k)),
+                            "{}: no override named {k}",
+                            spec.file.file_name()
+                        );
                         constants.insert(k.to_string(), *v);
                     }
                     naga::back::pipeline_constants::process_overrides(module, info, Some((naga::ShaderStage::Compute, spec.entry)), &constants)
@@ -133,9 +160,17 @@ fn cas_modules_translate_to_glsl_es() {
         let info = validate(file, AtomicsMode::Cas, &module, Capabilities::empty()).unwrap();
         let constants = naga::back::PipelineConstants::default();
         for entry in file.entry_points() {
-            let (module, info) = naga::back::pipeline_constants::process_overrides(&module, &info, Some((naga::ShaderStage::Compute, entry)), &constants).unwrap();
-            let options = naga::back::glsl::Options { version: naga::back::glsl::Version::new_gles(310), ..Default::default() };
-            let pipeline = naga::back::glsl::PipelineOptions { shader_stage: naga::ShaderStage::Compute, entry_point: entry.to_string(), multiview: None };
+            let (module, info) =
+                naga::back::pipeline_constants::process_overrides(&module, &info, Some((naga::ShaderStage::Compute, entry)), &constants).unwrap();
+            let options = naga::back::glsl::Options {
+                version: naga::back::glsl::Version::new_gles(310),
+                ..Default::default()
+            };
+            let pipeline = naga::back::glsl::PipelineOptions {
+                shader_stage: naga::ShaderStage::Compute,
+                entry_point: entry.to_string(),
+                multiview: None,
+            };
             let mut out = String::new();
             let mut w = naga::back::glsl::Writer::new(&mut out, &module, &info, &options, &pipeline, naga::proc::BoundsCheckPolicies::default())
                 .unwrap_or_else(|e| panic!("{} {entry}: {e}", file.file_name()));
@@ -147,7 +182,11 @@ fn cas_modules_translate_to_glsl_es() {
 
 /// Size and member offsets of a WGSL struct, as naga lays it out.
 fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
-    let (_, ty) = module.types.iter().find(|(_, t)| t.name.as_deref() == Some(name)).unwrap_or_else(|| panic!("no WGSL struct {name}"));
+    let (_, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no WGSL struct {name}"));
     match &ty.inner {
         naga::TypeInner::Struct { members, span } => (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect()),
         other => panic!("{name} is {other:?}"),
@@ -172,7 +211,12 @@ macro_rules! fields {
 #[test]
 fn wgsl_structs_mirror_the_rust_layouts() {
     let module = parse(ShaderFile::Grid, AtomicsMode::Cas);
-    check_layout(&module, "Particle", size_of::<Particle>(), fields!(Particle: x, v, x0, half, disp_grad, stress, mass, vol0, material, field));
+    check_layout(
+        &module,
+        "Particle",
+        size_of::<Particle>(),
+        fields!(Particle: x, v, x0, half, disp_grad, stress, mass, vol0, material, field),
+    );
     check_layout(&module, "Material", size_of::<MaterialGpu>(), fields!(MaterialGpu: lambda, mu, kind, field));
     check_layout(
         &module,
@@ -181,8 +225,18 @@ fn wgsl_structs_mirror_the_rust_layouts() {
         fields!(Params: origin_x, origin_y, cell_x, cell_y, nodes_x, nodes_y, cells_x, cells_y, n_particles, n_nodes, n_fields, node_stride,
             bc_left, bc_right, bc_bottom, bc_top, thickness, flip, mass_floor, vmin_volume, rigid_bias, contact_position, volume_floor, dcheck),
     );
-    check_layout(&module, "StepParams", size_of::<StepParams>(), fields!(StepParams: time, dt, gravity_x, gravity_y, field_velocity));
-    check_layout(&module, "PairLaw", size_of::<PairLaw>(), fields!(PairLaw: law, friction, static_friction, specified, normal, _pad));
+    check_layout(
+        &module,
+        "StepParams",
+        size_of::<StepParams>(),
+        fields!(StepParams: time, dt, gravity_x, gravity_y, field_velocity),
+    );
+    check_layout(
+        &module,
+        "PairLaw",
+        size_of::<PairLaw>(),
+        fields!(PairLaw: law, friction, static_friction, specified, normal, _pad),
+    );
     check_layout(&module, "Tables", size_of::<TablesGpu>(), fields!(TablesGpu: materials, laws));
     // The law table is a uniform array: its stride must be a multiple of 16.
     assert_eq!(size_of::<PairLaw>() % 16, 0);

@@ -47,7 +47,12 @@ fn model() -> Model {
 }
 
 fn style(color: SnapshotColor) -> SnapshotStyle {
-    SnapshotStyle { color, width: 800, speed_range: None, stress_range: None }
+    SnapshotStyle {
+        color,
+        width: 800,
+        speed_range: None,
+        stress_range: None,
+    }
 }
 
 fn keep(name: &str, img: &image::RgbImage) {
@@ -99,9 +104,18 @@ fn material_snapshot_layout_colours_and_png() {
     assert_eq!((back.width(), back.height()), (800, lay.height));
     assert_eq!(lay.width, 800);
     assert!(lay.plot_w >= 760 && lay.plot_w <= 800, "plot width {}", lay.plot_w);
-    assert!((lay.plot_w as f64 / 2.0 - lay.plot_h as f64).abs() <= 0.5, "aspect: {} x {}", lay.plot_w, lay.plot_h);
+    assert!(
+        (lay.plot_w as f64 / 2.0 - lay.plot_h as f64).abs() <= 0.5,
+        "aspect: {} x {}",
+        lay.plot_w,
+        lay.plot_h
+    );
     assert!(lay.strip_y > lay.plot_y + lay.plot_h);
-    assert!(lay.height > lay.strip_y + 7 * lay.text_scale && lay.height < lay.strip_y + 60, "strip of one row: height {}", lay.height);
+    assert!(
+        lay.height > lay.strip_y + 7 * lay.text_scale && lay.height < lay.strip_y + 60,
+        "strip of one row: height {}",
+        lay.height
+    );
     assert!(lay.colorbar.is_none());
 
     // Body centres have their palette colour; a point between the bodies is background.
@@ -114,7 +128,10 @@ fn material_snapshot_layout_colours_and_png() {
     assert_solid(&back, &lay, [0.1 + px, 0.1 + px], [0.4 - px, 0.3 - px], BLUE, "steel");
     assert_solid(&back, &lay, [0.62, 0.17], [0.78, 0.33], ORANGE, "rubber");
     // The legend strip holds the swatches.
-    let strip: Vec<[u8; 3]> = (lay.strip_y..lay.height).flat_map(|j| (0..800).map(move |i| (i, j))).map(|(i, j)| back.get_pixel(i, j).0).collect();
+    let strip: Vec<[u8; 3]> = (lay.strip_y..lay.height)
+        .flat_map(|j| (0..800).map(move |i| (i, j)))
+        .map(|(i, j)| back.get_pixel(i, j).0)
+        .collect();
     assert!(strip.contains(&BLUE) && strip.contains(&ORANGE), "legend swatches");
     assert!(strip.iter().filter(|c| c[0] < 60 && c[1] < 60 && c[2] < 60).count() > 200, "legend text");
 }
@@ -152,19 +169,30 @@ fn speed_and_stress_modes_have_a_colour_bar() {
         let c = pixel_at(&img, &lay, [0.25, 0.2]);
         assert!(c != BLUE && c != WHITE, "{name}: steel centre {c:?}");
         // Both ends of the colour map occur in the bodies (the range is this frame's).
-        let plot: Vec<[u8; 3]> = (lay.plot_y..lay.plot_y + lay.plot_h).flat_map(|j| (lay.plot_x..lay.plot_x + lay.plot_w).map(move |i| (i, j))).map(|(i, j)| img.get_pixel(i, j).0).collect();
+        let plot: Vec<[u8; 3]> = (lay.plot_y..lay.plot_y + lay.plot_h)
+            .flat_map(|j| (lay.plot_x..lay.plot_x + lay.plot_w).map(move |i| (i, j)))
+            .map(|(i, j)| img.get_pixel(i, j).0)
+            .collect();
         let near = |a: [u8; 3], b: [u8; 3]| a.iter().zip(b).all(|(x, y)| (*x as i32 - y as i32).abs() <= 12);
         assert!(plot.iter().any(|&p| near(p, snapshot::colormap(0.0))), "{name}: low end used");
         assert!(plot.iter().any(|&p| near(p, snapshot::colormap(1.0))), "{name}: high end used");
     }
     // Fixed limits clamp: everything above the range is the top colour.
-    let st = SnapshotStyle { color: SnapshotColor::Speed, width: 800, speed_range: Some((0.0, 1e-6)), stress_range: None };
+    let st = SnapshotStyle {
+        color: SnapshotColor::Speed,
+        width: 800,
+        speed_range: Some((0.0, 1e-6)),
+        stress_range: None,
+    };
     let lay = Layout::new(&model, &st);
     let img = snapshot::render(&model, &parts, 5e-4, &st);
     assert_eq!(pixel_at(&img, &lay, [0.25, 0.2]), snapshot::colormap(1.0));
     // At rest, a per-frame range is degenerate: still renders, all at the low end.
     let img = snapshot::render(&model, &model.particles, 0.0, &style(SnapshotColor::Stress));
-    assert_eq!(pixel_at(&img, &Layout::new(&model, &style(SnapshotColor::Stress)), [0.7, 0.25]), snapshot::colormap(0.0));
+    assert_eq!(
+        pixel_at(&img, &Layout::new(&model, &style(SnapshotColor::Stress)), [0.7, 0.25]),
+        snapshot::colormap(0.0)
+    );
 }
 
 #[test]
@@ -292,7 +320,14 @@ fn renders_a_million_particles_quickly() {
             let t = Instant::now();
             let img = snapshot::render(&model, &parts, 0.0, &st);
             let secs = t.elapsed().as_secs_f64();
-            eprintln!("render {} particles ({mode:?}, {}x{} px, {} threads): {:.1} ms", parts.len(), img.width(), img.height(), rayon::current_num_threads(), secs * 1e3);
+            eprintln!(
+                "render {} particles ({mode:?}, {}x{} px, {} threads): {:.1} ms",
+                parts.len(),
+                img.width(),
+                img.height(),
+                rayon::current_num_threads(),
+                secs * 1e3
+            );
             assert!(secs < 2.0, "{} particles took {secs:.2} s", parts.len());
             if n == 1000 {
                 keep(&format!("lattice_{mode:?}.png"), &img);
@@ -311,10 +346,18 @@ fn renders_a_million_particles_quickly() {
 #[test]
 fn odd_sizes_and_shapes_render() {
     // Tall, wide and tiny pictures, and particles with broken values.
-    for (size, cell, width) in [("[0.2, 1.0]", 0.05, 800u32), ("[2.0, 0.1]", 0.05, 800), ("[1.0, 0.5]", 0.05, 64), ("[1.0, 0.5]", 0.05, 3000)] {
+    for (size, cell, width) in [
+        ("[0.2, 1.0]", 0.05, 800u32),
+        ("[2.0, 0.1]", 0.05, 800),
+        ("[1.0, 0.5]", 0.05, 64),
+        ("[1.0, 0.5]", 0.05, 3000),
+    ] {
         let text = SCENE.replace("size = [1.0, 0.5]\ncell = 0.05", &format!("size = {size}\ncell = {cell}"));
         let text = text.replace("rect = { min = [0.1, 0.1], max = [0.4, 0.3] }", "rect = { min = [0.0, 0.0], max = [0.1, 0.1] }");
-        let text = text.replace("disk = { center = [0.7, 0.25], radius = 0.15 }", "disk = { center = [0.15, 0.05], radius = 0.05 }");
+        let text = text.replace(
+            "disk = { center = [0.7, 0.25], radius = 0.15 }",
+            "disk = { center = [0.15, 0.05], radius = 0.05 }",
+        );
         let scene = Scene::parse(&text, "odd.toml").expect("scene parses");
         let model = Model::build(&scene).expect("model builds");
         let mut parts = model.particles.clone();
@@ -323,7 +366,12 @@ fn odd_sizes_and_shapes_render() {
         parts[2].disp_grad = [1e3 - 1.0, 0.0, 0.0, 1e3 - 1.0];
         parts[3].material = 99;
         for mode in [SnapshotColor::Material, SnapshotColor::Speed, SnapshotColor::Stress] {
-            let st = SnapshotStyle { color: mode, width, speed_range: None, stress_range: None };
+            let st = SnapshotStyle {
+                color: mode,
+                width,
+                speed_range: None,
+                stress_range: None,
+            };
             let lay = Layout::new(&model, &st);
             let img = snapshot::render(&model, &parts, 2.5e-2, &st);
             assert_eq!((img.width(), img.height()), (width, lay.height), "{size} {width} {mode:?}");

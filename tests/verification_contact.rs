@@ -20,11 +20,7 @@ const G: f64 = 9.80665;
 fn slope(t: &[f64], y: &[f64]) -> f64 {
     let n = t.len() as f64;
     let (tm, ym) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    t.iter()
-        .zip(y)
-        .map(|(a, b)| (a - tm) * (b - ym))
-        .sum::<f64>()
-        / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
+    t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum::<f64>() / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
 }
 
 /// A bundled scene with text replacements (material parameters, resolution).
@@ -77,20 +73,14 @@ fn free_speed(t: f64, ramp: f64) -> f64 {
 fn flat(mu: &str) -> Model {
     variant(
         "slide_flat.toml",
-        &[
-            ("cell = 0.001", "cell = 0.002"),
-            ("friction = 0.3", &format!("friction = {mu}")),
-        ],
+        &[("cell = 0.001", "cell = 0.002"), ("friction = 0.3", &format!("friction = {mu}"))],
     )
 }
 
 fn ramp(mu: &str) -> Model {
     variant(
         "slide_ramp.toml",
-        &[
-            ("cell = 0.001", "cell = 0.002"),
-            ("friction = 0.3", &format!("friction = {mu}")),
-        ],
+        &[("cell = 0.001", "cell = 0.002"), ("friction = 0.3", &format!("friction = {mu}"))],
     )
 }
 
@@ -106,22 +96,16 @@ fn v1_sliding_block_both_poses() {
     let ramp_runs = slide(&ramp("0.3"), DOWN_RAMP);
     for ((a_flat, _), (a_ramp, _)) in flat_runs.iter().zip(&ramp_runs) {
         let (e_flat, e_ramp) = ((a_flat - exact) / exact, (a_ramp - exact) / exact);
-        eprintln!("V1 sliding mu=0.3: exact {exact:.4}, flat {a_flat:.4} ({:+.2}%), drawn ramp {a_ramp:.4} ({:+.2}%)", 100.0 * e_flat, 100.0 * e_ramp);
+        eprintln!(
+            "V1 sliding mu=0.3: exact {exact:.4}, flat {a_flat:.4} ({:+.2}%), drawn ramp {a_ramp:.4} ({:+.2}%)",
+            100.0 * e_flat,
+            100.0 * e_ramp
+        );
         assert!(e_flat.abs() < 0.03 && e_ramp.abs() < 0.03);
         assert!(((a_flat - a_ramp) / exact).abs() < 0.01);
     }
-    agree(
-        "V1 flat a",
-        &flat_runs.iter().map(|r| r.0).collect::<Vec<_>>(),
-        0.005,
-        exact,
-    );
-    agree(
-        "V1 ramp a",
-        &ramp_runs.iter().map(|r| r.0).collect::<Vec<_>>(),
-        0.005,
-        exact,
-    );
+    agree("V1 flat a", &flat_runs.iter().map(|r| r.0).collect::<Vec<_>>(), 0.005, exact);
+    agree("V1 ramp a", &ramp_runs.iter().map(|r| r.0).collect::<Vec<_>>(), 0.005, exact);
     let free = slide(&flat("0.0"), [1.0, 0.0]);
     for (a0, _) in &free {
         eprintln!("V1 frictionless flat: {a0:.4} vs {:.4}", G * th.sin());
@@ -133,14 +117,14 @@ fn v1_sliding_block_both_poses() {
 /// under 2% of what free sliding reaches in the same time.
 #[test]
 fn v1_sticking_block_both_poses() {
-    for (name, m, dir) in [
-        ("flat", flat("0.7"), [1.0, 0.0]),
-        ("ramp", ramp("0.7"), DOWN_RAMP),
-    ] {
+    for (name, m, dir) in [("flat", flat("0.7"), [1.0, 0.0]), ("ramp", ramp("0.7"), DOWN_RAMP)] {
         let end = m.n_steps as f64 * m.dt;
         let free = free_speed(end, m.scene.run.gravity_ramp);
         for (_, v) in slide(&m, dir) {
-            eprintln!("V1 sticking ({name}): v = {v:.3e} m/s after {end:.3} s, free sliding {free:.3} m/s ({:.3}%)", 100.0 * v.abs() / free);
+            eprintln!(
+                "V1 sticking ({name}): v = {v:.3e} m/s after {end:.3} s, free sliding {free:.3} m/s ({:.3}%)",
+                100.0 * v.abs() / free
+            );
             assert!(v.abs() < 0.02 * free);
         }
     }
@@ -157,20 +141,10 @@ fn v2_disk_rolls_or_slips() {
     let th = 30f64.to_radians();
     let r = 0.01;
     for (mu, rolls) in [(0.5, true), (0.1, false)] {
-        let m = variant(
-            "roll_flat.toml",
-            &[("friction = 0.5", &format!("friction = {mu}"))],
-        );
+        let m = variant("roll_flat.toml", &[("friction = 0.5", &format!("friction = {mu}"))]);
         let mut accel = Vec::new();
-        for out in [Path::Cpu, Path::Gpu]
-            .into_iter()
-            .filter_map(|p| run_on(p, &m))
-        {
-            let rows: Vec<_> = out
-                .material_rows(0)
-                .into_iter()
-                .filter(|r| r.time >= 0.01)
-                .collect();
+        for out in [Path::Cpu, Path::Gpu].into_iter().filter_map(|p| run_on(p, &m)) {
+            let rows: Vec<_> = out.material_rows(0).into_iter().filter(|r| r.time >= 0.01).collect();
             let t: Vec<f64> = rows.iter().map(|r| r.time).collect();
             let v: Vec<f64> = rows.iter().map(|r| r.v[0]).collect();
             let w: Vec<f64> = rows.iter().map(|r| r.omega).collect();
@@ -182,15 +156,12 @@ fn v2_disk_rolls_or_slips() {
             };
             let (vl, wl) = (v[v.len() - 1], w[w.len() - 1]);
             eprintln!(
-            "V2 mu={mu}: a {a:.4} (theory {a_th:.4}, {:+.2}%), dω/dt {alpha:.1} (theory {alpha_th:.1}, {:+.2}%), final v {vl:.4}, -ωR {:.4}",
-            100.0 * (a - a_th) / a_th,
-            100.0 * (alpha - alpha_th) / alpha_th.abs(),
-            -wl * r
-        );
-            assert!(
-                ((a - a_th) / a_th).abs() < 0.05,
-                "acceleration off by more than 5%"
+                "V2 mu={mu}: a {a:.4} (theory {a_th:.4}, {:+.2}%), dω/dt {alpha:.1} (theory {alpha_th:.1}, {:+.2}%), final v {vl:.4}, -ωR {:.4}",
+                100.0 * (a - a_th) / a_th,
+                100.0 * (alpha - alpha_th) / alpha_th.abs(),
+                -wl * r
             );
+            assert!(((a - a_th) / a_th).abs() < 0.05, "acceleration off by more than 5%");
             if rolls {
                 assert!(
                     ((alpha * r + a) / a).abs() < 0.05,
@@ -198,14 +169,8 @@ fn v2_disk_rolls_or_slips() {
                     alpha * r
                 );
             } else {
-                assert!(
-                    ((alpha - alpha_th) / alpha_th).abs() < 0.15,
-                    "slipping spin-up off by more than 15%"
-                );
-                assert!(
-                    -wl * r < 0.9 * vl,
-                    "a slipping disk spins slower than it would roll"
-                );
+                assert!(((alpha - alpha_th) / alpha_th).abs() < 0.15, "slipping spin-up off by more than 15%");
+                assert!(-wl * r < 0.9 * vl, "a slipping disk spins slower than it would roll");
             }
             accel.push(a);
         }
@@ -217,10 +182,7 @@ fn v2_disk_rolls_or_slips() {
 fn first_interaction(rows: &[&HistoryRow]) -> f64 {
     let v0 = rows[0].v;
     rows.iter()
-        .find(|r| {
-            ((r.v[0] - v0[0]).powi(2) + (r.v[1] - v0[1]).powi(2)).sqrt()
-                > 1e-3 * (v0[0].hypot(v0[1]))
-        })
+        .find(|r| ((r.v[0] - v0[0]).powi(2) + (r.v[1] - v0[1]).powi(2)).sqrt() > 1e-3 * (v0[0].hypot(v0[1])))
         .map_or(f64::NAN, |r| r.time)
 }
 
@@ -236,22 +198,15 @@ fn v3_disks_bounce_apart() {
     let t_contact = (0.5 * 2f64.sqrt() - 0.4) / v_rel;
     for path in [Path::Cpu, Path::Gpu] {
         let run = |name: &str| run_on(path, &variant(name, &[]));
-        let (Some(contact), Some(single)) =
-            (run("disks_contact.toml"), run("disks_single_field.toml"))
-        else {
+        let (Some(contact), Some(single)) = (run("disks_contact.toml"), run("disks_single_field.toml")) else {
             continue;
         };
-        let early = |o: &mmpm::sim::RunOutcome| {
-            (t_contact - first_interaction(&o.material_rows(0))) * v_rel / h
-        };
+        let early = |o: &mmpm::sim::RunOutcome| (t_contact - first_interaction(&o.material_rows(0))) * v_rel / h;
         let (e_c, e_s) = (early(&contact), early(&single));
         eprintln!("V3 on {path:?}:");
         eprintln!("V3 first interaction, in cells of relative travel before geometric contact: contact {e_c:.2}, single field {e_s:.2}");
         assert!(e_c.abs() <= 0.5, "contact starts {e_c} cells early");
-        assert!(
-            e_s > 1.0,
-            "single field should interact more than a cell early, got {e_s}"
-        );
+        assert!(e_s > 1.0, "single field should interact more than a cell early, got {e_s}");
         let (a, b) = (contact.material_rows(0), contact.material_rows(1));
         let (la, lb) = (a[a.len() - 1], b[b.len() - 1]);
         assert!(
@@ -265,20 +220,12 @@ fn v3_disks_bounce_apart() {
         let e0 = a[0].kinetic_energy + b[0].kinetic_energy;
         for (ra, rb) in a.iter().zip(&b) {
             let p = [(ra.p[0] + rb.p[0]) / p_scale, (ra.p[1] + rb.p[1]) / p_scale];
-            assert!(
-                p[0].abs() < 1e-5 && p[1].abs() < 1e-5,
-                "momentum drift {p:?} at t = {}",
-                ra.time
-            );
+            assert!(p[0].abs() < 1e-5 && p[1].abs() < 1e-5, "momentum drift {p:?} at t = {}", ra.time);
             let e = ra.kinetic_energy + ra.strain_energy + rb.kinetic_energy + rb.strain_energy;
             assert!(e <= e0 * 1.001, "energy grew to {} of the initial", e / e0);
             e_lo = e_lo.min(e);
         }
-        eprintln!(
-            "V3 restitution {:.3}, lowest total energy {:.3} of the initial",
-            -la.v[0] / 0.1,
-            e_lo / e0
-        );
+        eprintln!("V3 restitution {:.3}, lowest total energy {:.3} of the initial", -la.v[0] / 0.1, e_lo / e0);
         assert!(e_lo > 0.85 * e0);
     }
 }
@@ -296,22 +243,13 @@ fn v8_contact_momentum_by_normal_method() {
         let m = variant(
             "disks_contact.toml",
             &[
-                (
-                    "[multimaterial]",
-                    &format!("[multimaterial]\nnormals = \"{normals}\""),
-                ),
-                (
-                    "law = \"frictionless\"",
-                    "law = \"coulomb\"\nfriction = 0.3",
-                ),
+                ("[multimaterial]", &format!("[multimaterial]\nnormals = \"{normals}\"")),
+                ("law = \"frictionless\"", "law = \"coulomb\"\nfriction = 0.3"),
             ],
         );
         let mut s = mmpm::cpu::CpuSolver::new(&m);
         let stride = m.config.node_stride();
-        let total = |n: &[f32]| {
-            n.chunks(stride)
-                .fold([0.0f64; 2], |a, q| [a[0] + q[1] as f64, a[1] + q[2] as f64])
-        };
+        let total = |n: &[f32]| n.chunks(stride).fold([0.0f64; 2], |a, q| [a[0] + q[1] as f64, a[1] + q[2] as f64]);
         let (mut worst, mut scale) = (0.0f64, 0.0f64);
         for k in 0..m.n_steps {
             s.set_time(k as f64 * m.dt);
@@ -320,11 +258,7 @@ fn v8_contact_momentum_by_normal_method() {
                 s.run_stage(stage);
                 if matches!(stage, Stage::ContactCorrect(_)) {
                     let after = total(&s.nodes().unwrap());
-                    worst = worst.max(
-                        (after[0] - before[0])
-                            .abs()
-                            .max((after[1] - before[1]).abs()),
-                    );
+                    worst = worst.max((after[0] - before[0]).abs().max((after[1] - before[1]).abs()));
                 }
             }
             // The scale: one disk's momentum.
@@ -337,7 +271,10 @@ fn v8_contact_momentum_by_normal_method() {
                     .sum::<f64>(),
             );
         }
-        eprintln!("V8 momentum, {normals}: largest change of total nodal momentum in a contact pass = {:.2e} of one disk's momentum", worst / scale);
+        eprintln!(
+            "V8 momentum, {normals}: largest change of total nodal momentum in a contact pass = {:.2e} of one disk's momentum",
+            worst / scale
+        );
         errors.push(worst / scale);
     }
     for (k, e) in errors[..3].iter().enumerate() {
@@ -373,10 +310,7 @@ fn v8_gap_at_first_contact() {
         approach > 1.0 && displacement > 1.0,
         "approach-only and displacement checks should touch across a gap"
     );
-    assert!(
-        position.abs() < 0.5,
-        "the position check should close the gap"
-    );
+    assert!(position.abs() < 0.5, "the position check should close the gap");
 }
 
 /// The energy balance of a sliding block after the gravity ramp: kinetic +
@@ -385,14 +319,8 @@ fn v8_gap_at_first_contact() {
 #[test]
 fn v1_friction_work_closes_the_energy_balance() {
     let (out, _) = run_cpu(&flat("0.3"));
-    let rows: Vec<_> = out
-        .material_rows(0)
-        .into_iter()
-        .filter(|r| r.time >= 0.015)
-        .collect();
-    let total = |r: &HistoryRow| {
-        r.kinetic_energy + r.strain_energy + r.gravity_energy + r.contact.friction_work
-    };
+    let rows: Vec<_> = out.material_rows(0).into_iter().filter(|r| r.time >= 0.015).collect();
+    let total = |r: &HistoryRow| r.kinetic_energy + r.strain_energy + r.gravity_energy + r.contact.friction_work;
     let (first, last) = (rows[0], rows[rows.len() - 1]);
     let work = last.contact.friction_work - first.contact.friction_work;
     let drift = total(last) - total(first);
@@ -412,38 +340,22 @@ fn v1_friction_work_closes_the_energy_balance() {
 fn rigid_punch_reaction_force() {
     let m = variant("punch.toml", &[("cell = 0.001", "cell = 0.002")]);
     let mut holds = Vec::new();
-    for out in [Path::Cpu, Path::Gpu]
-        .into_iter()
-        .filter_map(|p| run_on(p, &m))
-    {
+    for out in [Path::Cpu, Path::Gpu].into_iter().filter_map(|p| run_on(p, &m)) {
         let rows = out.material_rows(1);
-        let at = |t: f64| {
-            rows.iter()
-                .min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs()))
-                .unwrap()
-        };
+        let at = |t: f64| rows.iter().min_by(|a, b| (a.time - t).abs().total_cmp(&(b.time - t).abs())).unwrap();
         let (f1, f2, hold) = (
             at(0.012).f[1],
             at(0.022).f[1],
-            rows.iter()
-                .filter(|r| r.time > 0.035)
-                .map(|r| r.f[1])
-                .collect::<Vec<_>>(),
+            rows.iter().filter(|r| r.time > 0.035).map(|r| r.f[1]).collect::<Vec<_>>(),
         );
         let hold_mean = hold.iter().sum::<f64>() / hold.len() as f64;
-        eprintln!("punch reaction fy: {f1:.3} N at 12 ms, {f2:.3} N at 22 ms, {hold_mean:.3} N mean while holding; fx at 22 ms {:.3e} N", at(0.022).f[0]);
-        assert!(
-            f1 > 0.0 && f2 > 1.5 * f1,
-            "the reaction should grow with the indentation"
+        eprintln!(
+            "punch reaction fy: {f1:.3} N at 12 ms, {f2:.3} N at 22 ms, {hold_mean:.3} N mean while holding; fx at 22 ms {:.3e} N",
+            at(0.022).f[0]
         );
-        assert!(
-            hold_mean > 0.5 * f2,
-            "the block still pushes while the punch holds"
-        );
-        assert!(
-            at(0.022).f[0].abs() < 0.05 * f2,
-            "sideways force on a symmetric punch"
-        );
+        assert!(f1 > 0.0 && f2 > 1.5 * f1, "the reaction should grow with the indentation");
+        assert!(hold_mean > 0.5 * f2, "the block still pushes while the punch holds");
+        assert!(at(0.022).f[0].abs() < 0.05 * f2, "sideways force on a symmetric punch");
         holds.push(hold_mean);
     }
     agree("punch holding force", &holds, 0.005, holds[0]);

@@ -20,7 +20,9 @@ fn v7_bar_period_and_energy() {
     assert!(crossings.len() >= 8, "too few zero crossings: {crossings:?}");
     // Crossings come every half period.
     let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
-    let MaterialKind::LinearElastic { e, nu, rho } = scene.materials[0].kind else { panic!() };
+    let MaterialKind::LinearElastic { e, nu, rho } = scene.materials[0].kind else {
+        panic!()
+    };
     let modulus = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
     let exact = 4.0 * 1.0 / (modulus / rho).sqrt();
     let err = (period - exact) / exact;
@@ -28,7 +30,12 @@ fn v7_bar_period_and_energy() {
     assert!(err.abs() < 0.02, "period error {:.3}%", 100.0 * err);
     let energy: Vec<f64> = rows.iter().map(|r| r.kinetic_energy + r.strain_energy).collect();
     let drift = energy.iter().map(|e| (e - energy[0]).abs()).fold(0.0, f64::max) / energy[0];
-    eprintln!("V7 energy: start {:.6e} J, end {:.6e} J, largest drift {:.3}%", energy[0], energy[energy.len() - 1], 100.0 * drift);
+    eprintln!(
+        "V7 energy: start {:.6e} J, end {:.6e} J, largest drift {:.3}%",
+        energy[0],
+        energy[energy.len() - 1],
+        100.0 * drift
+    );
     assert!(drift < 0.01, "energy drift {:.3}%", 100.0 * drift);
 }
 

@@ -112,23 +112,43 @@ fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid
         return match method {
             Normals::OwnGrad | Normals::Specified => unit(ga),
             Normals::MaxGrad => {
-                if len(ga) >= rigid_bias * len(gb) { unit(ga) } else { rigid_n() }
+                if len(ga) >= rigid_bias * len(gb) {
+                    unit(ga)
+                } else {
+                    rigid_n()
+                }
             }
             Normals::MaxVol => {
-                if a.vol >= rigid_bias * b.vol { unit(ga) } else { rigid_n() }
+                if a.vol >= rigid_bias * b.vol {
+                    unit(ga)
+                } else {
+                    rigid_n()
+                }
             }
             Normals::AvgGrad => {
                 let d = [ga[0] - gb[0], ga[1] - gb[1]];
-                if len(d) / (a.vol + b.vol) >= rigid_bias * len(gb) / b.vol { unit(d) } else { rigid_n() }
+                if len(d) / (a.vol + b.vol) >= rigid_bias * len(gb) / b.vol {
+                    unit(d)
+                } else {
+                    rigid_n()
+                }
             }
         };
     }
     match method {
         Normals::MaxGrad => {
-            if len(ga) >= len(gb) { unit(ga) } else { unit(neg(gb)) }
+            if len(ga) >= len(gb) {
+                unit(ga)
+            } else {
+                unit(neg(gb))
+            }
         }
         Normals::MaxVol => {
-            if a.vol >= b.vol { unit(ga) } else { unit(neg(gb)) }
+            if a.vol >= b.vol {
+                unit(ga)
+            } else {
+                unit(neg(gb))
+            }
         }
         Normals::AvgGrad => unit([ga[0] - gb[0], ga[1] - gb[1]]),
         Normals::OwnGrad | Normals::Specified => unit(ga),
@@ -137,7 +157,11 @@ fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid
 
 enum PairResult {
     /// The momentum change of a, and the kinetic energy its tangential part removes.
-    Apply { dp: [f32; 2], friction_work: f32, penetration: f32 },
+    Apply {
+        dp: [f32; 2],
+        friction_work: f32,
+        penetration: f32,
+    },
     Separate,
     NoNormal,
     LowMass,
@@ -162,9 +186,17 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &
         }
     };
     if law.law == LAW_SINGLE {
-        return PairResult::Apply { dp, friction_work: 0.0, penetration: 0.0 };
+        return PairResult::Apply {
+            dp,
+            friction_work: 0.0,
+            penetration: 0.0,
+        };
     }
-    let normal = if law.specified != 0 { Some(law.normal) } else { contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some()) };
+    let normal = if law.specified != 0 {
+        Some(law.normal)
+    } else {
+        contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some())
+    };
     let Some(n) = normal else {
         return PairResult::NoNormal;
     };
@@ -210,7 +242,11 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &
     // Kinetic energy the tangential part removes from the pair: (Δt·dpt − |Δt|²/2)/m_red.
     let ct = [change[0] - dn * n[0], change[1] - dn * n[1]];
     let friction_work = (dot(ct, tan) - 0.5 * dot(ct, ct)) / m_red;
-    PairResult::Apply { dp: change, friction_work, penetration }
+    PairResult::Apply {
+        dp: change,
+        friction_work,
+        penetration,
+    }
 }
 
 /// Correct one node's fields in place.
@@ -245,7 +281,11 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
     let (mut applied, mut no_normal, mut low_mass) = (false, false, false);
     let (mut work, mut penetration) = (0.0f32, 0.0f32);
     let mut record = |r: PairResult, out: &mut [f32; 2]| match r {
-        PairResult::Apply { dp, friction_work, penetration: pen } => {
+        PairResult::Apply {
+            dp,
+            friction_work,
+            penetration: pen,
+        } => {
             *out = dp;
             applied = true;
             work += friction_work;
@@ -319,7 +359,9 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
 
 impl CpuSolver {
     pub fn contact_correct(&mut self, pass: ContactPass) {
-        let Some(spec) = self.model.config.contact else { return };
+        let Some(spec) = self.model.config.contact else {
+            return;
+        };
         let params = self.model.params;
         let ctx = Ctx {
             params: &params,

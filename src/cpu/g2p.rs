@@ -46,7 +46,11 @@ impl CpuSolver {
                         p.x[k] += dt * vn[k];
                     }
                 }
-                if particle_ok(p, lo, hi) { usize::MAX } else { pi }
+                if particle_ok(p, lo, hi) {
+                    usize::MAX
+                } else {
+                    pi
+                }
             })
             .min()
             .unwrap_or(usize::MAX);
@@ -61,7 +65,5 @@ impl CpuSolver {
 #[inline(always)]
 pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2]) -> bool {
     let j = super::materials::jacobian(p.disp_grad);
-    (0..2).all(|k| p.x[k] >= lo[k] && p.x[k] <= hi[k])
-        && p.v.iter().chain(&p.stress).all(|v| v.is_finite())
-        && j > 0.0
+    (0..2).all(|k| p.x[k] >= lo[k] && p.x[k] <= hi[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
 }

@@ -44,7 +44,12 @@ pub fn stress(m: &MaterialGpu, h: [f32; 4]) -> [f32; 4] {
         KIND_LINEAR => {
             let (exx, eyy, exy) = (h[0], h[3], 0.5 * (h[1] + h[2]));
             let tr = exx + eyy;
-            [m.lambda * tr + 2.0 * m.mu * exx, m.lambda * tr + 2.0 * m.mu * eyy, 2.0 * m.mu * exy, m.lambda * tr]
+            [
+                m.lambda * tr + 2.0 * m.mu * exx,
+                m.lambda * tr + 2.0 * m.mu * eyy,
+                2.0 * m.mu * exy,
+                m.lambda * tr,
+            ]
         }
         _ => [0.0; 4],
     }

@@ -46,7 +46,9 @@ impl CpuSolver {
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
         self.scatter(move |p, buf| {
-            let Some(st) = stencil(shape, &params, p) else { return };
+            let Some(st) = stencil(shape, &params, p) else {
+                return;
+            };
             let mat = &materials[p.material as usize];
             let rigid = mat.kind == KIND_RIGID;
             let vol = jacobian(p.disp_grad) * p.vol0;
@@ -92,7 +94,9 @@ impl CpuSolver {
             if materials[p.material as usize].kind == KIND_RIGID {
                 return;
             }
-            let Some(st) = stencil(shape, &params, p) else { return };
+            let Some(st) = stencil(shape, &params, p) else {
+                return;
+            };
             let vol = jacobian(p.disp_grad) * p.vol0;
             let s = p.stress;
             st.for_each(&params, |n, _w, gx, gy| {

@@ -27,7 +27,14 @@ impl Stencil {
             for a in 0..self.n {
                 let ii = self.base[0] as usize + a;
                 let s = self.w[0][a] * self.w[1][b];
-                f(row + ii, ii as i64 - 1, jj as i64 - 1, s, self.dw[0][a] * self.w[1][b], self.w[0][a] * self.dw[1][b]);
+                f(
+                    row + ii,
+                    ii as i64 - 1,
+                    jj as i64 - 1,
+                    s,
+                    self.dw[0][a] * self.w[1][b],
+                    self.w[0][a] * self.dw[1][b],
+                );
             }
         }
     }
@@ -65,7 +72,12 @@ pub fn stencil(shape: ShapeFunction, params: &Params, p: &Particle) -> Option<St
     let origin = [params.origin_x, params.origin_y];
     let h = [params.cell_x, params.cell_y];
     let cells = [params.cells_x as f32, params.cells_y as f32];
-    let mut st = Stencil { base: [0; 2], n: 0, w: [[0.0; 3]; 2], dw: [[0.0; 3]; 2] };
+    let mut st = Stencil {
+        base: [0; 2],
+        n: 0,
+        w: [[0.0; 3]; 2],
+        dw: [[0.0; 3]; 2],
+    };
     for k in 0..2 {
         let xi = (p.x[k] - origin[k]) / h[k];
         if !(xi >= -0.5 && xi < cells[k] + 0.5) {

@@ -22,7 +22,9 @@ impl CpuSolver {
             if mat.kind == KIND_RIGID {
                 return;
             }
-            let Some(st) = stencil(shape, &params, p) else { return };
+            let Some(st) = stencil(shape, &params, p) else {
+                return;
+            };
             let mut l = [0.0f32; 4];
             st.for_each_ij(&params, |n, i, j, _w, gx, gy| {
                 let v = node_velocity(&params, &nodes[(n * nf + p.field as usize) * stride..][..stride], i, j);

@@ -85,7 +85,11 @@ fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -94,7 +98,11 @@ fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only: false }, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: false },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -119,7 +127,10 @@ pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
 
 /// Group 1 of `contact_args` alone: the indirect dispatch arguments.
 pub fn args_bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
-    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("mmpm dispatch args"), entries: &[storage_entry(0)] })
+    device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("mmpm dispatch args"),
+        entries: &[storage_entry(0)],
+    })
 }
 
 impl GpuBuffers {
@@ -149,20 +160,42 @@ impl GpuBuffers {
         }
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
         let uniform = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
-        let init = |label: &str, contents: &[u8], usage| device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage });
+        let init = |label: &str, contents: &[u8], usage| {
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage,
+            })
+        };
         let params = init("params", bytemuck::bytes_of(&model.params), uniform);
         let step = init("step params", bytemuck::bytes_of(&model.step_params(0.0)), uniform);
         let tables = init("tables", bytemuck::bytes_of(&TablesGpu::new(model)), uniform);
         let particles = init("particles", bytemuck::cast_slice(&model.particles), storage);
-        let nodes = device.create_buffer(&wgpu::BufferDescriptor { label: Some("nodes"), size: (node_words.max(1) * 4) as u64, usage: storage, mapped_at_creation: false });
+        let nodes = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("nodes"),
+            size: (node_words.max(1) * 4) as u64,
+            usage: storage,
+            mapped_at_creation: false,
+        });
         let status = init("status", bytemuck::cast_slice(&[NO_FAULT; STATUS_WORDS]), storage);
         let tally = init("tally", bytemuck::cast_slice(&[0u32; TALLY_WORDS]), storage);
-        let list_words = if model.config.contact.is_some() { LIST_NODES + model.n_nodes() } else { LIST_NODES };
+        let list_words = if model.config.contact.is_some() {
+            LIST_NODES + model.n_nodes()
+        } else {
+            LIST_NODES
+        };
         let contact_list = init("contact list", bytemuck::cast_slice(&vec![0u32; list_words]), storage);
         let ftally = init("f32 tally", bytemuck::cast_slice(&[0u32; FTALLY_WORDS]), storage);
-        let dispatch_args = init("contact dispatch args", bytemuck::cast_slice(&NO_DISPATCH), storage | wgpu::BufferUsages::INDIRECT);
+        let dispatch_args = init(
+            "contact dispatch args",
+            bytemuck::cast_slice(&NO_DISPATCH),
+            storage | wgpu::BufferUsages::INDIRECT,
+        );
         fn entry(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
-            wgpu::BindGroupEntry { binding, resource: b.as_entire_binding() }
+            wgpu::BindGroupEntry {
+                binding,
+                resource: b.as_entire_binding(),
+            }
         }
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("mmpm bind group"),
@@ -245,7 +278,9 @@ pub fn read_buffers(device: &wgpu::Device, queue: &wgpu::Queue, srcs: &[(&wgpu::
         });
     }
     drop(tx);
-    device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Device(format!("waiting for the GPU: {e}")))?;
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| GpuError::Device(format!("waiting for the GPU: {e}")))?;
     for _ in 0..staging.len() {
         match rx.recv() {
             Ok((_, Ok(()))) => {}
@@ -256,7 +291,10 @@ pub fn read_buffers(device: &wgpu::Device, queue: &wgpu::Queue, srcs: &[(&wgpu::
     let mut out = Vec::with_capacity(staging.len());
     for (b, (_, size)) in staging.iter().zip(srcs) {
         let bytes = {
-            let view = b.slice(..).get_mapped_range().map_err(|e| GpuError::Device(format!("reading a mapped buffer: {e}")))?;
+            let view = b
+                .slice(..)
+                .get_mapped_range()
+                .map_err(|e| GpuError::Device(format!("reading a mapped buffer: {e}")))?;
             view[..*size as usize].to_vec()
         };
         b.unmap();

@@ -130,7 +130,11 @@ impl fmt::Display for AdapterSummary {
             self.name,
             self.backend,
             self.device_type,
-            if self.driver.is_empty() { String::new() } else { format!(", driver {}", self.driver) },
+            if self.driver.is_empty() {
+                String::new()
+            } else {
+                format!(", driver {}", self.driver)
+            },
             yes(self.compute),
             yes(self.float32_atomics),
             yes(self.int64_atomics),
@@ -168,7 +172,12 @@ fn summarize(a: &wgpu::Adapter) -> AdapterSummary {
         name: info.name.clone(),
         backend: backend_name(info.backend).to_string(),
         device_type: device_type_name(info.device_type).to_string(),
-        driver: [info.driver.as_str(), info.driver_info.as_str()].iter().filter(|s| !s.is_empty()).cloned().collect::<Vec<_>>().join(" "),
+        driver: [info.driver.as_str(), info.driver_info.as_str()]
+            .iter()
+            .filter(|s| !s.is_empty())
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(" "),
         compute: has_compute(a),
         float32_atomics: f.contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
         int64_atomics: f.intersects(wgpu::Features::SHADER_INT64_ATOMIC_MIN_MAX | wgpu::Features::SHADER_INT64_ATOMIC_ALL_OPS),
@@ -258,7 +267,11 @@ pub struct GpuContext {
 
 impl fmt::Debug for GpuContext {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("GpuContext").field("adapter", &self.info.name).field("backend", &self.info.backend).field("atomics", &self.atomics).finish()
+        f.debug_struct("GpuContext")
+            .field("adapter", &self.info.name)
+            .field("backend", &self.info.backend)
+            .field("atomics", &self.atomics)
+            .finish()
     }
 }
 
@@ -342,7 +355,17 @@ impl GpuContext {
         let lost = errors.clone();
         device.set_device_lost_callback(move |reason, msg| lost.push(format!("device lost ({reason:?}): {msg}")));
         let kernels = Mutex::new(KernelCache::new(&device));
-        Ok(GpuContext { instance, adapter, device, queue, info, atomics, timestamps, errors, kernels })
+        Ok(GpuContext {
+            instance,
+            adapter,
+            device,
+            queue,
+            info,
+            atomics,
+            timestamps,
+            errors,
+            kernels,
+        })
     }
 
     /// "llvmpipe (LLVM 15.0.6, 256 bits) (Vulkan, CPU (software)), native f32 atomics"
@@ -351,7 +374,12 @@ impl GpuContext {
             AtomicsMode::Native => "native f32 atomics",
             _ => "CAS atomics",
         };
-        format!("{} ({}, {}), {mode}", self.info.name, backend_name(self.info.backend), device_type_name(self.info.device_type))
+        format!(
+            "{} ({}, {}), {mode}",
+            self.info.name,
+            backend_name(self.info.backend),
+            device_type_name(self.info.device_type)
+        )
     }
 
     /// Pipelines built on this device so far (one per distinct kernel and constants).

@@ -129,7 +129,15 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
         c.extend_from_slice(extra);
         c
     };
-    let spec = |file, entry, constants, threads| Some(KernelSpec { file, entry, constants, threads, dispatch_args: false });
+    let spec = |file, entry, constants, threads| {
+        Some(KernelSpec {
+            file,
+            entry,
+            constants,
+            threads,
+            dispatch_args: false,
+        })
+    };
     match stage {
         Stage::ResetGrid => spec(ShaderFile::Grid, "reset_grid", grid.clone(), Threads::NodeWords),
         Stage::UpdateMomenta => spec(ShaderFile::Grid, "update_momenta", grid.clone(), Threads::NodeFields),
@@ -139,7 +147,12 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             spec(
                 ShaderFile::P2g,
                 "p2g",
-                with(&[("SHAPE", shape), ("CONTACT", b(config.contact.is_some())), ("FORCES", b(forces)), ("POSITION_VECTOR", b(position))]),
+                with(&[
+                    ("SHAPE", shape),
+                    ("CONTACT", b(config.contact.is_some())),
+                    ("FORCES", b(forces)),
+                    ("POSITION_VECTOR", b(position)),
+                ]),
                 Threads::Particles,
             )
         }
@@ -158,7 +171,12 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
                 Threads::ContactList,
             )
         }
-        Stage::UpdateStress { fraction } => spec(ShaderFile::Stress, "update_stress", with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]), Threads::Particles),
+        Stage::UpdateStress { fraction } => spec(
+            ShaderFile::Stress,
+            "update_stress",
+            with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]),
+            Threads::Particles,
+        ),
         Stage::G2p => spec(ShaderFile::G2p, "g2p", with(&[("SHAPE", shape)]), Threads::Particles),
     }
 }
@@ -185,7 +203,13 @@ pub fn compaction_kernels(config: &StepConfig, max_groups: u32) -> Option<[Kerne
     config.contact?;
     let grid = vec![("N_FIELDS", config.n_fields as f64), ("NODE_STRIDE", config.node_stride() as f64)];
     Some([
-        KernelSpec { file: ShaderFile::Contact, entry: "contact_nodes", constants: grid, threads: Threads::Nodes, dispatch_args: false },
+        KernelSpec {
+            file: ShaderFile::Contact,
+            entry: "contact_nodes",
+            constants: grid,
+            threads: Threads::Nodes,
+            dispatch_args: false,
+        },
         KernelSpec {
             file: ShaderFile::Contact,
             entry: "contact_args",
@@ -235,7 +259,14 @@ impl KernelCache {
             bind_group_layouts: &[Some(&layout), Some(&args_layout)],
             immediate_size: 0,
         });
-        KernelCache { layout, args_layout, pipeline_layout, args_pipeline_layout, modules: HashMap::new(), pipelines: HashMap::new() }
+        KernelCache {
+            layout,
+            args_layout,
+            pipeline_layout,
+            args_pipeline_layout,
+            modules: HashMap::new(),
+            pipelines: HashMap::new(),
+        }
     }
 
     pub fn pipeline(&mut self, device: &wgpu::Device, atomics: AtomicsMode, spec: &KernelSpec) -> Result<wgpu::ComputePipeline, GpuError> {
@@ -252,7 +283,10 @@ impl KernelCache {
                 source: wgpu::ShaderSource::Wgsl(module_source(spec.file, atomics).into()),
             });
             if let Some(e) = pollster::block_on(scope.pop()) {
-                return Err(GpuError::Shader { kernel: label, message: e.to_string() });
+                return Err(GpuError::Shader {
+                    kernel: label,
+                    message: e.to_string(),
+                });
             }
             slot.insert(module);
         }
@@ -260,14 +294,24 @@ impl KernelCache {
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&key),
-            layout: Some(if spec.dispatch_args { &self.args_pipeline_layout } else { &self.pipeline_layout }),
+            layout: Some(if spec.dispatch_args {
+                &self.args_pipeline_layout
+            } else {
+                &self.pipeline_layout
+            }),
             module,
             entry_point: Some(spec.entry),
-            compilation_options: wgpu::PipelineCompilationOptions { constants: &spec.constants, zero_initialize_workgroup_memory: false },
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants: &spec.constants,
+                zero_initialize_workgroup_memory: false,
+            },
             cache: None,
         });
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(GpuError::Shader { kernel: key, message: e.to_string() });
+            return Err(GpuError::Shader {
+                kernel: key,
+                message: e.to_string(),
+            });
         }
         self.pipelines.insert(key, pipeline.clone());
         Ok(pipeline)

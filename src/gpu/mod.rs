@@ -144,14 +144,21 @@ impl GpuSolver {
     pub fn with_contact_rows(ctx: Arc<GpuContext>, model: &Model, dispatch: ContactDispatch, max_groups: u32) -> Result<GpuSolver, GpuError> {
         let limits = ctx.device.limits();
         if max_groups == 0 || max_groups > limits.max_compute_workgroups_per_dimension {
-            return Err(GpuError::Options(format!("contact rows of {max_groups} workgroups: use 1 to {}", limits.max_compute_workgroups_per_dimension)));
+            return Err(GpuError::Options(format!(
+                "contact rows of {max_groups} workgroups: use 1 to {}",
+                limits.max_compute_workgroups_per_dimension
+            )));
         }
         let (layout, args_layout) = {
             let k = ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
             (k.layout.clone(), k.args_layout.clone())
         };
         let buffers = GpuBuffers::new(&ctx.device, &limits, &layout, &args_layout, model)?;
-        let indirect = ctx.adapter.get_downlevel_capabilities().flags.contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION);
+        let indirect = ctx
+            .adapter
+            .get_downlevel_capabilities()
+            .flags
+            .contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION);
         let contact_dispatch = if indirect { dispatch } else { ContactDispatch::FullGrid };
         let mut s = GpuSolver {
             ctx,
@@ -176,14 +183,23 @@ impl GpuSolver {
         s.n_step = s.plan.len();
         if s.ctx.timestamps {
             let count = (2 * s.plan.len()).max(2) as u32;
-            let queries = s.ctx.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("stage timestamps"), ty: wgpu::QueryType::Timestamp, count });
+            let queries = s.ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("stage timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count,
+            });
             let resolve = s.ctx.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("timestamp resolve"),
                 size: count as u64 * 8,
                 usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             });
-            s.timestamps = Some(Timestamps { queries, resolve, names: Vec::new(), period_ns: s.ctx.queue.get_timestamp_period() });
+            s.timestamps = Some(Timestamps {
+                queries,
+                resolve,
+                names: Vec::new(),
+                period_ns: s.ctx.queue.get_timestamp_period(),
+            });
         }
         s.ctx.check()?;
         Ok(s)
@@ -238,7 +254,9 @@ impl GpuSolver {
     }
 
     fn plan_stage(&self, stage: Stage) -> Result<Option<Planned>, GpuError> {
-        let Some(spec): Option<KernelSpec> = stage_kernel(stage, &self.model.config) else { return Ok(None) };
+        let Some(spec): Option<KernelSpec> = stage_kernel(stage, &self.model.config) else {
+            return Ok(None);
+        };
         let compact = spec.threads == Threads::ContactList && self.contact_dispatch == ContactDispatch::Compacted;
         let spec = if compact { spec } else { full_grid(spec) };
         let max_dim = self.ctx.device.limits().max_compute_workgroups_per_dimension;
@@ -253,7 +271,12 @@ impl GpuSolver {
             }),
             _ => None,
         };
-        Ok(Some(Planned { stage, pipeline, groups, compaction }))
+        Ok(Some(Planned {
+            stage,
+            pipeline,
+            groups,
+            compaction,
+        }))
     }
 
     /// For each stage about to be encoded, whether its contact pass must build
@@ -291,7 +314,10 @@ impl GpuSolver {
                 }),
                 _ => None,
             };
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some(p.stage.name()), timestamp_writes });
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(p.stage.name()),
+                timestamp_writes,
+            });
             pass.set_bind_group(0, &self.buffers.bind_group, &[]);
             match &p.compaction {
                 Some(c) => {
@@ -327,19 +353,29 @@ impl GpuSolver {
     /// adapter has timestamp queries and `GpuOptions::timestamps` asked for
     /// them (`None` otherwise). Waits for the GPU.
     pub fn stage_timings(&mut self) -> Result<Option<Vec<(&'static str, f64)>>, SolverError> {
-        let Some(t) = &self.timestamps else { return Ok(None) };
+        let Some(t) = &self.timestamps else {
+            return Ok(None);
+        };
         if t.names.is_empty() {
             return Ok(Some(Vec::new()));
         }
         let bytes = read_buffer(&self.ctx.device, &self.ctx.queue, &t.resolve, t.names.len() as u64 * 16)?;
         let ticks: Vec<u64> = bytemuck::pod_collect_to_vec(&bytes);
-        let out = t.names.iter().enumerate().map(|(i, n)| (*n, ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * t.period_ns as f64 * 1e-9)).collect();
+        let out = t
+            .names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| (*n, ticks[2 * i + 1].saturating_sub(ticks[2 * i]) as f64 * t.period_ns as f64 * 1e-9))
+            .collect();
         Ok(Some(out))
     }
 
     /// Wait until the GPU has finished everything submitted so far.
     pub fn finish(&mut self) -> Result<(), SolverError> {
-        self.ctx.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| SolverError::Gpu(format!("waiting for the GPU: {e}")))?;
+        self.ctx
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| SolverError::Gpu(format!("waiting for the GPU: {e}")))?;
         self.check()
     }
 }
@@ -377,7 +413,10 @@ impl Solver for GpuSolver {
             },
         };
         let builds = self.list_builds(&[stage]);
-        let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(stage.name()) });
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(stage.name()) });
         self.encode(&mut encoder, &[&self.plan[planned]], &builds, false);
         self.ctx.queue.submit([encoder.finish()]);
     }
@@ -418,7 +457,11 @@ impl Solver for GpuSolver {
     fn particles(&mut self) -> Result<Vec<Particle>, SolverError> {
         self.check()?;
         let n = self.buffers.n_particles as u64 * std::mem::size_of::<Particle>() as u64;
-        let out = read_buffers(&self.ctx.device, &self.ctx.queue, &[(&self.buffers.particles, n), (&self.buffers.status, (STATUS_WORDS * 4) as u64)])?;
+        let out = read_buffers(
+            &self.ctx.device,
+            &self.ctx.queue,
+            &[(&self.buffers.particles, n), (&self.buffers.status, (STATUS_WORDS * 4) as u64)],
+        )?;
         let particles: Vec<Particle> = bytemuck::pod_collect_to_vec(&out[0]);
         let status: Vec<u32> = bytemuck::pod_collect_to_vec(&out[1]);
         self.check()?;
@@ -443,12 +486,17 @@ impl Solver for GpuSolver {
         let out = read_buffers(
             &self.ctx.device,
             &self.ctx.queue,
-            &[(&self.buffers.tally, (TALLY_WORDS * 4) as u64), (&self.buffers.ftally, (FTALLY_WORDS * 4) as u64)],
+            &[
+                (&self.buffers.tally, (TALLY_WORDS * 4) as u64),
+                (&self.buffers.ftally, (FTALLY_WORDS * 4) as u64),
+            ],
         )?;
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(&out[0]);
         let fwords: Vec<f32> = bytemuck::pod_collect_to_vec(&out[1]);
         self.ctx.queue.write_buffer(&self.buffers.tally, 0, bytemuck::cast_slice(&[0u32; TALLY_WORDS]));
-        self.ctx.queue.write_buffer(&self.buffers.ftally, 0, bytemuck::cast_slice(&[0u32; FTALLY_WORDS]));
+        self.ctx
+            .queue
+            .write_buffer(&self.buffers.ftally, 0, bytemuck::cast_slice(&[0u32; FTALLY_WORDS]));
         let mut t = ContactTally {
             contact_nodes: words[TALLY_CONTACT] as u64,
             no_normal_nodes: words[TALLY_NO_NORMAL] as u64,

@@ -1,7 +1,7 @@
 //! Outputs of a run: time history (CSV), summary (JSON), snapshots (PNG).
 
-pub mod snapshot;
 pub mod history;
+pub mod snapshot;
 
 use std::path::Path;
 

@@ -43,13 +43,23 @@ pub struct SnapshotStyle {
 
 impl SnapshotStyle {
     pub fn from_output(output: &OutputSpec) -> SnapshotStyle {
-        SnapshotStyle { color: output.color, width: output.width, speed_range: None, stress_range: None }
+        SnapshotStyle {
+            color: output.color,
+            width: output.width,
+            speed_range: None,
+            stress_range: None,
+        }
     }
 }
 
 impl Default for SnapshotStyle {
     fn default() -> Self {
-        SnapshotStyle { color: SnapshotColor::Material, width: 800, speed_range: None, stress_range: None }
+        SnapshotStyle {
+            color: SnapshotColor::Material,
+            width: 800,
+            speed_range: None,
+            stress_range: None,
+        }
     }
 }
 
@@ -202,11 +212,28 @@ fn legend_items(model: &Model, style: &SnapshotStyle) -> Vec<Item> {
     let colors = material_colors(model);
     let mats = &model.scene.materials;
     match style.color {
-        SnapshotColor::Material => mats.iter().zip(&colors).map(|(m, &c)| Item { swatch: Some(c), text: m.name.clone() }).collect(),
+        SnapshotColor::Material => mats
+            .iter()
+            .zip(&colors)
+            .map(|(m, &c)| Item {
+                swatch: Some(c),
+                text: m.name.clone(),
+            })
+            .collect(),
         mode => {
-            let label = if mode == SnapshotColor::Speed { "speed |v|" } else { "von Mises stress (plane strain)" };
-            let mut items = vec![Item { swatch: None, text: label.to_string() }];
-            items.extend(mats.iter().filter(|m| m.is_rigid()).map(|m| Item { swatch: Some(RIGID_COLOR), text: format!("{} (rigid)", m.name) }));
+            let label = if mode == SnapshotColor::Speed {
+                "speed |v|"
+            } else {
+                "von Mises stress (plane strain)"
+            };
+            let mut items = vec![Item {
+                swatch: None,
+                text: label.to_string(),
+            }];
+            items.extend(mats.iter().filter(|m| m.is_rigid()).map(|m| Item {
+                swatch: Some(RIGID_COLOR),
+                text: format!("{} (rigid)", m.name),
+            }));
             items
         }
     }
@@ -284,7 +311,10 @@ impl Layout {
 
     /// Continuous pixel coordinates of a point of the domain.
     pub fn to_pixel(&self, p: [f64; 2]) -> [f64; 2] {
-        [self.plot_x as f64 + (p[0] - self.origin[0]) * self.scale[0], self.plot_y as f64 + (self.top - p[1]) * self.scale[1]]
+        [
+            self.plot_x as f64 + (p[0] - self.origin[0]) * self.scale[0],
+            self.plot_y as f64 + (self.top - p[1]) * self.scale[1],
+        ]
     }
 }
 
@@ -331,7 +361,13 @@ fn geometry(p: &Particle, lay: &Layout) -> Option<Geom> {
     if x0 >= x1 || y0 >= y1 {
         return None;
     }
-    Some(Geom { c, a, b, rect, bbox: [x0, x1, y0, y1] })
+    Some(Geom {
+        c,
+        a,
+        b,
+        rect,
+        bbox: [x0, x1, y0, y1],
+    })
 }
 
 /// A convex polygon of at most 8 vertices (a quadrilateral clipped by four
@@ -346,7 +382,13 @@ impl Poly {
     /// Keeps the part with `q[axis] >= bound` (`upper == false`) or `<= bound`.
     fn clip(&self, axis: usize, bound: f64, upper: bool) -> Poly {
         let mut out = Poly { n: 0, p: [[0.0; 2]; 8] };
-        let inside = |q: &[f64; 2]| if upper { q[axis] <= bound } else { q[axis] >= bound };
+        let inside = |q: &[f64; 2]| {
+            if upper {
+                q[axis] <= bound
+            } else {
+                q[axis] >= bound
+            }
+        };
         for i in 0..self.n {
             let cur = self.p[i];
             let prev = self.p[(i + self.n - 1) % self.n];
@@ -551,7 +593,11 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
         range: (0.0, 0.0),
     };
     if style.color != SnapshotColor::Material {
-        let fixed = if style.color == SnapshotColor::Speed { style.speed_range } else { style.stress_range };
+        let fixed = if style.color == SnapshotColor::Speed {
+            style.speed_range
+        } else {
+            style.stress_range
+        };
         col.range = match fixed {
             Some((lo, hi)) => (lo as f64, hi as f64),
             None => {
@@ -635,7 +681,11 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
                 }
                 let o = r * row_bytes + (lay.plot_x as usize + c) * 3;
                 let px = &mut rows[o..o + 3];
-                let out = if a >= 1.0 { [sr / a, sg / a, sb / a] } else { [0, 1, 2].map(|q| [sr, sg, sb][q] + (1.0 - a) * px[q] as f32) };
+                let out = if a >= 1.0 {
+                    [sr / a, sg / a, sb / a]
+                } else {
+                    [0, 1, 2].map(|q| [sr, sg, sb][q] + (1.0 - a) * px[q] as f32)
+                };
                 for q in 0..3 {
                     px[q] = out[q].round().clamp(0.0, 255.0) as u8;
                 }
@@ -696,19 +746,32 @@ pub fn write_png(path: &Path, img: &RgbImage) -> Result<(), SnapshotError> {
     use image::ImageEncoder;
     use std::sync::atomic::{AtomicU64, Ordering};
     static SERIAL: AtomicU64 = AtomicU64::new(0);
-    let io = |source| SnapshotError::Io { path: path.to_path_buf(), source };
-    let name = path.file_name().ok_or_else(|| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file")))?;
+    let io = |source| SnapshotError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path names no file")))?;
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
-    let tmp = dir.join(format!(".{}.{}-{}.tmp", name.to_string_lossy(), std::process::id(), SERIAL.fetch_add(1, Ordering::Relaxed)));
+    let tmp = dir.join(format!(
+        ".{}.{}-{}.tmp",
+        name.to_string_lossy(),
+        std::process::id(),
+        SERIAL.fetch_add(1, Ordering::Relaxed)
+    ));
     let result = (|| {
         let file = std::fs::File::create(&tmp).map_err(io)?;
         let mut out = std::io::BufWriter::new(file);
         image::codecs::png::PngEncoder::new(&mut out)
             .write_image(img.as_raw(), img.width(), img.height(), image::ExtendedColorType::Rgb8)
-            .map_err(|source| SnapshotError::Encode { path: path.to_path_buf(), source })?;
+            .map_err(|source| SnapshotError::Encode {
+                path: path.to_path_buf(),
+                source,
+            })?;
         let file = out.into_inner().map_err(|e| io(e.into_error()))?;
         file.sync_all().map_err(io)?;
         drop(file);

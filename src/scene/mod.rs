@@ -24,12 +24,7 @@ pub enum SceneError {
         fix: String,
     },
     #[error("{file}: `{key}`: {problem}\n  fix: {fix}")]
-    Invalid {
-        file: String,
-        key: String,
-        problem: String,
-        fix: String,
-    },
+    Invalid { file: String, key: String, problem: String, fix: String },
 }
 
 impl SceneError {
@@ -157,10 +152,20 @@ impl RigidVelocity {
 #[derive(Debug, Clone, PartialEq)]
 pub enum MaterialKind {
     /// Compressible neo-Hookean, plane strain.
-    Elastic { e: f64, nu: f64, rho: f64 },
+    Elastic {
+        e: f64,
+        nu: f64,
+        rho: f64,
+    },
     /// Small-strain isotropic linear elasticity, plane strain.
-    LinearElastic { e: f64, nu: f64, rho: f64 },
-    Rigid { velocity: RigidVelocity },
+    LinearElastic {
+        e: f64,
+        nu: f64,
+        rho: f64,
+    },
+    Rigid {
+        velocity: RigidVelocity,
+    },
 }
 
 #[derive(Debug, Clone)]
@@ -427,7 +432,11 @@ impl Validator<'_> {
         let grid = self.grid(raw.grid)?;
         let run = self.run(raw.run)?;
         if raw.material.is_empty() {
-            return Err(self.err("material", "the scene defines no material", "add a [[material]] table with name, kind, E, nu and rho"));
+            return Err(self.err(
+                "material",
+                "the scene defines no material",
+                "add a [[material]] table with name, kind, E, nu and rho",
+            ));
         }
         let materials = raw
             .material
@@ -437,7 +446,11 @@ impl Validator<'_> {
             .collect::<Result<Vec<_>, _>>()?;
         for (i, m) in materials.iter().enumerate() {
             if materials[..i].iter().any(|o| o.name == m.name) {
-                return Err(self.err(format!("material[{i}].name"), format!("material name '{}' is used twice", m.name), "give every material its own name"));
+                return Err(self.err(
+                    format!("material[{i}].name"),
+                    format!("material name '{}' is used twice", m.name),
+                    "give every material its own name",
+                ));
             }
         }
         let multimaterial = raw.multimaterial.map(|m| self.multimaterial(m)).transpose()?;
@@ -450,14 +463,22 @@ impl Validator<'_> {
                 ));
             }
             if let Some(i) = materials.iter().position(|m| m.field != materials[0].field && m.field != m.name) {
-                return Err(self.err(format!("material[{i}].field"), "`field` only has a meaning in multimaterial mode", "add a [multimaterial] table or remove the key"));
+                return Err(self.err(
+                    format!("material[{i}].field"),
+                    "`field` only has a meaning in multimaterial mode",
+                    "add a [multimaterial] table or remove the key",
+                ));
             }
         }
         // Several materials in one field move as one body; a rigid one cannot share.
         for (i, m) in materials.iter().enumerate() {
             let shared = materials.iter().filter(|o| o.field == m.field).count() > 1;
             if shared && m.is_rigid() {
-                return Err(self.err(format!("material[{i}].field"), format!("rigid material '{}' shares field '{}' with another material", m.name, m.field), "give the rigid material a field of its own"));
+                return Err(self.err(
+                    format!("material[{i}].field"),
+                    format!("rigid material '{}' shares field '{}' with another material", m.name, m.field),
+                    "give the rigid material a field of its own",
+                ));
             }
         }
         if raw.body.is_empty() {
@@ -471,7 +492,11 @@ impl Validator<'_> {
             .collect::<Result<Vec<_>, _>>()?;
         for (mi, m) in materials.iter().enumerate() {
             if !bodies.iter().any(|b| b.material == mi) {
-                return Err(self.err(format!("material[{mi}]"), format!("material '{}' is used by no body", m.name), "remove the material or add a [[body]] that uses it"));
+                return Err(self.err(
+                    format!("material[{mi}]"),
+                    format!("material '{}' is used by no body", m.name),
+                    "remove the material or add a [[body]] that uses it",
+                ));
             }
         }
         let contacts = self.contacts(raw.contact, &materials, multimaterial.is_some())?;
@@ -487,7 +512,11 @@ impl Validator<'_> {
             output,
         };
         if scene.max_wave_speed() <= 0.0 {
-            return Err(self.err("material", "every material is rigid, so nothing deforms", "add a deformable (elastic or linear_elastic) material"));
+            return Err(self.err(
+                "material",
+                "every material is rigid, so nothing deforms",
+                "add a deformable (elastic or linear_elastic) material",
+            ));
         }
         if let TimeStep::Fixed(dt) = scene.run.time_step {
             let limit = scene.stable_dt();
@@ -500,20 +529,36 @@ impl Validator<'_> {
             }
         }
         if scene.run.output_interval < scene.dt() {
-            return Err(self.err("run.output_interval", format!("output_interval = {:e} s is shorter than the time step {:e} s", scene.run.output_interval, scene.dt()), "make the interval at least one time step"));
+            return Err(self.err(
+                "run.output_interval",
+                format!(
+                    "output_interval = {:e} s is shorter than the time step {:e} s",
+                    scene.run.output_interval,
+                    scene.dt()
+                ),
+                "make the interval at least one time step",
+            ));
         }
         Ok(scene)
     }
 
     fn run(&self, r: RawRun) -> Result<RunSpec, SceneError> {
-        let end_time = self.positive(self.required(r.end_time, "run.end_time", "add end_time = <seconds> to [run]")?, "run.end_time", "give the simulated time in seconds")?;
+        let end_time = self.positive(
+            self.required(r.end_time, "run.end_time", "add end_time = <seconds> to [run]")?,
+            "run.end_time",
+            "give the simulated time in seconds",
+        )?;
         let output_interval = self.positive(
             self.required(r.output_interval, "run.output_interval", "add output_interval = <seconds> to [run]")?,
             "run.output_interval",
             "give the time between outputs in seconds",
         )?;
         if output_interval > end_time {
-            return Err(self.err("run.output_interval", "longer than end_time, so nothing would be written", "make output_interval ≤ end_time"));
+            return Err(self.err(
+                "run.output_interval",
+                "longer than end_time, so nothing would be written",
+                "make output_interval ≤ end_time",
+            ));
         }
         let time_step = match (r.cfl, r.dt) {
             (Some(_), Some(_)) => return Err(self.err("run.dt", "both cfl and dt are given", "keep one of run.cfl and run.dt")),
@@ -521,7 +566,11 @@ impl Validator<'_> {
             (cfl, None) => {
                 let c = cfl.unwrap_or(0.5);
                 if !(c > 0.0 && c <= 1.0) {
-                    return Err(self.err("run.cfl", format!("must be in (0, 1], got {c}"), "use 0.5 for single bodies, 0.2–0.25 for contact problems"));
+                    return Err(self.err(
+                        "run.cfl",
+                        format!("must be in (0, 1], got {c}"),
+                        "use 0.5 for single bodies, 0.2–0.25 for contact problems",
+                    ));
                 }
                 TimeStep::Cfl(c)
             }
@@ -540,14 +589,31 @@ impl Validator<'_> {
         };
         let flip = r.flip.unwrap_or(1.0);
         if !(0.0..=1.0).contains(&flip) {
-            return Err(self.err("run.flip", format!("must be in [0, 1], got {flip}"), "use 1 for FLIP, 0 for PIC, or a blend between"));
+            return Err(self.err(
+                "run.flip",
+                format!("must be in [0, 1], got {flip}"),
+                "use 1 for FLIP, 0 for PIC, or a blend between",
+            ));
         }
         let gravity = self.finite_pair(r.gravity.unwrap_or([0.0, 0.0]), "run.gravity")?;
         let gravity_ramp = r.gravity_ramp.unwrap_or(0.0);
         if !(gravity_ramp.is_finite() && gravity_ramp >= 0.0) {
-            return Err(self.err("run.gravity_ramp", format!("must be ≥ 0, got {gravity_ramp}"), "give the ramp time in seconds, or 0 for a sudden load"));
+            return Err(self.err(
+                "run.gravity_ramp",
+                format!("must be ≥ 0, got {gravity_ramp}"),
+                "give the ramp time in seconds, or 0 for a sudden load",
+            ));
         }
-        Ok(RunSpec { end_time, output_interval, time_step, method, shape, flip, gravity, gravity_ramp })
+        Ok(RunSpec {
+            end_time,
+            output_interval,
+            time_step,
+            method,
+            shape,
+            flip,
+            gravity,
+            gravity_ramp,
+        })
     }
 
     fn grid(&self, g: RawGrid) -> Result<GridSpec, SceneError> {
@@ -570,7 +636,11 @@ impl Validator<'_> {
                 let n = [(size[0] / c[0]).round(), (size[1] / c[1]).round()];
                 for k in 0..2 {
                     if ((n[k] * c[k]) - size[k]).abs() > 1e-6 * size[k] {
-                        return Err(self.err("grid.cell", format!("grid.size[{k}] = {} is not a whole number of cells of {}", size[k], c[k]), "choose a cell size that divides the grid size"));
+                        return Err(self.err(
+                            "grid.cell",
+                            format!("grid.size[{k}] = {} is not a whole number of cells of {}", size[k], c[k]),
+                            "choose a cell size that divides the grid size",
+                        ));
                     }
                 }
                 (c, [n[0] as i64, n[1] as i64])
@@ -584,23 +654,42 @@ impl Validator<'_> {
         };
         // Node indices must fit u32 with the ghost layer, and the grid must be usable.
         if cells[0] > 65536 || cells[1] > 65536 || (cells[0] + 3) * (cells[1] + 3) > 1 << 28 {
-            return Err(self.err("grid.cells", format!("{} × {} cells is more than mmpm allocates", cells[0], cells[1]), "use a coarser grid or a smaller domain"));
+            return Err(self.err(
+                "grid.cells",
+                format!("{} × {} cells is more than mmpm allocates", cells[0], cells[1]),
+                "use a coarser grid or a smaller domain",
+            ));
         }
         let thickness = self.positive(g.thickness.unwrap_or(1.0), "grid.thickness", "give the plane-strain thickness (default 1)")?;
         let mut bc = [Bc::Free; 4];
         if let Some(b) = g.bc {
-            for (k, (name, v)) in [("left", b.left), ("right", b.right), ("bottom", b.bottom), ("top", b.top)].into_iter().enumerate() {
+            for (k, (name, v)) in [("left", b.left), ("right", b.right), ("bottom", b.bottom), ("top", b.top)]
+                .into_iter()
+                .enumerate()
+            {
                 if let Some(v) = v {
                     bc[k] = match v.as_str() {
                         "free" => Bc::Free,
                         "slip" => Bc::Slip,
                         "fixed" => Bc::Fixed,
-                        other => return Err(self.err(format!("grid.bc.{name}"), format!("unknown boundary condition '{other}'"), "use free, slip or fixed")),
+                        other => {
+                            return Err(self.err(
+                                format!("grid.bc.{name}"),
+                                format!("unknown boundary condition '{other}'"),
+                                "use free, slip or fixed",
+                            ))
+                        }
                     };
                 }
             }
         }
-        Ok(GridSpec { origin, cell, cells: [cells[0] as u32, cells[1] as u32], thickness, bc })
+        Ok(GridSpec {
+            origin,
+            cell,
+            cells: [cells[0] as u32, cells[1] as u32],
+            thickness,
+            bc,
+        })
     }
 
     fn material(&self, i: usize, m: RawMaterial) -> Result<MaterialSpec, SceneError> {
@@ -613,7 +702,11 @@ impl Validator<'_> {
         let kind = match kind.as_str() {
             "elastic" | "linear_elastic" => {
                 if m.velocity.is_some() {
-                    return Err(self.err(key("velocity"), "only rigid materials have a prescribed velocity", "give the initial velocity on the [[body]] instead"));
+                    return Err(self.err(
+                        key("velocity"),
+                        "only rigid materials have a prescribed velocity",
+                        "give the initial velocity on the [[body]] instead",
+                    ));
                 }
                 let e = self.required(m.e, &key("E"), "add E = <Young's modulus in Pa>")?;
                 if !(e.is_finite() && e > 0.0) {
@@ -621,7 +714,11 @@ impl Validator<'_> {
                 }
                 let nu = self.required(m.nu, &key("nu"), "add nu = <Poisson's ratio>")?;
                 if !(nu.is_finite() && nu > -1.0 && nu < 0.5) {
-                    return Err(self.err(key("nu"), format!("Poisson's ratio must satisfy -1 < nu < 0.5, got {nu}"), "use a value such as 0.3; nu = 0.5 (incompressible) is not supported"));
+                    return Err(self.err(
+                        key("nu"),
+                        format!("Poisson's ratio must satisfy -1 < nu < 0.5, got {nu}"),
+                        "use a value such as 0.3; nu = 0.5 (incompressible) is not supported",
+                    ));
                 }
                 let rho = self.required(m.rho, &key("rho"), "add rho = <density in kg/m³>")?;
                 if !(rho.is_finite() && rho > 0.0) {
@@ -647,7 +744,11 @@ impl Validator<'_> {
                             return Err(self.err(key("velocity.table"), "is empty", "give rows [t, vx, vy] with increasing t"));
                         }
                         if table.iter().flatten().any(|x| !x.is_finite()) || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
-                            return Err(self.err(key("velocity.table"), "times must be finite and strictly increasing", "give rows [t, vx, vy] with increasing t"));
+                            return Err(self.err(
+                                key("velocity.table"),
+                                "times must be finite and strictly increasing",
+                                "give rows [t, vx, vy] with increasing t",
+                            ));
                         }
                         RigidVelocity::Table(table)
                     }
@@ -665,7 +766,11 @@ impl Validator<'_> {
         let mname = self.required(b.material, &key("material"), "add material = \"<name of a [[material]]>\"")?;
         let material = materials.iter().position(|m| m.name == mname).ok_or_else(|| {
             let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
-            self.err(key("material"), format!("unknown material '{mname}'"), format!("use one of: {}", names.join(", ")))
+            self.err(
+                key("material"),
+                format!("unknown material '{mname}'"),
+                format!("use one of: {}", names.join(", ")),
+            )
         })?;
         let shape = self.required(b.shape, &key("shape"), "add shape = { rect = { min = [x, y], max = [x, y] } } or another shape")?;
         let shape = Shape::from_raw(shape).map_err(|(k, problem, fix)| self.err(key(&format!("shape.{k}")), problem, fix))?;
@@ -684,7 +789,11 @@ impl Validator<'_> {
         }
         let velocity = self.finite_pair(b.velocity.unwrap_or([0.0, 0.0]), &key("velocity"))?;
         if materials[material].is_rigid() && (b.velocity.is_some() || b.velocity_sine.is_some()) {
-            return Err(self.err(key("velocity"), "a rigid body moves with its material's prescribed velocity", "set velocity on the rigid [[material]] instead"));
+            return Err(self.err(
+                key("velocity"),
+                "a rigid body moves with its material's prescribed velocity",
+                "set velocity on the rigid [[material]] instead",
+            ));
         }
         let velocity_sine = match b.velocity_sine {
             None => None,
@@ -704,7 +813,11 @@ impl Validator<'_> {
         };
         let ppc = b.particles_per_cell.unwrap_or(2);
         if !(1..=8).contains(&ppc) {
-            return Err(self.err(key("particles_per_cell"), format!("must be 1 to 8 per direction, got {ppc}"), "use 2 (4 particles per cell in 2D) for most problems"));
+            return Err(self.err(
+                key("particles_per_cell"),
+                format!("must be 1 to 8 per direction, got {ppc}"),
+                "use 2 (4 particles per cell in 2D) for most problems",
+            ));
         }
         let lattice = match b.lattice.as_deref().unwrap_or("grid") {
             "grid" => Lattice::Grid,
@@ -715,15 +828,32 @@ impl Validator<'_> {
                 }
                 Lattice::Polar
             }
-            other => return Err(self.err(key("lattice"), format!("unknown lattice '{other}'"), "use grid (aligned with the cells), body (aligned with the body's axes) or polar (disks)")),
+            other => {
+                return Err(self.err(
+                    key("lattice"),
+                    format!("unknown lattice '{other}'"),
+                    "use grid (aligned with the cells), body (aligned with the body's axes) or polar (disks)",
+                ))
+            }
         };
-        Ok(BodySpec { material, shape, velocity, velocity_sine, particles_per_cell: ppc as u32, lattice })
+        Ok(BodySpec {
+            material,
+            shape,
+            velocity,
+            velocity_sine,
+            particles_per_cell: ppc as u32,
+            lattice,
+        })
     }
 
     fn multimaterial(&self, m: RawMultimaterial) -> Result<MultimaterialSpec, SceneError> {
         let vmin = m.vmin.unwrap_or(0.0);
         if !(0.0..=1.0).contains(&vmin) {
-            return Err(self.err("multimaterial.vmin", format!("must be in [0, 1], got {vmin}"), "give a fraction of a full cell's volume, or 0 to skip the check"));
+            return Err(self.err(
+                "multimaterial.vmin",
+                format!("must be in [0, 1], got {vmin}"),
+                "give a fraction of a full cell's volume, or 0 to skip the check",
+            ));
         }
         let normals = match m.normals {
             None => Normals::AvgGrad,
@@ -733,37 +863,71 @@ impl Validator<'_> {
                 "avggrad" => Normals::AvgGrad,
                 "owngrad" => Normals::OwnGrad,
                 "specified" => Normals::Specified,
-                other => return Err(self.err("multimaterial.normals", format!("unknown normal method '{other}'"), "use maxgrad, maxvol, avggrad, owngrad (or 0–3), or specified")),
+                other => {
+                    return Err(self.err(
+                        "multimaterial.normals",
+                        format!("unknown normal method '{other}'"),
+                        "use maxgrad, maxvol, avggrad, owngrad (or 0–3), or specified",
+                    ))
+                }
             },
             Some(NormalsValue::Number(k)) => match k {
                 0 => Normals::MaxGrad,
                 1 => Normals::MaxVol,
                 2 => Normals::AvgGrad,
                 3 => Normals::OwnGrad,
-                other => return Err(self.err("multimaterial.normals", format!("unknown normal method {other}"), "use 0 (maxgrad), 1 (maxvol), 2 (avggrad) or 3 (owngrad)")),
+                other => {
+                    return Err(self.err(
+                        "multimaterial.normals",
+                        format!("unknown normal method {other}"),
+                        "use 0 (maxgrad), 1 (maxvol), 2 (avggrad) or 3 (owngrad)",
+                    ))
+                }
             },
         };
         let rigid_bias = m.rigid_bias.unwrap_or(1.0);
         if !(rigid_bias.is_finite() && rigid_bias >= 0.0) {
-            return Err(self.err("multimaterial.rigid_bias", format!("must be ≥ 0, got {rigid_bias}"), "use 1 (the default) or larger to prefer rigid normals"));
+            return Err(self.err(
+                "multimaterial.rigid_bias",
+                format!("must be ≥ 0, got {rigid_bias}"),
+                "use 1 (the default) or larger to prefer rigid normals",
+            ));
         }
         let contact_position = match m.contact_position {
             None => None,
             Some(r) if r > 0.0 && r.is_finite() => Some(r),
             Some(r) => {
-                return Err(self.err("multimaterial.contact_position", format!("{r} is not supported: the cutoff must be > 0 (the power-law form for values < 0 is not implemented yet)"), "use a cutoff such as 0.8 for 2×2 particles per cell, or remove the key to use displacements"))
+                return Err(self.err(
+                    "multimaterial.contact_position",
+                    format!("{r} is not supported: the cutoff must be > 0 (the power-law form for values < 0 is not implemented yet)"),
+                    "use a cutoff such as 0.8 for 2×2 particles per cell, or remove the key to use displacements",
+                ))
             }
         };
         let dcheck = m.dcheck.unwrap_or(false);
         if contact_position.is_some() && !dcheck {
-            return Err(self.err("multimaterial.contact_position", "a cutoff only matters when the gap check is on", "set dcheck = true, or remove contact_position"));
+            return Err(self.err(
+                "multimaterial.contact_position",
+                "a cutoff only matters when the gap check is on",
+                "set dcheck = true, or remove contact_position",
+            ));
         }
-        Ok(MultimaterialSpec { vmin, dcheck, normals, rigid_bias, contact_position })
+        Ok(MultimaterialSpec {
+            vmin,
+            dcheck,
+            normals,
+            rigid_bias,
+            contact_position,
+        })
     }
 
     fn contacts(&self, rows: Vec<RawContact>, materials: &[MaterialSpec], multi: bool) -> Result<Vec<ContactRow>, SceneError> {
         if !multi && !rows.is_empty() {
-            return Err(self.err("contact", "[[contact]] rows need a [multimaterial] table", "add [multimaterial], or remove the [[contact]] rows"));
+            return Err(self.err(
+                "contact",
+                "[[contact]] rows need a [multimaterial] table",
+                "add [multimaterial], or remove the [[contact]] rows",
+            ));
         }
         let mut out: Vec<ContactRow> = Vec::new();
         for (i, r) in rows.into_iter().enumerate() {
@@ -776,23 +940,45 @@ impl Validator<'_> {
                 "coulomb" => {
                     let friction = self.required(r.friction, &key("friction"), "add friction = <Coulomb coefficient μ ≥ 0>")?;
                     if !(friction.is_finite() && friction >= 0.0) {
-                        return Err(self.err(key("friction"), format!("must be ≥ 0, got {friction}"), "give the dynamic friction coefficient, e.g. 0.3"));
+                        return Err(self.err(
+                            key("friction"),
+                            format!("must be ≥ 0, got {friction}"),
+                            "give the dynamic friction coefficient, e.g. 0.3",
+                        ));
                     }
                     let static_friction = r.static_friction.unwrap_or(friction);
                     if !(static_friction.is_finite() && static_friction >= friction) {
-                        return Err(self.err(key("static_friction"), format!("must be ≥ friction ({friction}), got {static_friction}"), "give μ_s ≥ μ_d, or remove static_friction to use friction for both"));
+                        return Err(self.err(
+                            key("static_friction"),
+                            format!("must be ≥ friction ({friction}), got {static_friction}"),
+                            "give μ_s ≥ μ_d, or remove static_friction to use friction for both",
+                        ));
                     }
                     ContactLaw::Coulomb { friction, static_friction }
                 }
                 "interface" => {
-                    return Err(self.err(key("law"), "the contact law 'interface' (imperfect interfaces) is not implemented yet", "use frictionless, coulomb, stick or single"))
+                    return Err(self.err(
+                        key("law"),
+                        "the contact law 'interface' (imperfect interfaces) is not implemented yet",
+                        "use frictionless, coulomb, stick or single",
+                    ))
                 }
-                other => return Err(self.err(key("law"), format!("unknown contact law '{other}'"), "use frictionless, coulomb, stick or single")),
+                other => {
+                    return Err(self.err(
+                        key("law"),
+                        format!("unknown contact law '{other}'"),
+                        "use frictionless, coulomb, stick or single",
+                    ))
+                }
             };
             if !matches!(law, ContactLaw::Coulomb { .. }) {
                 for (k, v) in [("friction", r.friction), ("static_friction", r.static_friction)] {
                     if v.is_some() {
-                        return Err(self.err(key(k), format!("the law '{law_name}' takes no {k}"), format!("remove {k}, or use law = \"coulomb\"")));
+                        return Err(self.err(
+                            key(k),
+                            format!("the law '{law_name}' takes no {k}"),
+                            format!("remove {k}, or use law = \"coulomb\""),
+                        ));
                     }
                 }
             }
@@ -801,10 +987,18 @@ impl Validator<'_> {
                 Some(n) => {
                     let l = (n[0] * n[0] + n[1] * n[1]).sqrt();
                     if !(l.is_finite() && l > 0.0) {
-                        return Err(self.err(key("normal"), format!("must be a non-zero direction, got {n:?}"), "give the direction from the first material into the second, e.g. [0, 1]"));
+                        return Err(self.err(
+                            key("normal"),
+                            format!("must be a non-zero direction, got {n:?}"),
+                            "give the direction from the first material into the second, e.g. [0, 1]",
+                        ));
                     }
                     if r.materials.is_none() {
-                        return Err(self.err(key("normal"), "a specified normal needs a material pair", "add materials = [\"a\", \"b\"]: the normal points from a into b"));
+                        return Err(self.err(
+                            key("normal"),
+                            "a specified normal needs a material pair",
+                            "add materials = [\"a\", \"b\"]: the normal points from a into b",
+                        ));
                     }
                     Some([n[0] / l, n[1] / l])
                 }
@@ -820,7 +1014,11 @@ impl Validator<'_> {
                     };
                     let (ia, ib) = (find(&a)?, find(&b)?);
                     if materials[ia].field == materials[ib].field {
-                        return Err(self.err(key("materials"), format!("'{a}' and '{b}' share one velocity field, so they cannot contact each other"), "give them separate fields or remove the row"));
+                        return Err(self.err(
+                            key("materials"),
+                            format!("'{a}' and '{b}' share one velocity field, so they cannot contact each other"),
+                            "give them separate fields or remove the row",
+                        ));
                     }
                     Some([ia, ib])
                 }
@@ -831,7 +1029,11 @@ impl Validator<'_> {
                 _ => false,
             });
             if dup {
-                return Err(self.err(key("materials"), "a row for this pair (or a second default row) is already given", "keep one row per material pair and one default row"));
+                return Err(self.err(
+                    key("materials"),
+                    "a row for this pair (or a second default row) is already given",
+                    "keep one row per material pair and one default row",
+                ));
             }
             out.push(ContactRow { materials, law, normal });
         }
@@ -839,7 +1041,11 @@ impl Validator<'_> {
     }
 
     fn output(&self, o: Option<RawOutput>) -> Result<OutputSpec, SceneError> {
-        let o = o.unwrap_or(RawOutput { snapshots: None, color: None, width: None });
+        let o = o.unwrap_or(RawOutput {
+            snapshots: None,
+            color: None,
+            width: None,
+        });
         let color = match o.color.as_deref().unwrap_or("material") {
             "material" => SnapshotColor::Material,
             "speed" => SnapshotColor::Speed,
@@ -850,6 +1056,10 @@ impl Validator<'_> {
         if !(64..=8192).contains(&width) {
             return Err(self.err("output.width", format!("must be 64 to 8192 pixels, got {width}"), "use e.g. 800"));
         }
-        Ok(OutputSpec { snapshots: o.snapshots.unwrap_or(true), color, width: width as u32 })
+        Ok(OutputSpec {
+            snapshots: o.snapshots.unwrap_or(true),
+            color,
+            width: width as u32,
+        })
     }
 }

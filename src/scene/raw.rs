@@ -102,20 +102,9 @@ pub struct RawSine {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
 pub enum RawShape {
-    Rect {
-        min: [f64; 2],
-        max: [f64; 2],
-        angle: Option<f64>,
-    },
-    Disk {
-        center: [f64; 2],
-        radius: f64,
-    },
-    Ellipse {
-        center: [f64; 2],
-        radii: [f64; 2],
-        angle: Option<f64>,
-    },
+    Rect { min: [f64; 2], max: [f64; 2], angle: Option<f64> },
+    Disk { center: [f64; 2], radius: f64 },
+    Ellipse { center: [f64; 2], radii: [f64; 2], angle: Option<f64> },
     Polygon(Vec<[f64; 2]>),
 }
 

@@ -5,9 +5,20 @@ use super::raw::RawShape;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// Centre, half extents, angle (radians) about the centre.
-    Rect { center: [f64; 2], half: [f64; 2], angle: f64 },
-    Disk { center: [f64; 2], radius: f64 },
-    Ellipse { center: [f64; 2], radii: [f64; 2], angle: f64 },
+    Rect {
+        center: [f64; 2],
+        half: [f64; 2],
+        angle: f64,
+    },
+    Disk {
+        center: [f64; 2],
+        radius: f64,
+    },
+    Ellipse {
+        center: [f64; 2],
+        radii: [f64; 2],
+        angle: f64,
+    },
     /// Vertices in order (either winding).
     Polygon(Vec<[f64; 2]>),
 }
@@ -23,34 +34,64 @@ impl Shape {
         match raw {
             RawShape::Rect { min, max, angle } => {
                 if !finite(&min) || !finite(&max) || max[0] <= min[0] || max[1] <= min[1] {
-                    return Err(("rect", format!("needs min < max in both directions, got min = {min:?}, max = {max:?}"), "give rect = { min = [x0, y0], max = [x1, y1] } with x1 > x0 and y1 > y0".into()));
+                    return Err((
+                        "rect",
+                        format!("needs min < max in both directions, got min = {min:?}, max = {max:?}"),
+                        "give rect = { min = [x0, y0], max = [x1, y1] } with x1 > x0 and y1 > y0".into(),
+                    ));
                 }
                 let center = [(min[0] + max[0]) / 2.0, (min[1] + max[1]) / 2.0];
                 let half = [(max[0] - min[0]) / 2.0, (max[1] - min[1]) / 2.0];
-                Ok(Shape::Rect { center, half, angle: angle.unwrap_or(0.0).to_radians() })
+                Ok(Shape::Rect {
+                    center,
+                    half,
+                    angle: angle.unwrap_or(0.0).to_radians(),
+                })
             }
             RawShape::Disk { center, radius } => {
                 if !finite(&center) || !(radius.is_finite() && radius > 0.0) {
-                    return Err(("disk.radius", format!("must be positive, got {radius}"), "give disk = { center = [x, y], radius = r } with r > 0".into()));
+                    return Err((
+                        "disk.radius",
+                        format!("must be positive, got {radius}"),
+                        "give disk = { center = [x, y], radius = r } with r > 0".into(),
+                    ));
                 }
                 Ok(Shape::Disk { center, radius })
             }
             RawShape::Ellipse { center, radii, angle } => {
                 if !finite(&center) || !finite(&radii) || radii[0] <= 0.0 || radii[1] <= 0.0 {
-                    return Err(("ellipse.radii", format!("must be positive, got {radii:?}"), "give ellipse = { center = [x, y], radii = [a, b], angle = deg } with a, b > 0".into()));
+                    return Err((
+                        "ellipse.radii",
+                        format!("must be positive, got {radii:?}"),
+                        "give ellipse = { center = [x, y], radii = [a, b], angle = deg } with a, b > 0".into(),
+                    ));
                 }
-                Ok(Shape::Ellipse { center, radii, angle: angle.unwrap_or(0.0).to_radians() })
+                Ok(Shape::Ellipse {
+                    center,
+                    radii,
+                    angle: angle.unwrap_or(0.0).to_radians(),
+                })
             }
             RawShape::Polygon(v) => {
                 if v.len() < 3 || v.iter().any(|p| !finite(p)) {
-                    return Err(("polygon", format!("needs at least 3 finite vertices, got {}", v.len()), "give polygon = [[x, y], [x, y], [x, y], ...]".into()));
+                    return Err((
+                        "polygon",
+                        format!("needs at least 3 finite vertices, got {}", v.len()),
+                        "give polygon = [[x, y], [x, y], [x, y], ...]".into(),
+                    ));
                 }
-                let area: f64 = (0..v.len()).map(|i| {
-                    let (a, b) = (v[i], v[(i + 1) % v.len()]);
-                    a[0] * b[1] - b[0] * a[1]
-                }).sum();
+                let area: f64 = (0..v.len())
+                    .map(|i| {
+                        let (a, b) = (v[i], v[(i + 1) % v.len()]);
+                        a[0] * b[1] - b[0] * a[1]
+                    })
+                    .sum();
                 if area.abs() <= 0.0 {
-                    return Err(("polygon", "has zero area".into(), "give the vertices of a non-degenerate polygon in order".into()));
+                    return Err((
+                        "polygon",
+                        "has zero area".into(),
+                        "give the vertices of a non-degenerate polygon in order".into(),
+                    ));
                 }
                 Ok(Shape::Polygon(v))
             }

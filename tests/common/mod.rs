@@ -7,9 +7,7 @@ use mmpm::{Model, Scene};
 use std::path::PathBuf;
 
 pub fn scene_path(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
 }
 
 pub fn load(name: &str) -> Scene {
@@ -52,11 +50,8 @@ pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
     match path {
         Path::Cpu => Some(run_cpu(model).0),
         Path::Gpu => {
-            let ctx = mmpm::gpu::test_adapter_or_skip(
-                &mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"),
-            )?;
-            let mut solver =
-                mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}"));
+            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
+            let mut solver = mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}"));
             let opts = RunOptions {
                 out_dir: None,
                 snapshots: false,
