@@ -32,6 +32,7 @@ const LAW_SINGLE: u32 = 0u;
 const LAW_STICK: u32 = 1u;
 const LAW_FRICTIONLESS: u32 = 2u;
 const LAW_COULOMB: u32 = 3u;
+const LAW_INTERFACE: u32 = 4u;
 
 const BC_FREE: u32 = 0u;
 const BC_SLIP: u32 = 1u;
@@ -48,15 +49,18 @@ const NO_FAULT: u32 = 0xFFFFFFFFu;
 
 // Tally buffer (u32 words, gpu::buffers::TALLY_WORDS): contact nodes,
 // no-normal nodes, low-mass nodes, the largest penetration as f32 bits (kept
-// with atomicMax on the bits, which orders like the value for f32 >= 0), then
-// the rigid reaction force per field as f32 bits (x, y). The friction work is
-// an f32 sum of its own (`ftally`, binding 8, in the atomics file).
+// with atomicMax on the bits, which orders like the value for f32 >= 0), the
+// rigid reaction force per field as f32 bits (x, y), then the interface
+// fallback nodes. The friction work and the interface energy are f32 sums of
+// their own (`ftally`, binding 8, in the atomics file).
 const TALLY_CONTACT: u32 = 0u;
 const TALLY_NO_NORMAL: u32 = 1u;
 const TALLY_LOW_MASS: u32 = 2u;
 const TALLY_MAX_PENETRATION: u32 = 3u;
 const TALLY_REACTION: u32 = 4u;
+const TALLY_INTERFACE_FALLBACK: u32 = 20u; // TALLY_REACTION + 2 MAX_FIELDS
 const FTALLY_FRICTION_WORK: u32 = 0u;
+const FTALLY_INTERFACE_ENERGY: u32 = 1u;
 
 // Contact node list (binding 7, gpu::buffers::LIST_*): [0] the append counter
 // of `contact_nodes`, [1] the length of the last list built, then node indices.
@@ -138,17 +142,24 @@ struct StepParams {
     field_velocity: array<vec4<f32>, 8>,  // (vx, vy, 1 if rigid, 0)
 }
 
-// model::PairLaw (32 bytes): the contact law of one ordered field pair (a, b).
+// model::PairLaw (48 bytes): the contact law of one ordered field pair (a, b).
+// Rust's `_pad: [f32; 3]` is three scalars here: an array<f32, 3> would need a
+// 16-byte stride in a uniform, and a vec3 would move to offset 48.
 struct PairLaw {
     law: u32,
     friction: f32,        // dynamic Coulomb coefficient
     static_friction: f32,
     specified: u32,       // 1: use `normal` instead of the normal method
     normal: vec2<f32>,    // from field a into field b
-    _pad: vec2<f32>,
+    dt: f32,              // interface stiffnesses (stress per length; -1 perfect, 0 free):
+    dn_tension: f32,      //   tangential, normal in tension, normal in compression
+    dn_compression: f32,
+    _pad0: f32,
+    _pad1: f32,
+    _pad2: f32,
 }
 
-// gpu::buffers::TablesGpu (2304 bytes): material table and the contact law of
+// gpu::buffers::TablesGpu (3328 bytes): material table and the contact law of
 // each ordered field pair, law(a, b) = laws[a N_FIELDS + b].
 struct Tables {
     materials: array<Material, 16>,

@@ -1,6 +1,6 @@
 // contact.wgsl: `contact_correct` at nodes with several fields (physics.md
 // sections 2-3), mirroring src/cpu/contact.rs step for step: `contact_normals`,
-// `contact_pair`, `correct_node`. One thread per node; it owns every field of
+// `contact_pair`, `interface_pair`, `correct_node`. One thread per node; it owns every field of
 // its node, so only the tally needs atomics. NORMALS, DCHECK and PASS are
 // pipeline constants.
 //
@@ -123,18 +123,30 @@ const PAIR_APPLY: u32 = 0u;
 const PAIR_SEPARATE: u32 = 1u;
 const PAIR_NO_NORMAL: u32 = 2u;
 const PAIR_LOW_MASS: u32 = 3u;
+const PAIR_INTERFACE: u32 = 4u;
 
 // cpu::contact::PairResult: for PAIR_APPLY the momentum change of a, the
-// kinetic energy its tangential part removes, and the penetration (-gap).
+// kinetic energy its tangential part removes, and the penetration (-gap); for
+// PAIR_INTERFACE the momentum change of the perfect directions, the traction
+// force on a (-force on the partner) of the imperfect ones, their elastic
+// energy, and whether a direction too stiff for the time step fell back to
+// perfect. The fields a kind does not use are zero.
 struct PairResult {
     kind: u32,
     d: vec2<f32>,
     friction_work: f32,
     penetration: f32,
+    force: vec2<f32>,
+    energy: f32,
+    fallback: bool,
 }
 
 fn pair_result(kind: u32) -> PairResult {
-    return PairResult(kind, vec2<f32>(0.0, 0.0), 0.0, 0.0);
+    return PairResult(kind, vec2<f32>(0.0, 0.0), 0.0, 0.0, vec2<f32>(0.0, 0.0), 0.0, false);
+}
+
+fn pair_apply(d: vec2<f32>, friction_work: f32, penetration: f32) -> PairResult {
+    return PairResult(PAIR_APPLY, d, friction_work, penetration, vec2<f32>(0.0, 0.0), 0.0, false);
 }
 
 // The momentum change of `a` against partner `b` (a rigid field moving at vr,
@@ -158,7 +170,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
         df = vec2<f32>((a.m * b.f.x - b.m * a.f.x) / big_m, (a.m * b.f.y - b.m * a.f.y) / big_m);
     }
     if pl.law == LAW_SINGLE {
-        return PairResult(PAIR_APPLY, dp, 0.0, 0.0);
+        return pair_apply(dp, 0.0, 0.0);
     }
     var nn: MaybeUnit;
     if pl.specified != 0u {
@@ -170,6 +182,9 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
         return pair_result(PAIR_NO_NORMAL);
     }
     let n = nn.v;
+    if pl.law == LAW_INTERFACE {
+        return interface_pair(a, b, dp, m_red, n, pl);
+    }
     // In contact only while approaching (and overlapping, when checked).
     let dn = dot2(dp, n);
     if !(dn < 0.0) {
@@ -213,7 +228,79 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
     // Kinetic energy the tangential part removes from the pair: (ct.tan - |ct|^2/2)/m_red.
     let ct = vec2<f32>(change.x - dn * n.x, change.y - dn * n.y);
     let friction_work = (dot2(ct, tan) - 0.5 * dot2(ct, ct)) / m_red;
-    return PairResult(PAIR_APPLY, change, friction_work, penetration);
+    return pair_apply(change, friction_work, penetration);
+}
+
+// An imperfect interface (Nairn 2013, physics.md section 4) between a and its
+// partner: no detection (the bodies are joined). A perfect direction (D = -1)
+// takes the stick change in that direction: the normal one in compression
+// (approaching) when `dn_compression` is -1 and in tension (separating) when
+// `dn_tension` is; an imperfect one (D >= 0) gets no momentum change but, after
+// the momentum update (PASS 2), the traction D [u] A_c from the opening
+// [u] = dx_b - dx_a, with `dn_tension` or `dn_compression` by the sign of the
+// normal opening. Where D A_c dt^2 / m_red > 1.5^2 the explicit traction would
+// be unstable: that direction is taken as perfect instead, and the node counted.
+fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl: PairLaw) -> PairResult {
+    let dn = dot2(dp, n);
+    let tan = vec2<f32>(dp.x - dn * n.x, dp.y - dn * n.y);
+    var normal_perfect: bool;
+    if dn < 0.0 {
+        normal_perfect = pl.dn_compression == -1.0;
+    } else {
+        normal_perfect = pl.dn_tension == -1.0;
+    }
+    var change = vec2<f32>(0.0, 0.0);
+    var take_normal = normal_perfect;
+    var take_tangent = pl.dt == -1.0;
+    var force = vec2<f32>(0.0, 0.0);
+    var energy = 0.0f;
+    var fallback = false;
+    if PASS == 2u {
+        let delta = vec2<f32>(b.c.x / b.m - a.c.x / a.m, b.c.y / b.m - a.c.y / a.m);
+        let open_n = dot2(delta, n);
+        let open_t = vec2<f32>(delta.x - open_n * n.x, delta.y - open_n * n.y);
+        let hx = params.cell_x * n.x;
+        let hy = params.cell_y * n.y;
+        let h_perp = sqrt(hx * hx + hy * hy);
+        let area = sqrt(2.0 * min(a.vol, b.vol) * (a.vol + b.vol)) / h_perp;
+        let step_dt = step_params.dt;
+        let limit = 2.25 * m_red / (step_dt * step_dt);
+        if !normal_perfect {
+            var d: f32;
+            if open_n > 0.0 {
+                d = pl.dn_tension;
+            } else {
+                d = pl.dn_compression;
+            }
+            if d > 0.0 {
+                if d * area > limit {
+                    take_normal = true;
+                    fallback = true;
+                } else {
+                    let s = d * open_n * area;
+                    force = vec2<f32>(s * n.x, s * n.y);
+                    energy += 0.5 * d * area * open_n * open_n;
+                }
+            }
+        }
+        if pl.dt > 0.0 {
+            if pl.dt * area > limit {
+                take_tangent = true;
+                fallback = true;
+            } else {
+                let s = pl.dt * area;
+                force = vec2<f32>(force.x + s * open_t.x, force.y + s * open_t.y);
+                energy += 0.5 * s * dot2(open_t, open_t);
+            }
+        }
+    }
+    if take_normal {
+        change = vec2<f32>(dn * n.x, dn * n.y);
+    }
+    if take_tangent {
+        change = vec2<f32>(change.x + tan.x, change.y + tan.y);
+    }
+    return PairResult(PAIR_INTERFACE, change, 0.0, 0.0, force, energy, fallback);
 }
 
 // What `correct_node` gathers from its pairs (the CPU's `record` closure).
@@ -221,8 +308,15 @@ struct Record {
     applied: bool,
     no_normal: bool,
     low_mass: bool,
+    fallback: bool,
     work: f32,
     penetration: f32,
+    energy: f32,
+}
+
+// Whether the pair changes a's momentum or force (the CPU's Apply and Interface).
+fn pair_changes(res: PairResult) -> bool {
+    return res.kind == PAIR_APPLY || res.kind == PAIR_INTERFACE;
 }
 
 fn record(r: Record, res: PairResult) -> Record {
@@ -231,6 +325,10 @@ fn record(r: Record, res: PairResult) -> Record {
         o.applied = true;
         o.work = r.work + res.friction_work;
         o.penetration = max(r.penetration, res.penetration);
+    } else if res.kind == PAIR_INTERFACE {
+        o.applied = true;
+        o.energy = r.energy + res.energy;
+        o.fallback = r.fallback || res.fallback;
     } else if res.kind == PAIR_NO_NORMAL {
         o.no_normal = true;
     } else if res.kind == PAIR_LOW_MASS {
@@ -274,7 +372,8 @@ fn correct_node(n: u32) {
         return;
     }
     var change: array<vec2<f32>, 8>;
-    var rec = Record(false, false, false, 0.0, 0.0);
+    var force: array<vec2<f32>, 8>;
+    var rec = Record(false, false, false, false, 0.0, 0.0, 0.0);
     if rigid >= 0 {
         let r = u32(rigid);
         let vr = step_params.field_velocity[r];
@@ -282,8 +381,9 @@ fn correct_node(n: u32) {
             let a = deformable[k];
             let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), law(a, r));
             rec = record(rec, res);
-            if res.kind == PAIR_APPLY {
+            if pair_changes(res) {
                 change[a] = res.d;
+                force[a] = res.force;
             }
         }
     } else if nd == 2u && NORMALS != NORMALS_OWNGRAD {
@@ -292,13 +392,17 @@ fn correct_node(n: u32) {
         let a = deformable[0];
         let b = deformable[1];
         var d = vec2<f32>(0.0, 0.0);
+        var fa = vec2<f32>(0.0, 0.0);
         let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), law(a, b));
         rec = record(rec, res);
-        if res.kind == PAIR_APPLY {
+        if pair_changes(res) {
             d = res.d;
+            fa = res.force;
         }
         change[a] = d;
         change[b] = -d;
+        force[a] = fa;
+        force[b] = -fa;
     } else {
         // Each against the lumped rest, from the uncorrected momenta.
         for (var k = 0u; k < nd; k++) {
@@ -316,8 +420,9 @@ fn correct_node(n: u32) {
             }
             let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), law(a, main_b));
             rec = record(rec, res);
-            if res.kind == PAIR_APPLY {
+            if pair_changes(res) {
                 change[a] = res.d;
+                force[a] = res.force;
             }
         }
     }
@@ -344,22 +449,35 @@ fn correct_node(n: u32) {
         if rec.work != 0.0 {
             add_ftally(FTALLY_FRICTION_WORK, rec.work);
         }
+        // Likewise the interface energy, 0 under every other law.
+        if rec.energy != 0.0 {
+            add_ftally(FTALLY_INTERFACE_ENERGY, rec.energy);
+        }
+        if rec.fallback {
+            atomicAdd(&tally[TALLY_INTERFACE_FALLBACK], 1u);
+        }
     }
     let dt = step_params.dt;
     for (var k = 0u; k < nd; k++) {
         let a = deformable[k];
-        let d = change[a];
         let o = node_offset(n, a);
-        store_node(o + Q_PX, side[a].p.x + d.x);
-        store_node(o + Q_PY, side[a].p.y + d.y);
         if PASS == 2u {
-            store_node(o + Q_FX, side[a].f.x + d.x / dt);
-            store_node(o + Q_FY, side[a].f.y + d.y / dt);
+            // The momentum change and, for interfaces, the traction over the step.
+            let d = change[a];
+            let fi = force[a];
+            let f = vec2<f32>(d.x / dt + fi.x, d.y / dt + fi.y);
+            store_node(o + Q_PX, side[a].p.x + (d.x + fi.x * dt));
+            store_node(o + Q_PY, side[a].p.y + (d.y + fi.y * dt));
+            store_node(o + Q_FX, side[a].f.x + f.x);
+            store_node(o + Q_FY, side[a].f.y + f.y);
             if rigid >= 0 {
                 let r = u32(rigid);
-                tally_add_f32(TALLY_REACTION + 2u * r, -(d.x / dt));
-                tally_add_f32(TALLY_REACTION + 2u * r + 1u, -(d.y / dt));
+                tally_add_f32(TALLY_REACTION + 2u * r, -f.x);
+                tally_add_f32(TALLY_REACTION + 2u * r + 1u, -f.y);
             }
+        } else {
+            store_node(o + Q_PX, side[a].p.x + change[a].x);
+            store_node(o + Q_PY, side[a].p.y + change[a].y);
         }
     }
 }

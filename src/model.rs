@@ -52,6 +52,7 @@ pub const LAW_SINGLE: u32 = 0;
 pub const LAW_STICK: u32 = 1;
 pub const LAW_FRICTIONLESS: u32 = 2;
 pub const LAW_COULOMB: u32 = 3;
+pub const LAW_INTERFACE: u32 = 4;
 
 /// The contact law of one ordered field pair (a, b). Mirrors `struct PairLaw`.
 #[repr(C)]
@@ -64,7 +65,12 @@ pub struct PairLaw {
     /// 1 when the pair has a fixed normal (from a into b) instead of the method's.
     pub specified: u32,
     pub normal: [f32; 2],
-    pub _pad: [f32; 2],
+    /// Imperfect interface stiffnesses (stress per length; −1 perfect, 0 free):
+    /// tangential, normal in tension, normal in compression.
+    pub dt: f32,
+    pub dn_tension: f32,
+    pub dn_compression: f32,
+    pub _pad: [f32; 3],
 }
 
 /// Quantities stored per (field, node), in this order. Single-field scenes keep
@@ -275,11 +281,19 @@ impl Model {
                 ContactLaw::Stick => (LAW_STICK, 0.0, 0.0),
                 ContactLaw::Frictionless => (LAW_FRICTIONLESS, 0.0, 0.0),
                 ContactLaw::Coulomb { friction, static_friction } => (LAW_COULOMB, friction as f32, static_friction as f32),
+                ContactLaw::Interface { .. } => (LAW_INTERFACE, 0.0, 0.0),
+            };
+            let (dt, dn_tension, dn_compression) = match l {
+                ContactLaw::Interface { dt, dn_tension, dn_compression } => (dt as f32, dn_tension as f32, dn_compression as f32),
+                _ => (0.0, 0.0, 0.0),
             };
             PairLaw {
                 law,
                 friction,
                 static_friction,
+                dt,
+                dn_tension,
+                dn_compression,
                 ..Default::default()
             }
         };

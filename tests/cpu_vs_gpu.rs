@@ -1,8 +1,9 @@
 //! The GPU path against the CPU reference: nodal quantities after P2G, particle
 //! state after tens of steps, every method × shape, native and CAS atomics,
 //! contact (stick between bodies, three fields, rigid partners; frictionless,
-//! Coulomb with and without static friction, specified normals) with the whole
-//! tally, the compacted contact pass (its node lists against the CPU's
+//! Coulomb with and without static friction, specified normals; imperfect
+//! interfaces: imperfect, bonded, open, mixed and too stiff for the step) with
+//! the whole tally, the compacted contact pass (its node lists against the CPU's
 //! multi-field nodes, rows of indirect workgroups, the full-grid fallback),
 //! stage by stage, faults, large dispatches, and the GL backend.
 //!
@@ -40,7 +41,14 @@
 //! counts but one node in 532). The tally's f32 sums and maxima (reaction,
 //! friction work, max penetration), summed over nodes and steps in f32 and
 //! atomic order on the GPU and in f64 on the CPU, must agree to 1e-3 relative
-//! (measured ≤ 1.2e-5 friction work, ≤ 7.8e-6 max penetration).
+//! (measured ≤ 1.2e-5 friction work, ≤ 7.8e-6 max penetration). Imperfect
+//! interfaces add the interface energy (same bound; measured ≤ 2.1e-6) and the
+//! fallback node count (a threshold on D·A_c, same allowance as the other
+//! counts; measured identical). Their traction D·A_c·[u] reads the opening from
+//! the particles' x − x0 in f32, so it moves by D·A_c·ulp(x) when the paths'
+//! positions differ by an ulp: the interface scenes keep the openings many ulp
+//! wide (see `interface_bar`); measured there positions ≤ 9.3e-7, velocities
+//! ≤ 9.0e-6, stresses ≤ 1.8e-5 (lavapipe, native and CAS).
 
 use mmpm::cpu::{ContactTally, CpuSolver};
 use mmpm::gpu::kernels::dispatch_size;
@@ -405,6 +413,89 @@ const SPECIFIED: &str = "normals = \"specified\"";
 const AVGGRAD_DCHECK: &str = "normals = \"avggrad\"\ndcheck = true\ncontact_position = 0.8";
 const COULOMB_SPECIFIED: &str = "[[contact]]\nmaterials = [\"block\", \"floor\"]\nlaw = \"coulomb\"\nfriction = 0.3\nnormal = [0.0, -1.0]\n";
 
+/// An imperfect-interface row between `a` and `b` with stiffnesses (Pa/m; −1
+/// perfect, 0 free) `[dt, dn_tension, dn_compression]`.
+fn interface_row(a: &str, b: &str, d: [f64; 3]) -> String {
+    format!(
+        "[[contact]]\nmaterials = [\"{a}\", \"{b}\"]\nlaw = \"interface\"\ndt = {:e}\ndn_tension = {:e}\ndn_compression = {:e}\n",
+        d[0], d[1], d[2]
+    )
+}
+
+/// Interface stiffnesses `[dt, dn_tension, dn_compression]` of the interface tests.
+const IMPERFECT: [f64; 3] = [1e7, 1e8, 1e8];
+const BONDED: [f64; 3] = [-1.0, -1.0, -1.0];
+/// Free in tension and tangentially, perfect in compression: frictionless-like.
+const OPEN: [f64; 3] = [0.0, 0.0, -1.0];
+/// Perfect in compression, imperfect in tension and shear: both kinds at once.
+const MIXED: [f64; 3] = [1e7, 1e8, -1.0];
+/// Far too stiff for the time step: every direction falls back to perfect.
+const STIFF: [f64; 3] = [1e14, 1e14, 1e14];
+
+/// A bar of two elastic materials (E = 1e6 and 2e6) joined end to end by an
+/// interface at x = 0, vibrating in a longitudinal and transverse sine wave
+/// across the joint, so the interface opens and closes, normally and
+/// tangentially. `normals` picks the pair path: `avggrad` computes the pair once
+/// (±), `owngrad` corrects each field against the rest.
+///
+/// The opening c_b/m_b − c_a/m_a comes from the particles' x − x0 in f32, so a
+/// 1-ulp difference in a particle's position between the paths moves the
+/// traction by D·A_c·ulp(x): the bar is centred on the origin, where positions
+/// keep the most bits. (With the joint at x = 0.3, ulp 3e-8 m against openings
+/// of ~1e-4 m, velocities ended 1.2e-4 of the largest apart after 120 steps,
+/// only 4× within V_TOL, and CPU against CPU with x nudged by an ulp as far;
+/// centred, ≤ 9e-6.)
+fn interface_bar(d: [f64; 3], normals: &str) -> Model {
+    let text = format!(
+        r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USAVG+"
+shape = "uGIMP"
+
+[grid]
+origin = [-0.3, -0.1]
+size = [0.6, 0.2]
+cell = 0.02
+
+[[material]]
+name = "a"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "b"
+kind = "elastic"
+E = 2.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "a"
+shape = {{ rect = {{ min = [-0.2, -0.04], max = [0.0, 0.04] }} }}
+velocity_sine = {{ amplitude = [0.5, 0.3], direction = [1.0, 0.0], wavelength = 0.4 }}
+particles_per_cell = 2
+
+[[body]]
+material = "b"
+shape = {{ rect = {{ min = [0.0, -0.04], max = [0.2, 0.04] }} }}
+velocity_sine = {{ amplitude = [0.5, 0.3], direction = [1.0, 0.0], wavelength = 0.4 }}
+particles_per_cell = 2
+
+[multimaterial]
+normals = "{normals}"
+
+{}
+"#,
+        interface_row("a", "b", d)
+    );
+    model(&text, "interface_bar.toml")
+}
+
 // ---------------------------------------------------------------- comparisons
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -541,6 +632,30 @@ fn compare_tallies(what: &str, cpu: &ContactTally, gpu: &ContactTally, max_node_
     );
     let (pc, pg) = (cpu.max_penetration as f64, gpu.max_penetration as f64);
     assert!((pc - pg).abs() <= TALLY_TOL * pc, "{what}: max penetration differs: cpu {pc:e} gpu {pg:e}");
+    if cpu.interface_energy != 0.0 || gpu.interface_energy != 0.0 || cpu.interface_fallback_nodes + gpu.interface_fallback_nodes > 0 {
+        eprintln!(
+            "{what}: interface energy cpu {:e} gpu {:e} (rel {:.1e}); fallback nodes cpu {} gpu {}",
+            cpu.interface_energy,
+            gpu.interface_energy,
+            rel(cpu.interface_energy, gpu.interface_energy),
+            cpu.interface_fallback_nodes,
+            gpu.interface_fallback_nodes
+        );
+    }
+    // Also summed over nodes and steps in f32 on the GPU, f64 on the CPU.
+    assert!(
+        (cpu.interface_energy - gpu.interface_energy).abs() <= TALLY_TOL * cpu.interface_energy.abs(),
+        "{what}: interface energy differs: cpu {:e} gpu {:e}",
+        cpu.interface_energy,
+        gpu.interface_energy
+    );
+    // A node falls back where D A_c crosses 2.25 m_red/Δt²: a threshold too.
+    assert!(
+        cpu.interface_fallback_nodes.abs_diff(gpu.interface_fallback_nodes) <= max_node_diff,
+        "{what}: interface fallback counts differ: {} vs {}",
+        cpu.interface_fallback_nodes,
+        gpu.interface_fallback_nodes
+    );
     let rmax = cpu.reaction.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     for f in 0..cpu.reaction.len() {
         for k in 0..2 {
@@ -817,6 +932,81 @@ fn coulomb_block_on_rigid_floor_matches_cpu() {
     }
 }
 
+/// Imperfect interfaces (Nairn 2013) across the vibrating two-material bar:
+/// imperfect in every direction, bonded (all perfect), frictionless-like
+/// (perfect in compression only), mixed perfect and imperfect, and too stiff
+/// for the time step (every node falls back to perfect); the pair computed
+/// once (avggrad) and each field against the rest (owngrad). Particles and the
+/// whole tally, interface energy and fallback nodes included.
+#[test]
+fn interface_bar_matches_cpu() {
+    let cases = [
+        ("imperfect", IMPERFECT, "avggrad"),
+        ("bonded", BONDED, "avggrad"),
+        ("open", OPEN, "avggrad"),
+        ("mixed", MIXED, "avggrad"),
+        ("stiff", STIFF, "avggrad"),
+        ("imperfect owngrad", IMPERFECT, "owngrad"),
+    ];
+    for ctx in contexts() {
+        for (name, d, normals) in cases {
+            let m = interface_bar(d, normals);
+            let tag = format!("interface bar, {name} [{}]", ctx.atomics.name());
+            let mut gpu = gpu_solver(&ctx, &m);
+            let (_, tc) = compare_run(&m, &mut gpu, 120, &tag, 4);
+            // What each case must exercise (on the CPU; the GPU agrees above).
+            let imperfect = d.iter().any(|&v| v > 0.0);
+            assert_eq!(tc.friction_work, 0.0, "{tag}: the interface law does no friction work");
+            assert_eq!(tc.max_penetration, 0.0, "{tag}");
+            // Every node-step of the stiff interface falls back; the imperfect
+            // ones fall back only where one field's mass share is small (m_red
+            // shrinks faster than A_c there), never at all nodes.
+            if name == "stiff" {
+                assert_eq!(tc.interface_fallback_nodes, tc.contact_nodes, "{tag}");
+                assert_eq!(tc.interface_energy, 0.0, "{tag}");
+            } else if imperfect {
+                assert!(tc.interface_energy > 0.0, "{tag}: no interface energy");
+                assert!(tc.interface_fallback_nodes < tc.contact_nodes, "{tag}: every node fell back");
+            } else {
+                assert_eq!((tc.interface_energy, tc.interface_fallback_nodes), (0.0, 0), "{tag}");
+            }
+        }
+    }
+}
+
+/// An interface with a rigid partner: the block of `slide` bonded to the rigid
+/// floor through an imperfect interface (the traction acts on the block alone
+/// and its reaction on the floor), and through one too stiff for the step.
+/// The block starts sliding at 0.2 m/s, so the interface shears open by
+/// ~1e-5 m: resting on it, the block would open it by only ~1e-7 m, some 50
+/// ulp of x near 0.02, and the 1-ulp position differences between the paths
+/// would jump its traction by 2% (measured so: velocities 2.6e-4 of the
+/// largest apart after 200 steps, and CPU against CPU with x nudged by an ulp
+/// as far; sliding, ≤ 5.9e-6).
+#[test]
+fn interface_on_rigid_floor_matches_cpu() {
+    for ctx in contexts() {
+        for (name, d) in [("imperfect", IMPERFECT), ("stiff", STIFF)] {
+            let mut m = slide(&interface_row("block", "floor", d), AVGGRAD);
+            for p in &mut m.particles {
+                if !m.fields[p.field as usize].rigid {
+                    p.v = [0.2, 0.0];
+                }
+            }
+            let tag = format!("slide, interface {name} [{}]", ctx.atomics.name());
+            let mut gpu = gpu_solver(&ctx, &m);
+            let (_, tc) = compare_run(&m, &mut gpu, 200, &tag, 4);
+            assert!(tc.reaction[1][1] < 0.0, "{tag}: the block should push the floor down: {:?}", tc.reaction[1]);
+            if name == "stiff" {
+                assert_eq!(tc.interface_fallback_nodes, tc.contact_nodes, "{tag}");
+                assert_eq!(tc.interface_energy, 0.0, "{tag}");
+            } else {
+                assert!(tc.interface_energy > 0.0 && tc.interface_fallback_nodes < tc.contact_nodes, "{tag}: {tc:?}");
+            }
+        }
+    }
+}
+
 /// The compacted contact pass: each list is exactly the set of nodes with two
 /// or more fields present after the P2G before it (pass 1 builds it, pass 2
 /// reuses it, pass 3 builds a new one after the second P2G), and the CPU's set
@@ -948,6 +1138,9 @@ fn contact_step_matches_cpu_stage_by_stage() {
         frictionless_disks(),
         slide(COULOMB, AVGGRAD),
         slide(COULOMB_SPECIFIED, SPECIFIED),
+        interface_bar(IMPERFECT, "avggrad"),
+        interface_bar(MIXED, "owngrad"),
+        slide(&interface_row("block", "floor", IMPERFECT), AVGGRAD),
     ] {
         let (m, t) = advanced(&m, 30);
         let mut cpu = CpuSolver::new(&m);
@@ -1122,7 +1315,12 @@ fn gl_backend_with_cas_matches_cpu() {
         "GL limits: {} storage buffers per stage",
         ctx.device.limits().max_storage_buffers_per_shader_stage
     );
-    for (m, steps) in [(slide(COULOMB_SPECIFIED, AVGGRAD), 150), (frictionless_disks(), 60)] {
+    for (m, steps) in [
+        (slide(COULOMB_SPECIFIED, AVGGRAD), 150),
+        (frictionless_disks(), 60),
+        (interface_bar(IMPERFECT, "avggrad"), 120),
+        (interface_bar(STIFF, "avggrad"), 60),
+    ] {
         let mut gpu = gpu_solver(&ctx, &m);
         assert_eq!(
             gpu.contact_dispatch(),

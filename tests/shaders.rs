@@ -231,14 +231,45 @@ fn wgsl_structs_mirror_the_rust_layouts() {
         size_of::<StepParams>(),
         fields!(StepParams: time, dt, gravity_x, gravity_y, field_velocity),
     );
-    check_layout(
-        &module,
-        "PairLaw",
-        size_of::<PairLaw>(),
-        fields!(PairLaw: law, friction, static_friction, specified, normal, _pad),
-    );
+    // Rust's `_pad: [f32; 3]` is three scalars in WGSL (an array<f32, 3> would
+    // need a 16-byte stride in a uniform).
+    let pad = offset_of!(PairLaw, _pad);
+    let mut pair_law = fields!(PairLaw: law, friction, static_friction, specified, normal, dt, dn_tension, dn_compression).to_vec();
+    pair_law.extend([("_pad0", pad), ("_pad1", pad + 4), ("_pad2", pad + 8)]);
+    assert_eq!(pad + 12, size_of::<PairLaw>());
+    check_layout(&module, "PairLaw", size_of::<PairLaw>(), &pair_law);
     check_layout(&module, "Tables", size_of::<TablesGpu>(), fields!(TablesGpu: materials, laws));
     // The law table is a uniform array: its stride must be a multiple of 16.
     assert_eq!(size_of::<PairLaw>() % 16, 0);
     assert_eq!(size_of::<TablesGpu>(), 16 * size_of::<MaterialGpu>() + 64 * size_of::<PairLaw>());
+    assert_eq!(size_of::<PairLaw>(), 48);
+}
+
+/// The WGSL constants that index shared buffers or name laws have the Rust values.
+#[test]
+fn wgsl_constants_mirror_the_rust_ones() {
+    use mmpm::gpu::buffers as b;
+    use mmpm::model as m;
+    let src = module_source(ShaderFile::Contact, AtomicsMode::Cas);
+    let consts: [(&str, usize); 14] = [
+        ("LAW_SINGLE", m::LAW_SINGLE as usize),
+        ("LAW_STICK", m::LAW_STICK as usize),
+        ("LAW_FRICTIONLESS", m::LAW_FRICTIONLESS as usize),
+        ("LAW_COULOMB", m::LAW_COULOMB as usize),
+        ("LAW_INTERFACE", m::LAW_INTERFACE as usize),
+        ("TALLY_CONTACT", b::TALLY_CONTACT),
+        ("TALLY_NO_NORMAL", b::TALLY_NO_NORMAL),
+        ("TALLY_LOW_MASS", b::TALLY_LOW_MASS),
+        ("TALLY_MAX_PENETRATION", b::TALLY_MAX_PENETRATION),
+        ("TALLY_REACTION", b::TALLY_REACTION),
+        ("TALLY_INTERFACE_FALLBACK", b::TALLY_INTERFACE_FALLBACK),
+        ("FTALLY_FRICTION_WORK", b::FTALLY_FRICTION_WORK),
+        ("FTALLY_INTERFACE_ENERGY", b::FTALLY_INTERFACE_ENERGY),
+        ("MAX_FIELDS", m::MAX_FIELDS),
+    ];
+    for (name, v) in consts {
+        let decl = format!("const {name}: u32 = {v}u;");
+        assert!(src.contains(&decl), "WGSL lacks `{decl}`");
+    }
+    assert!(b::TALLY_INTERFACE_FALLBACK < b::TALLY_WORDS && b::FTALLY_INTERFACE_ENERGY < b::FTALLY_WORDS);
 }

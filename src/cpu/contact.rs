@@ -3,7 +3,7 @@
 //! is shaders/contact.wgsl with the same functions in the same order.
 
 use super::CpuSolver;
-use crate::model::{node, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_SINGLE, MAX_FIELDS};
+use crate::model::{node, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
 use rayon::prelude::*;
@@ -23,6 +23,12 @@ pub struct ContactTally {
     /// Kinetic energy removed by the tangential (friction or stick) part of the
     /// corrections after the momentum update, J.
     pub friction_work: f64,
+    /// Elastic energy ½ D A_c [u]² of imperfect interfaces, J, summed over the
+    /// steps (divide by the steps for the mean).
+    pub interface_energy: f64,
+    /// Nodes whose interface was too stiff for the time step and was taken as
+    /// perfect in that direction, summed over steps.
+    pub interface_fallback_nodes: u64,
     /// Force on each rigid field from the deformable ones (pass 2 only).
     pub reaction: [[f64; 2]; MAX_FIELDS],
 }
@@ -34,6 +40,8 @@ impl ContactTally {
         self.low_mass_nodes += o.low_mass_nodes;
         self.max_penetration = self.max_penetration.max(o.max_penetration);
         self.friction_work += o.friction_work;
+        self.interface_energy += o.interface_energy;
+        self.interface_fallback_nodes += o.interface_fallback_nodes;
         for f in 0..MAX_FIELDS {
             self.reaction[f][0] += o.reaction[f][0];
             self.reaction[f][1] += o.reaction[f][1];
@@ -162,6 +170,16 @@ enum PairResult {
         friction_work: f32,
         penetration: f32,
     },
+    /// An imperfect interface: the momentum change of its perfect directions,
+    /// the traction force on a (−force on the partner) from its imperfect ones,
+    /// their elastic energy, and whether a direction too stiff for the time step
+    /// fell back to perfect.
+    Interface {
+        dp: [f32; 2],
+        force: [f32; 2],
+        energy: f32,
+        fallback: bool,
+    },
     Separate,
     NoNormal,
     LowMass,
@@ -200,6 +218,9 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &
     let Some(n) = normal else {
         return PairResult::NoNormal;
     };
+    if law.law == LAW_INTERFACE {
+        return interface_pair(ctx, a, b, dp, m_red, n, law);
+    }
     // In contact only while approaching (and overlapping, when checked).
     let dn = dot(dp, n);
     if !(dn < 0.0) {
@@ -249,6 +270,63 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &
     }
 }
 
+/// An imperfect interface (Nairn 2013, physics.md §4) between a and its partner:
+/// no detection (the bodies are joined). A perfect direction (D = −1) takes the
+/// stick change in that direction: the normal one in compression (approaching)
+/// when `dn_compression` is −1 and in tension (separating) when `dn_tension` is;
+/// an imperfect one (D ≥ 0) gets no momentum change but, after the momentum
+/// update, the traction D·[u]·A_c from the opening [u] = Δx_b − Δx_a, with
+/// `dn_tension` or `dn_compression` by the sign of the normal opening. Where
+/// D A_c Δt²/m_red > 1.5² the explicit traction would be unstable: that
+/// direction is taken as perfect instead, and the node is counted.
+fn interface_pair(ctx: &Ctx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f32; 2], law: &PairLaw) -> PairResult {
+    let dn = dot(dp, n);
+    let tan = [dp[0] - dn * n[0], dp[1] - dn * n[1]];
+    let normal_perfect = if dn < 0.0 { law.dn_compression == -1.0 } else { law.dn_tension == -1.0 };
+    let mut change = [0.0f32; 2];
+    let mut take_normal = normal_perfect;
+    let mut take_tangent = law.dt == -1.0;
+    let (mut force, mut energy, mut fallback) = ([0.0f32; 2], 0.0f32, false);
+    if ctx.pass == ContactPass::PostUpdate {
+        let delta = [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m];
+        let open_n = dot(delta, n);
+        let open_t = [delta[0] - open_n * n[0], delta[1] - open_n * n[1]];
+        let h_perp = ((ctx.params.cell_x * n[0]).powi(2) + (ctx.params.cell_y * n[1]).powi(2)).sqrt();
+        let area = (2.0 * a.vol.min(b.vol) * (a.vol + b.vol)).sqrt() / h_perp;
+        let limit = 2.25 * m_red / (ctx.step.dt * ctx.step.dt);
+        if !normal_perfect {
+            let d = if open_n > 0.0 { law.dn_tension } else { law.dn_compression };
+            if d > 0.0 {
+                if d * area > limit {
+                    take_normal = true;
+                    fallback = true;
+                } else {
+                    let s = d * open_n * area;
+                    force = [s * n[0], s * n[1]];
+                    energy += 0.5 * d * area * open_n * open_n;
+                }
+            }
+        }
+        if law.dt > 0.0 {
+            if law.dt * area > limit {
+                take_tangent = true;
+                fallback = true;
+            } else {
+                let s = law.dt * area;
+                force = [force[0] + s * open_t[0], force[1] + s * open_t[1]];
+                energy += 0.5 * s * dot(open_t, open_t);
+            }
+        }
+    }
+    if take_normal {
+        change = [dn * n[0], dn * n[1]];
+    }
+    if take_tangent {
+        change = [change[0] + tan[0], change[1] + tan[1]];
+    }
+    PairResult::Interface { dp: change, force, energy, fallback }
+}
+
 /// Correct one node's fields in place.
 fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
     let nf = ctx.nf;
@@ -278,9 +356,10 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
         return;
     }
     let mut change = [[0.0f32; 2]; MAX_FIELDS];
-    let (mut applied, mut no_normal, mut low_mass) = (false, false, false);
-    let (mut work, mut penetration) = (0.0f32, 0.0f32);
-    let mut record = |r: PairResult, out: &mut [f32; 2]| match r {
+    let mut force = [[0.0f32; 2]; MAX_FIELDS];
+    let (mut applied, mut no_normal, mut low_mass, mut fallback) = (false, false, false, false);
+    let (mut work, mut penetration, mut energy) = (0.0f32, 0.0f32, 0.0f32);
+    let mut record = |r: PairResult, out: &mut [f32; 2], out_force: &mut [f32; 2]| match r {
         PairResult::Apply {
             dp,
             friction_work,
@@ -291,6 +370,13 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
             work += friction_work;
             penetration = penetration.max(pen);
         }
+        PairResult::Interface { dp, force, energy: e, fallback: fb } => {
+            *out = dp;
+            *out_force = force;
+            applied = true;
+            energy += e;
+            fallback |= fb;
+        }
         PairResult::NoNormal => no_normal = true,
         PairResult::LowMass => low_mass = true,
         PairResult::Separate => {}
@@ -299,16 +385,18 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
         let vr = ctx.step.field_velocity[r];
         for &a in &deformable {
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), &ctx.laws[a * nf + r]);
-            record(res, &mut change[a]);
+            record(res, &mut change[a], &mut force[a]);
         }
     } else if deformable.len() == 2 && ctx.spec.normals != Normals::OwnGrad {
         // One pair, computed once and applied with opposite signs: momentum is
         // conserved to round-off.
         let (a, b) = (deformable[0], deformable[1]);
-        let mut d = [0.0f32; 2];
-        record(contact_pair(ctx, &side[a], &side[b], None, &ctx.laws[a * nf + b]), &mut d);
+        let (mut d, mut fa) = ([0.0f32; 2], [0.0f32; 2]);
+        record(contact_pair(ctx, &side[a], &side[b], None, &ctx.laws[a * nf + b]), &mut d, &mut fa);
         change[a] = d;
         change[b] = neg(d);
+        force[a] = fa;
+        force[b] = neg(fa);
     } else {
         // Each against the lumped rest, from the uncorrected momenta.
         for &a in &deformable {
@@ -323,7 +411,7 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
                 }
             }
             let res = contact_pair(ctx, &side[a], &rest, None, &ctx.laws[a * nf + main]);
-            record(res, &mut change[a]);
+            record(res, &mut change[a], &mut force[a]);
         }
     }
     if no_normal {
@@ -339,20 +427,29 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
     tally.max_penetration = tally.max_penetration.max(penetration);
     if ctx.pass == ContactPass::PostUpdate {
         tally.friction_work += work as f64;
+        tally.interface_energy += energy as f64;
+        if fallback {
+            tally.interface_fallback_nodes += 1;
+        }
     }
     let dt = ctx.step.dt;
     for &a in &deformable {
-        let d = change[a];
         let q = &mut fields[a * ctx.stride..(a + 1) * ctx.stride];
-        q[node::PX] += d[0];
-        q[node::PY] += d[1];
         if ctx.pass == ContactPass::PostUpdate {
-            q[node::FX] += d[0] / dt;
-            q[node::FY] += d[1] / dt;
+            // The momentum change and, for interfaces, the traction over the step.
+            let (d, fi) = (change[a], force[a]);
+            let f = [d[0] / dt + fi[0], d[1] / dt + fi[1]];
+            q[node::PX] += d[0] + fi[0] * dt;
+            q[node::PY] += d[1] + fi[1] * dt;
+            q[node::FX] += f[0];
+            q[node::FY] += f[1];
             if let Some(r) = rigid {
-                tally.reaction[r][0] -= (d[0] / dt) as f64;
-                tally.reaction[r][1] -= (d[1] / dt) as f64;
+                tally.reaction[r][0] -= f[0] as f64;
+                tally.reaction[r][1] -= f[1] as f64;
             }
+        } else {
+            q[node::PX] += change[a][0];
+            q[node::PY] += change[a][1];
         }
     }
 }

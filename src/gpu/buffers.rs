@@ -15,8 +15,9 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 /// Material table and field-pair contact laws. Mirrors `struct Tables` in
-/// shaders/common.wgsl: `law(a, b) = laws[a n_fields + b]`; a `PairLaw` is 32
-/// bytes, a multiple of the 16 that uniform array strides need (2 KiB in all).
+/// shaders/common.wgsl: `law(a, b) = laws[a n_fields + b]`; a `PairLaw` is 48
+/// bytes, a multiple of the 16 that uniform array strides need (3.25 KiB in
+/// all, within GL's 16 KiB uniform block minimum).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct TablesGpu {
@@ -38,16 +39,20 @@ impl TablesGpu {
 }
 
 /// Words in the tally buffer: contact nodes, no-normal nodes, low-mass nodes,
-/// the largest penetration as f32 bits, then the reaction (x, y) per field as
-/// f32 bits. (`TALLY_*` in shaders/common.wgsl.)
-pub const TALLY_WORDS: usize = 4 + 2 * MAX_FIELDS;
+/// the largest penetration as f32 bits, the reaction (x, y) per field as f32
+/// bits, then the interface fallback nodes. (`TALLY_*` in shaders/common.wgsl.)
+pub const TALLY_WORDS: usize = 5 + 2 * MAX_FIELDS;
 pub const TALLY_CONTACT: usize = 0;
 pub const TALLY_NO_NORMAL: usize = 1;
 pub const TALLY_LOW_MASS: usize = 2;
 pub const TALLY_MAX_PENETRATION: usize = 3;
 pub const TALLY_REACTION: usize = 4;
-/// Words in the f32 tally buffer: [0] the friction work.
+pub const TALLY_INTERFACE_FALLBACK: usize = TALLY_REACTION + 2 * MAX_FIELDS;
+/// Words in the f32 tally buffer: [0] the friction work, [1] the interface
+/// energy (`FTALLY_*` in shaders/common.wgsl).
 pub const FTALLY_WORDS: usize = 4;
+pub const FTALLY_FRICTION_WORK: usize = 0;
+pub const FTALLY_INTERFACE_ENERGY: usize = 1;
 /// Contact node list: [LIST_COUNTER] the append counter, [LIST_LEN] the length
 /// of the last list, then node indices from LIST_NODES.
 pub const LIST_COUNTER: usize = 0;

@@ -29,8 +29,8 @@ use crate::model::{Model, Particle, MAX_FIELDS};
 use crate::solver::{Solver, SolverError};
 use crate::step::{stages, Stage};
 use buffers::{
-    read_buffer, read_buffers, GpuBuffers, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT, STATUS_WORDS, TALLY_CONTACT, TALLY_LOW_MASS, TALLY_MAX_PENETRATION,
-    TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
+    read_buffer, read_buffers, GpuBuffers, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT, STATUS_WORDS,
+    TALLY_CONTACT, TALLY_INTERFACE_FALLBACK, TALLY_LOW_MASS, TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
 };
 use kernels::{compaction_kernels, dispatch_size, full_grid, stage_kernel, KernelSpec, Threads};
 use std::sync::Arc;
@@ -502,7 +502,9 @@ impl Solver for GpuSolver {
             no_normal_nodes: words[TALLY_NO_NORMAL] as u64,
             low_mass_nodes: words[TALLY_LOW_MASS] as u64,
             max_penetration: f32::from_bits(words[TALLY_MAX_PENETRATION]),
-            friction_work: fwords[0] as f64,
+            friction_work: fwords[FTALLY_FRICTION_WORK] as f64,
+            interface_energy: fwords[FTALLY_INTERFACE_ENERGY] as f64,
+            interface_fallback_nodes: words[TALLY_INTERFACE_FALLBACK] as u64,
             ..Default::default()
         };
         for f in 0..MAX_FIELDS {

@@ -275,6 +275,9 @@ pub enum ContactLaw {
     /// Coulomb friction: stick while the tangential change is within
     /// `static_friction`·|normal change|, else slide with `friction`.
     Coulomb { friction: f64, static_friction: f64 },
+    /// Imperfect interface (Nairn 2013): tractions D·[u] with stiffnesses in
+    /// stress per length; −1 is perfect (stuck) in that direction, 0 is free.
+    Interface { dt: f64, dn_tension: f64, dn_compression: f64 },
 }
 
 impl ContactLaw {
@@ -284,6 +287,7 @@ impl ContactLaw {
             ContactLaw::Stick => "stick",
             ContactLaw::Frictionless => "frictionless",
             ContactLaw::Coulomb { .. } => "coulomb",
+            ContactLaw::Interface { .. } => "interface",
         }
     }
 }
@@ -499,7 +503,7 @@ impl Validator<'_> {
                 ));
             }
         }
-        let contacts = self.contacts(raw.contact, &materials, multimaterial.is_some())?;
+        let contacts = self.contacts(raw.contact, &materials, multimaterial)?;
         let output = self.output(raw.output)?;
         let scene = Scene {
             file: self.file.to_string(),
@@ -921,8 +925,8 @@ impl Validator<'_> {
         })
     }
 
-    fn contacts(&self, rows: Vec<RawContact>, materials: &[MaterialSpec], multi: bool) -> Result<Vec<ContactRow>, SceneError> {
-        if !multi && !rows.is_empty() {
+    fn contacts(&self, rows: Vec<RawContact>, materials: &[MaterialSpec], multi: Option<MultimaterialSpec>) -> Result<Vec<ContactRow>, SceneError> {
+        if multi.is_none() && !rows.is_empty() {
             return Err(self.err(
                 "contact",
                 "[[contact]] rows need a [multimaterial] table",
@@ -957,20 +961,38 @@ impl Validator<'_> {
                     ContactLaw::Coulomb { friction, static_friction }
                 }
                 "interface" => {
-                    return Err(self.err(
-                        key("law"),
-                        "the contact law 'interface' (imperfect interfaces) is not implemented yet",
-                        "use frictionless, coulomb, stick or single",
-                    ))
+                    let mut d = [0.0; 3];
+                    for (k, (name, v)) in [("dt", r.dt), ("dn_tension", r.dn_tension), ("dn_compression", r.dn_compression)].into_iter().enumerate() {
+                        let v = self.required(v, &key(name), &format!("add {name} = <stiffness in Pa/m>, or -1 for perfect, 0 for free"))?;
+                        if !(v.is_finite() && (v >= 0.0 || v == -1.0)) {
+                            return Err(self.err(key(name), format!("must be -1 (perfect) or ≥ 0 (Pa/m), got {v}"), "use -1 for a bonded direction, 0 for a free one, or a stiffness D > 0"));
+                        }
+                        d[k] = v;
+                    }
+                    if multi.is_some_and(|m| m.contact_position.is_some()) {
+                        return Err(self.err(
+                            key("law"),
+                            "an interface measures its opening from displacements, but [multimaterial] contact_position switches the contact vector to positions",
+                            "remove contact_position (bodies joined by an interface start touching)",
+                        ));
+                    }
+                    ContactLaw::Interface { dt: d[0], dn_tension: d[1], dn_compression: d[2] }
                 }
                 other => {
                     return Err(self.err(
                         key("law"),
                         format!("unknown contact law '{other}'"),
-                        "use frictionless, coulomb, stick or single",
+                        "use frictionless, coulomb, stick, single or interface",
                     ))
                 }
             };
+            if !matches!(law, ContactLaw::Interface { .. }) {
+                for (k, v) in [("dt", r.dt), ("dn_tension", r.dn_tension), ("dn_compression", r.dn_compression)] {
+                    if v.is_some() {
+                        return Err(self.err(key(k), format!("the law '{law_name}' takes no {k}"), format!("remove {k}, or use law = \"interface\"")));
+                    }
+                }
+            }
             if !matches!(law, ContactLaw::Coulomb { .. }) {
                 for (k, v) in [("friction", r.friction), ("static_friction", r.static_friction)] {
                     if v.is_some() {

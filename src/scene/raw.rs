@@ -133,6 +133,9 @@ pub struct RawContact {
     pub friction: Option<f64>,
     pub static_friction: Option<f64>,
     pub normal: Option<[f64; 2]>,
+    pub dt: Option<f64>,
+    pub dn_tension: Option<f64>,
+    pub dn_compression: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
