@@ -1,5 +1,8 @@
-//! Outputs of a run: time history (CSV), summary (JSON), snapshots (PNG).
+//! Outputs of a run: time history (CSV), summary (JSON), snapshots (PNG); line
+//! charts (PNG) for benchmarks and studies, and the bitmap font both draw with.
 
+pub mod chart;
+pub mod font;
 pub mod history;
 pub mod snapshot;
 
