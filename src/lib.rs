@@ -8,6 +8,7 @@
 // non-finite value is treated as "not in contact" / "empty" rather than passing.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod bench;
 pub mod cpu;
 pub mod gpu;
 pub mod model;

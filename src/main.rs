@@ -65,6 +65,9 @@ enum Command {
     Check { scene: PathBuf },
     /// List the GPU adapters with the features that matter to mmpm.
     Adapters,
+    /// Time a generated case (or --scene) on the CPU path and each GPU adapter;
+    /// --scaling sweeps the particle count and the grid and writes CSV + PNG.
+    Bench(mmpm::bench::BenchArgs),
 }
 
 fn main() {
@@ -79,6 +82,11 @@ fn real_main() -> Result<()> {
         Command::Run { scene, gpu, out, no_snapshots } => run(&scene, &gpu, out, no_snapshots),
         Command::Check { scene } => check(&scene),
         Command::Adapters => adapters(),
+        Command::Bench(args) => {
+            let report = mmpm::bench::run(&args, &mut |line: &str| eprintln!("mmpm bench: {line}"))?;
+            print!("{report}");
+            Ok(())
+        }
     }
 }
 
