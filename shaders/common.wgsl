@@ -85,7 +85,7 @@ override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
 
 // model::Particle (80 bytes).
 struct Particle {
-    x: vec2<f32>,
+    u: vec2<f32>,         // displacement from x0: the position is x0 + u
     v: vec2<f32>,
     x0: vec2<f32>,
     half: vec2<f32>,
@@ -243,8 +243,9 @@ fn stencil(p: Particle) -> Stencil {
     let origin = vec2<f32>(params.origin_x, params.origin_y);
     let h = vec2<f32>(params.cell_x, params.cell_y);
     let cells = vec2<f32>(f32(params.cells_x), f32(params.cells_y));
+    let x = position(p);
     for (var k = 0u; k < 2u; k++) {
-        let xi = (p.x[k] - origin[k]) / h[k];
+        let xi = (x[k] - origin[k]) / h[k];
         if !(xi >= -0.5 && xi < cells[k] + 0.5) {
             st.ok = false;
             return st;
@@ -336,7 +337,8 @@ fn node_velocity(m: f32, px: f32, py: f32, node_index: u32) -> vec2<f32> {
 // cpu::g2p::particle_ok: inside the grid, finite, not inverted.
 fn particle_ok(p: Particle, lo: vec2<f32>, hi: vec2<f32>) -> bool {
     let j = jacobian(p.disp_grad);
-    let inside = p.x.x >= lo.x && p.x.x <= hi.x && p.x.y >= lo.y && p.x.y <= hi.y;
+    let x = position(p);
+    let inside = x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y;
     let finite = is_finite_f32(p.v.x) && is_finite_f32(p.v.y) && is_finite_f32(p.stress.x) && is_finite_f32(p.stress.y)
         && is_finite_f32(p.stress.z) && is_finite_f32(p.stress.w);
     return inside && finite && j > 0.0;
@@ -349,4 +351,9 @@ fn jacobian_minus_one(h: vec4<f32>) -> f32 {
 
 fn jacobian(h: vec4<f32>) -> f32 {
     return 1.0 + jacobian_minus_one(h);
+}
+
+// Current position x0 + u (model::Particle::position).
+fn position(p: Particle) -> vec2<f32> {
+    return vec2<f32>(p.x0.x + p.u.x, p.x0.y + p.u.y);
 }

@@ -17,10 +17,10 @@ fn g2p(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     if tables.materials[p.material].kind == KIND_RIGID {
         let v = step_params.field_velocity[p.field];
         p.v = vec2<f32>(v.x, v.y);
-        p.x.x += dt * v.x;
-        p.x.y += dt * v.y;
+        p.u.x += dt * v.x;
+        p.u.y += dt * v.y;
         particles[pi].v = p.v;
-        particles[pi].x = p.x;
+        particles[pi].u = p.u;
     } else {
         let st = stencil(p);
         if st.ok {
@@ -42,11 +42,11 @@ fn g2p(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
                 }
             }
             p.v.x = flip * (p.v.x + dt * a.x) + (1.0 - flip) * vn.x;
-            p.x.x += dt * vn.x;
+            p.u.x += dt * vn.x;
             p.v.y = flip * (p.v.y + dt * a.y) + (1.0 - flip) * vn.y;
-            p.x.y += dt * vn.y;
+            p.u.y += dt * vn.y;
             particles[pi].v = p.v;
-            particles[pi].x = p.x;
+            particles[pi].u = p.u;
         }
     }
     if !particle_ok(p, lo, hi) {

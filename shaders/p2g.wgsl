@@ -26,9 +26,9 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
         m = p.vol0;
         v = vec2<f32>(fv.x, fv.y);
     }
-    var c = vec2<f32>(p.x.x - p.x0.x, p.x.y - p.x0.y);
+    var c = p.u;
     if POSITION_VECTOR {
-        c = p.x;
+        c = position(p);
     }
     let s = p.stress;
     for (var b = 0u; b < st.n; b++) {

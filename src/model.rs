@@ -13,7 +13,10 @@ pub const MAX_FIELDS: usize = 8;
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct Particle {
-    pub x: [f32; 2],
+    /// Displacement from `x0`. Stored instead of the position so that slow,
+    /// quasi-static motion accumulates exactly: in f32 a position near 0.02 m
+    /// has a 2e-9 m resolution, and per-step moves below half of it are lost.
+    pub u: [f32; 2],
     pub v: [f32; 2],
     /// Initial position, for the displacement contact vector.
     pub x0: [f32; 2],
@@ -30,6 +33,14 @@ pub struct Particle {
     pub vol0: f32,
     pub material: u32,
     pub field: u32,
+}
+
+impl Particle {
+    /// Current position x0 + u (the WGSL twin is `position` in common.wgsl).
+    #[inline(always)]
+    pub fn position(&self) -> [f32; 2] {
+        [self.x0[0] + self.u[0], self.x0[1] + self.u[1]]
+    }
 }
 
 /// Material constants as the kernels see them. Mirrors `struct Material`.
@@ -575,7 +586,7 @@ fn fill_particles(scene: &Scene, material_field: &[u32]) -> Result<Vec<Particle>
                     v = velocity.at(0.0);
                 }
                 out.push(Particle {
-                    x: [p[0] as f32, p[1] as f32],
+                    u: [0.0; 2],
                     v: [v[0] as f32, v[1] as f32],
                     x0: [p[0] as f32, p[1] as f32],
                     half: [(d[0] / 2.0) as f32, (d[1] / 2.0) as f32],

@@ -94,6 +94,8 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
                 low_mass_nodes: tally.low_mass_nodes as f64 / span,
                 friction_work: out.contact.friction_work,
                 penetration: tally.max_penetration as f64,
+                interface_energy: tally.interface_energy / span,
+                interface_fallback_nodes: tally.interface_fallback_nodes as f64 / span,
             };
             out.history.extend(history::measure(model, &particles, step, time, &reaction, columns));
             last_output_step = step;
@@ -152,6 +154,7 @@ pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &R
         "no_normal_node_steps": outcome.contact.no_normal_nodes,
         "low_mass_node_steps": outcome.contact.low_mass_nodes,
         "friction_work": outcome.contact.friction_work,
+        "interface_fallback_node_steps": outcome.contact.interface_fallback_nodes,
         "max_penetration": if model.config.contact.is_some_and(|c| c.dcheck) { Some(outcome.contact.max_penetration) } else { None },
         "snapshots": outcome.snapshots.len(),
     });

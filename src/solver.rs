@@ -24,10 +24,11 @@ impl SolverError {
     pub fn fault(model: &Model, from: u64, to: u64, index: u32, p: &Particle) -> SolverError {
         let material = model.scene.materials.get(p.material as usize).map_or("?".into(), |m| m.name.clone());
         let j = crate::cpu::materials::jacobian(p.disp_grad);
-        let finite = p.x.iter().chain(&p.v).chain(&p.stress).all(|v| v.is_finite());
+        let x = p.position();
+        let finite = x.iter().chain(&p.v).chain(&p.stress).all(|v| v.is_finite());
         let (what, cause) = if !finite {
             (
-                format!("has non-finite values (x = {:?}, v = {:?}, stress = {:?})", p.x, p.v, p.stress),
+                format!("has non-finite values (x = {:?}, v = {:?}, stress = {:?})", x, p.v, p.stress),
                 "a time step too large for the material (lower run.cfl), or a stiff contact or interface".to_string(),
             )
         } else if !(j > 0.0) {
@@ -37,7 +38,7 @@ impl SolverError {
             )
         } else {
             (
-                format!("left the grid at ({}, {}) with velocity ({}, {})", p.x[0], p.x[1], p.v[0], p.v[1]),
+                format!("left the grid at ({}, {}) with velocity ({}, {})", x[0], x[1], p.v[0], p.v[1]),
                 "the body moved out of [grid]: enlarge the grid, add a wall (grid.bc), or shorten end_time".to_string(),
             )
         };

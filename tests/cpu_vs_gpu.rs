@@ -519,7 +519,7 @@ fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> Parti
     for (a, b) in cpu.iter().zip(gpu) {
         assert_eq!((a.material, a.field), (b.material, b.field));
         for k in 0..2 {
-            d.x = d.x.max((a.x[k] - b.x[k]).abs() / h);
+            d.x = d.x.max((a.position()[k] - b.position()[k]).abs() / h);
             d.v = d.v.max((a.v[k] - b.v[k]).abs() / vmax);
         }
         for k in 0..4 {
@@ -527,7 +527,7 @@ fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> Parti
             d.f = d.f.max((a.disp_grad[k] - b.disp_grad[k]).abs());
         }
         // NaN anywhere fails every comparison above silently: check it.
-        assert!(b.x.iter().chain(&b.v).chain(&b.stress).all(|v| v.is_finite()), "non-finite GPU particle {b:?}");
+        assert!(b.u.iter().chain(&b.v).chain(&b.stress).all(|v| v.is_finite()), "non-finite GPU particle {b:?}");
     }
     d
 }
@@ -818,7 +818,7 @@ fn steps_match_cpu_for_every_method_and_shape() {
                 let what = format!("60 steps {} {shape} [{}] ({} particles)", method.name(), ctx.atomics.name(), a.len());
                 assert_particles_close(&what, compare_particles(&m, &a, &b));
                 // Something moved, so the comparison means something.
-                assert!(a.iter().zip(&m.particles).any(|(p, q)| (p.x[1] - q.x[1]).abs() > 1e-3 * m.params.cell_y));
+                assert!(a.iter().zip(&m.particles).any(|(p, q)| (p.u[1] - q.u[1]).abs() > 1e-3 * m.params.cell_y));
                 assert!(a.iter().any(|p| p.stress[0].abs() > 0.0));
             }
         }
@@ -917,7 +917,7 @@ fn coulomb_block_on_rigid_floor_matches_cpu() {
             );
             let block: Vec<(&Particle, &Particle)> = a.iter().zip(&m.particles).filter(|(p, _)| !m.fields[p.field as usize].rigid).collect();
             let vx = block.iter().map(|(p, _)| p.v[0] as f64).sum::<f64>() / block.len() as f64;
-            let bottom: Vec<f64> = block.iter().filter(|(_, q)| q.x[1] < 0.005).map(|(p, q)| (p.x[0] - q.x[0]) as f64).collect();
+            let bottom: Vec<f64> = block.iter().filter(|(_, q)| q.x0[1] < 0.005).map(|(p, q)| (p.u[0] - q.u[0]) as f64).collect();
             let ux = bottom.iter().sum::<f64>() / bottom.len() as f64;
             mean_vx.push((vx, ux, 300.0 * m.dt));
         }

@@ -167,12 +167,19 @@ fn other_checks() {
         Some("run.method"),
         &["unknown method 'MUSL'", "USAVG+"],
     );
-    // Laws not implemented yet are rejected, not ignored.
+    // The interface law needs its three stiffnesses, each -1 (perfect) or >= 0.
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"), Some("contact[0].dt"), &["required key is missing"]);
     check(
-        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"),
-        Some("contact[0].law"),
-        &["not implemented yet"],
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\ndt = -2.0\ndn_tension = 0.0\ndn_compression = -1.0\n"),
+        Some("contact[0].dt"),
+        &["must be -1 (perfect) or ≥ 0"],
     );
+    check(
+        &format!("{GOOD}\n[multimaterial]\ndcheck = true\ncontact_position = 0.8\n[[contact]]\nlaw = \"interface\"\ndt = 0.0\ndn_tension = 0.0\ndn_compression = -1.0\n"),
+        Some("contact[0].law"),
+        &["displacements"],
+    );
+    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\ndt = 1.0\n"), Some("contact[0].dt"), &["takes no dt"]);
     check(
         &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\n"),
         Some("contact[0].friction"),

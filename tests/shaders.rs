@@ -215,7 +215,7 @@ fn wgsl_structs_mirror_the_rust_layouts() {
         &module,
         "Particle",
         size_of::<Particle>(),
-        fields!(Particle: x, v, x0, half, disp_grad, stress, mass, vol0, material, field),
+        fields!(Particle: u, v, x0, half, disp_grad, stress, mass, vol0, material, field),
     );
     check_layout(&module, "Material", size_of::<MaterialGpu>(), fields!(MaterialGpu: lambda, mu, kind, field));
     check_layout(

@@ -142,8 +142,9 @@ fn excited(model: &Model) -> Vec<Particle> {
         .iter()
         .map(|p| {
             let mut p = *p;
-            p.v = [p.x[0] * 2.0, -p.x[1]];
-            p.stress = [1e4 * p.x[0], -2e3 * p.x[1], 5e2 * (p.x[0] - p.x[1]), 3e3];
+            let x = p.position();
+            p.v = [x[0] * 2.0, -x[1]];
+            p.stress = [1e4 * x[0], -2e3 * x[1], 5e2 * (x[0] - x[1]), 3e3];
             p
         })
         .collect()
@@ -234,8 +235,10 @@ fn deformed_particles_tile_without_gaps() {
         .map(|p| {
             let mut p = *p;
             if p.material == 0 {
-                let d = [p.x[0] - centre[0], p.x[1] - centre[1]];
-                p.x = [centre[0] + f[0] * d[0] + f[1] * d[1], centre[1] + f[2] * d[0] + f[3] * d[1]];
+                let x = p.position();
+                let d = [x[0] - centre[0], x[1] - centre[1]];
+                let nx = [centre[0] + f[0] * d[0] + f[1] * d[1], centre[1] + f[2] * d[0] + f[3] * d[1]];
+                p.u = [nx[0] - p.x0[0], nx[1] - p.x0[1]];
                 p.disp_grad = [f[0] - 1.0, f[1], f[2], f[3] - 1.0];
             }
             p
@@ -294,7 +297,7 @@ fn lattice(n: usize) -> (Model, Vec<Particle>) {
             let x = [(i as f32 + 0.5) * 2.0 * h, (j as f32 + 0.5) * 2.0 * h];
             let sheared = j >= n / 2;
             parts.push(Particle {
-                x,
+                u: [0.0; 2],
                 v: [x[0], x[1]],
                 x0: x,
                 half: [h, h],
@@ -361,7 +364,7 @@ fn odd_sizes_and_shapes_render() {
         let scene = Scene::parse(&text, "odd.toml").expect("scene parses");
         let model = Model::build(&scene).expect("model builds");
         let mut parts = model.particles.clone();
-        parts[0].x = [f32::NAN, 0.0];
+        parts[0].u = [f32::NAN, 0.0];
         parts[1].stress = [f32::INFINITY, 0.0, 0.0, 0.0];
         parts[2].disp_grad = [1e3 - 1.0, 0.0, 0.0, 1e3 - 1.0];
         parts[3].material = 99;

@@ -47,7 +47,7 @@ fn max_particle_difference(a: &mmpm::Model, b: &mmpm::Model) -> (f64, f64) {
     let (mut dx, mut dv) = (0.0f64, 0.0f64);
     for (p, q) in pa.iter().zip(&pb) {
         for k in 0..2 {
-            dx = dx.max((p.x[k] - q.x[k]).abs() as f64);
+            dx = dx.max((p.position()[k] - q.position()[k]).abs() as f64);
             dv = dv.max((p.v[k] - q.v[k]).abs() as f64);
         }
     }

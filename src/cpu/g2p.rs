@@ -26,8 +26,8 @@ impl CpuSolver {
                 if materials[p.material as usize].kind == KIND_RIGID {
                     let v = fv[p.field as usize];
                     p.v = [v[0], v[1]];
-                    p.x[0] += dt * v[0];
-                    p.x[1] += dt * v[1];
+                    p.u[0] += dt * v[0];
+                    p.u[1] += dt * v[1];
                 } else if let Some(st) = stencil(shape, &params, p) {
                     let (mut a, mut vn) = ([0.0f32; 2], [0.0f32; 2]);
                     st.for_each(&params, |n, w, _, _| {
@@ -43,7 +43,7 @@ impl CpuSolver {
                     });
                     for k in 0..2 {
                         p.v[k] = flip * (p.v[k] + dt * a[k]) + (1.0 - flip) * vn[k];
-                        p.x[k] += dt * vn[k];
+                        p.u[k] += dt * vn[k];
                     }
                 }
                 if particle_ok(p, lo, hi) {
@@ -65,5 +65,6 @@ impl CpuSolver {
 #[inline(always)]
 pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2]) -> bool {
     let j = super::materials::jacobian(p.disp_grad);
-    (0..2).all(|k| p.x[k] >= lo[k] && p.x[k] <= hi[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
+    let x = p.position();
+    (0..2).all(|k| x[k] >= lo[k] && x[k] <= hi[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
 }

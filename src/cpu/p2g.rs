@@ -59,7 +59,7 @@ impl CpuSolver {
             } else {
                 (p.mass, p.v)
             };
-            let c = if position_vector { p.x } else { [p.x[0] - p.x0[0], p.x[1] - p.x0[1]] };
+            let c = if position_vector { p.position() } else { p.u };
             let s = p.stress;
             st.for_each(&params, |n, w, gx, gy| {
                 let o = (n * nf + p.field as usize) * stride;

@@ -78,8 +78,9 @@ pub fn stencil(shape: ShapeFunction, params: &Params, p: &Particle) -> Option<St
         w: [[0.0; 3]; 2],
         dw: [[0.0; 3]; 2],
     };
+    let x = p.position();
     for k in 0..2 {
-        let xi = (p.x[k] - origin[k]) / h[k];
+        let xi = (x[k] - origin[k]) / h[k];
         if !(xi >= -0.5 && xi < cells[k] + 0.5) {
             return None;
         }

@@ -39,9 +39,15 @@ pub struct ContactColumns {
     pub friction_work: f64,
     /// Largest interpenetration since the last output, m (with `dcheck` only).
     pub penetration: f64,
+    /// Elastic energy stored in imperfect interfaces, J (mean since the last
+    /// output): the interface term of the energy balance.
+    pub interface_energy: f64,
+    /// Nodes per step whose interface was too stiff for the time step and was
+    /// taken as perfect (the stability fallback).
+    pub interface_fallback_nodes: f64,
 }
 
-pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration";
+pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration,interface_energy,interface_fallback_nodes";
 
 /// Measure every material. `reaction` is the force on each field.
 pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reaction: &[[f64; 2]], contact: ContactColumns) -> Vec<HistoryRow> {
@@ -54,24 +60,26 @@ pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reac
             let weight = |p: &Particle| if rigid { p.vol0 as f64 } else { p.mass as f64 };
             let (mut w, mut mass, mut wx, mut wv, mut ke, mut se, mut ge) = (0.0, 0.0, [0.0; 2], [0.0; 2], 0.0, 0.0, 0.0);
             for p in ps.clone() {
+                let px = p.position();
                 let wp = weight(p);
                 let m = p.mass as f64;
                 w += wp;
                 mass += m;
                 for k in 0..2 {
-                    wx[k] += wp * p.x[k] as f64;
+                    wx[k] += wp * px[k] as f64;
                     wv[k] += wp * p.v[k] as f64;
                 }
                 ke += 0.5 * m * (p.v[0] as f64).powi(2) + 0.5 * m * (p.v[1] as f64).powi(2);
                 se += strain_energy_density(&model.materials[mi], p.disp_grad) * p.vol0 as f64;
-                ge -= m * (g[0] * p.x[0] as f64 + g[1] * p.x[1] as f64);
+                ge -= m * (g[0] * px[0] as f64 + g[1] * px[1] as f64);
             }
             let x = [wx[0] / w, wx[1] / w];
             let v = [wv[0] / w, wv[1] / w];
             let (mut l, mut i) = (0.0, 0.0);
             for p in ps {
                 let wp = weight(p);
-                let r = [p.x[0] as f64 - x[0], p.x[1] as f64 - x[1]];
+                let px = p.position();
+                let r = [px[0] as f64 - x[0], px[1] as f64 - x[1]];
                 let dv = [p.v[0] as f64 - v[0], p.v[1] as f64 - v[1]];
                 l += wp * (r[0] * dv[1] - r[1] * dv[0]);
                 i += wp * (r[0] * r[0] + r[1] * r[1]);
@@ -104,7 +112,7 @@ pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e}",
+            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e},{:.9e},{:.3}",
             r.step,
             r.time,
             model.scene.materials[r.material].name,
@@ -125,7 +133,9 @@ pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
             r.contact.no_normal_nodes,
             r.contact.low_mass_nodes,
             r.contact.friction_work,
-            r.contact.penetration
+            r.contact.penetration,
+            r.contact.interface_energy,
+            r.contact.interface_fallback_nodes
         );
     }
     s

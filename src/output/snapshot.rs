@@ -335,10 +335,11 @@ fn geometry(p: &Particle, lay: &Layout) -> Option<Geom> {
     // F = I + H (the particle stores the displacement gradient H).
     let h = p.disp_grad;
     let f = [1.0 + h[0], h[1], h[2], 1.0 + h[3]];
-    if !(p.x.iter().chain(&p.half).chain(&f).all(|v| v.is_finite())) {
+    let x = p.position();
+    if !(x.iter().chain(&p.half).chain(&f).all(|v| v.is_finite())) {
         return None;
     }
-    let c = lay.to_pixel([p.x[0] as f64, p.x[1] as f64]);
+    let c = lay.to_pixel([x[0] as f64, x[1] as f64]);
     let (hx, hy) = (p.half[0] as f64 * lay.scale[0], p.half[1] as f64 * lay.scale[1]);
     // Columns of F (row major Fxx, Fxy, Fyx, Fyy) map the square's edges; y flips.
     let mut a = [f[0] as f64 * hx, -(f[2] as f64) * hx];

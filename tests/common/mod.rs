@@ -47,8 +47,18 @@ pub enum Path {
 /// Run to the end time on one path; `None` when the GPU test is skipped (no
 /// adapter on a developer machine; in CI a missing adapter fails instead).
 pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
+    run_on_full(path, model).map(|(out, _)| out)
+}
+
+/// `run_on`, also returning the final particles.
+pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
+    use mmpm::Solver;
     match path {
-        Path::Cpu => Some(run_cpu(model).0),
+        Path::Cpu => {
+            let (out, mut s) = run_cpu(model);
+            let p = s.particles().unwrap();
+            Some((out, p))
+        }
         Path::Gpu => {
             let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
             let mut solver = mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}"));
@@ -61,7 +71,8 @@ pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
             if let Some(f) = &out.failure {
                 panic!("GPU run failed: {f}");
             }
-            Some(out)
+            let p = solver.particles().unwrap();
+            Some((out, p))
         }
     }
 }

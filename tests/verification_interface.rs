@@ -1,0 +1,182 @@
+//! Imperfect interfaces (Nairn 2013; ../shared/verification.md V4, V5, V6) on
+//! both paths: each test checks the analytic answer on the CPU and, where an
+//! adapter exists, on the GPU, and that the two agree.
+
+mod common;
+use common::*;
+use mmpm::model::{Model, Particle};
+use mmpm::scene::MaterialKind;
+
+fn variant(name: &str, edits: &[(&str, &str)]) -> Model {
+    let mut text = std::fs::read_to_string(scene_path(name)).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{name} has no '{from}'");
+        text = text.replace(from, to);
+    }
+    model(&parse(&text))
+}
+
+fn moduli(m: &Model, i: usize) -> (f64, f64, f64) {
+    let MaterialKind::LinearElastic { e, nu, .. } = m.scene.materials[i].kind else { panic!("linear elastic expected") };
+    let constrained = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
+    (e, constrained, e / (2.0 * (1.0 + nu)))
+}
+
+/// Least-squares line through (x, y): (slope, intercept).
+fn fit(points: &[(f64, f64)]) -> (f64, f64) {
+    let n = points.len() as f64;
+    let (xm, ym) = (points.iter().map(|p| p.0).sum::<f64>() / n, points.iter().map(|p| p.1).sum::<f64>() / n);
+    let s = points.iter().map(|p| (p.0 - xm) * (p.1 - ym)).sum::<f64>() / points.iter().map(|p| (p.0 - xm).powi(2)).sum::<f64>();
+    (s, ym - s * xm)
+}
+
+/// The displacement component `k` of material `mat`'s particles, fitted as a
+/// line in coordinate `along` over the particles selected by `keep`, and
+/// evaluated at `at`.
+fn displacement_at(ps: &[Particle], mat: u32, k: usize, along: usize, at: f64, keep: impl Fn(&Particle) -> bool) -> f64 {
+    let pts: Vec<(f64, f64)> = ps.iter().filter(|p| p.material == mat && keep(p)).map(|p| (p.x0[along] as f64, p.u[k] as f64)).collect();
+    let (s, c) = fit(&pts);
+    s * at + c
+}
+
+/// Mean of a history column of `material` over the hold after `t0`.
+fn hold_mean(out: &mmpm::sim::RunOutcome, material: usize, t0: f64, f: impl Fn(&mmpm::output::history::HistoryRow) -> f64) -> f64 {
+    let v: Vec<f64> = out.material_rows(material).into_iter().filter(|r| r.time >= t0).map(f).collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Mean of stress component `k` over the particles `keep` selects.
+fn mean_stress(ps: &[Particle], k: usize, keep: impl Fn(&Particle) -> bool) -> f64 {
+    let v: Vec<f64> = ps.iter().filter(|p| keep(p)).map(|p| p.stress[k] as f64).collect();
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// V4 for a soft (D_n = 5e6, 1/D_n = 9× the blocks' compliance) and a stiff
+/// (D_n = 5e7, 1/D_n about equal to it) interface: jump within 3% of σ/D_n, elongation
+/// within 3% of σ (L1/M1 + L2/M2 + 1/D_n); σ is the bar's mean σ_xx at the end
+/// of the hold (the grip's reaction, which history.csv reports, is printed too).
+#[test]
+fn v4_interface_in_uniaxial_tension() {
+    for d_n in [5.0e6, 5.0e7] {
+        let m = variant("interface_tension.toml", &[("dn_tension = 5.0e6\ndn_compression = 5.0e6", &format!("dn_tension = {d_n:e}\ndn_compression = {d_n:e}"))]);
+        let (_, m1, _) = moduli(&m, 0);
+        let (_, m2, _) = moduli(&m, 1);
+        let (l1, l2, height, elongation) = (0.02, 0.02, 0.004, 2.0e-6);
+        for path in [Path::Cpu, Path::Gpu] {
+            let Some((out, ps)) = run_on_full(path, &m) else { continue };
+            let reaction = -hold_mean(&out, 2, 0.105, |r| r.f[0]) / (height * m.scene.grid.thickness);
+            let sigma = mean_stress(&ps, 0, |p| p.material < 2);
+            let expected_elongation = sigma * (l1 / m1 + l2 / m2 + 1.0 / d_n);
+            // Jump: the two sides' displacement lines at the interface x = 0.02.
+            let u_left = displacement_at(&ps, 0, 0, 0, l1, |p| p.x0[0] > 0.004);
+            let u_right = displacement_at(&ps, 1, 0, 0, l1, |p| p.x0[0] < 0.036);
+            let jump = u_right - u_left;
+            let (e_jump, e_elong) = ((jump - sigma / d_n) / (sigma / d_n), (expected_elongation - elongation) / elongation);
+            eprintln!(
+                "V4 {path:?} D_n = {d_n:e}: σ = {sigma:.2} Pa (grip reaction {reaction:.2} Pa/area), jump {jump:.4e} vs σ/D {:.4e} ({:+.2}%), elongation {elongation:.3e} vs σ(L/M + 1/D) {expected_elongation:.4e} ({:+.2}%)",
+                sigma / d_n,
+                100.0 * e_jump,
+                100.0 * e_elong
+            );
+            assert!(e_jump.abs() < 0.03 && e_elong.abs() < 0.03);
+        }
+    }
+}
+
+/// V5: jump within 3% of τ/D_t at mid-length, with τ the strip's mean shear
+/// stress there; τ itself against u/(h1/G1 + h2/G2 + 1/D_t) is printed.
+#[test]
+fn v5_interface_in_simple_shear() {
+    let m = variant("interface_shear.toml", &[]);
+    let (_, _, g1) = moduli(&m, 0);
+    let (_, _, g2) = moduli(&m, 1);
+    let (h1, h2, d_t, u) = (0.005, 0.005, 1.0e7, 2.0e-6);
+    let tau_theory = u / (h1 / g1 + h2 / g2 + 1.0 / d_t);
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some((_, ps)) = run_on_full(path, &m) else { continue };
+        let mid = |p: &Particle| (p.x0[0] as f64 - 0.03).abs() < 0.004;
+        let tau = mean_stress(&ps, 2, |p| p.material < 2 && mid(p));
+        eprintln!("V5 {path:?}: mean shear stress at mid-length {tau:.2} Pa, u/(h1/G1 + h2/G2 + 1/D_t) = {tau_theory:.2} Pa");
+        let below = displacement_at(&ps, 0, 0, 1, h1, mid);
+        let above = displacement_at(&ps, 1, 0, 1, h1, mid);
+        let jump = above - below;
+        let err = (jump - tau / d_t) / (tau / d_t);
+        eprintln!("V5 {path:?}: τ = {tau:.2} Pa, jump {jump:.4e} vs τ/D_t {:.4e} ({:+.2}%)", tau / d_t, 100.0 * err);
+        assert!(err.abs() < 0.03);
+    }
+}
+
+/// V6: the blocks vibrate against the soft interface at ω² = D_n (1/(ρ1 L1) +
+/// 1/(ρ2 L2)) within 3%; pushed past the stability limit (D_n = 1e14) the
+/// interface falls back to perfect and the run reports it (and stays finite).
+#[test]
+fn v6_soft_interface_vibration_and_fallback() {
+    let m = variant("interface_vibration.toml", &[]);
+    let omega = (1.0e9f64 * (2.0 / (1000.0 * 0.01))).sqrt();
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some(out) = run_on(path, &m) else { continue };
+        let rows = out.material_rows(0);
+        let t: Vec<f64> = rows.iter().map(|r| r.time).collect();
+        let v: Vec<f64> = rows.iter().map(|r| r.v[0]).collect();
+        let c = zero_crossings(&t, &v);
+        assert!(c.len() >= 4, "too few crossings: {c:?}");
+        let period = 2.0 * (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64;
+        let measured = 2.0 * std::f64::consts::PI / period;
+        let err = (measured - omega) / omega;
+        let soft_fraction = out.contact.interface_fallback_nodes as f64 / out.contact.contact_nodes as f64;
+        // Energy balance: kinetic + strain + the interface's spring energy.
+        let energy: Vec<f64> = (0..rows.len())
+            .map(|i| out.material_rows(0)[i].kinetic_energy + out.material_rows(1)[i].kinetic_energy + rows[i].strain_energy + out.material_rows(1)[i].strain_energy + rows[i].contact.interface_energy)
+            .collect();
+        let e0 = energy[0];
+        let (lo, hi) = energy.iter().fold((f64::MAX, f64::MIN), |(a, b), e| (a.min(*e), b.max(*e)));
+        let spring_max = rows.iter().map(|r| r.contact.interface_energy).fold(0.0, f64::max);
+        eprintln!("V6 {path:?}: total energy with the interface's within [{:.3}, {:.3}] of the start; the spring stores up to {:.2} of it", lo / e0, hi / e0, spring_max / e0);
+        assert!(lo > 0.9 * e0 && hi < 1.1 * e0 && spring_max > 0.5 * e0, "the interface energy must close the balance");
+        eprintln!("V6 {path:?}: ω = {measured:.1} rad/s vs {omega:.1} ({:+.2}%), fallback in {:.1}% of interface node-steps", 100.0 * err, 100.0 * soft_fraction);
+        assert!(err.abs() < 0.03);
+        let stiff = variant("interface_vibration.toml", &[("dn_tension = 1.0e9\ndn_compression = 1.0e9", "dn_tension = 1.0e14\ndn_compression = 1.0e14")]);
+        let out = run_on(path, &stiff).unwrap();
+        let stiff_fraction = out.contact.interface_fallback_nodes as f64 / out.contact.contact_nodes as f64;
+        eprintln!("V6 {path:?} D_n = 1e14: fallback in {:.1}% of interface node-steps", 100.0 * stiff_fraction);
+        assert!(stiff_fraction > 0.9 && stiff_fraction > 2.0 * soft_fraction, "a too-stiff interface must fall back (and be counted)");
+    }
+}
+
+/// Largest difference between two runs' histories: positions and velocities of
+/// every material at every output, relative to `scale_x` and `scale_v`.
+fn history_difference(a: &mmpm::sim::RunOutcome, b: &mmpm::sim::RunOutcome, scale_x: f64, scale_v: f64) -> f64 {
+    assert_eq!(a.history.len(), b.history.len());
+    a.history
+        .iter()
+        .zip(&b.history)
+        .map(|(r, s)| ((r.x[0] - s.x[0]).abs().max((r.x[1] - s.x[1]).abs()) / scale_x).max((r.v[0] - s.v[0]).abs().max((r.v[1] - s.v[1]).abs()) / scale_v))
+        .fold(0.0, f64::max)
+}
+
+/// The limits of the law: D = −1 in every direction is one bonded body (the
+/// `single` law), and D_nt = D_t = 0 with D_nc = −1 is frictionless contact;
+/// the same histories to round-off (CPU path). The first runs the pull of V4,
+/// the second the frictionless block of V1 on its rigid floor.
+#[test]
+fn interface_limits_equal_bonded_and_frictionless() {
+    let bonded = variant("interface_tension.toml", &[("dt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6", "dt = -1.0\ndn_tension = -1.0\ndn_compression = -1.0")]);
+    let single = variant("interface_tension.toml", &[("law = \"interface\"\ndt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6", "law = \"single\"")]);
+    let (a, b) = (run_on(Path::Cpu, &bonded).unwrap(), run_on(Path::Cpu, &single).unwrap());
+    // Scales: the grip's 2 µm travel and its peak speed 4e-5 m/s.
+    let d = history_difference(&a, &b, 2e-6, 4e-5);
+    eprintln!("interface D = -1 vs single: largest history difference {d:.2e} (of the pull's travel / peak speed)");
+    assert!(d < 1e-3, "bonded interface differs from one body by {d:e}");
+
+    let slide = |law: &str| {
+        let text = std::fs::read_to_string(scene_path("slide_flat.toml")).unwrap().replace("cell = 0.001", "cell = 0.002").replace("law = \"coulomb\"\nfriction = 0.3", law);
+        model(&parse(&text))
+    };
+    let (a, b) = (
+        run_on(Path::Cpu, &slide("law = \"interface\"\ndt = 0.0\ndn_tension = 0.0\ndn_compression = -1.0")).unwrap(),
+        run_on(Path::Cpu, &slide("law = \"frictionless\"")).unwrap(),
+    );
+    let d = history_difference(&a, &b, 0.002, 0.3);
+    eprintln!("interface (0, 0, -1) vs frictionless: largest history difference {d:.2e} (of a cell / the final speed)");
+    assert!(d < 1e-6, "open interface differs from frictionless contact by {d:e}");
+}
