@@ -693,19 +693,27 @@ pub fn format_table(results: &[BenchResult]) -> String {
     let _ = writeln!(t);
     let _ = writeln!(t, "Per stage, ms per step (share of the stage total):");
     let _ = writeln!(t);
-    let _ = write!(t, "| case | backend | timer |");
+    let _ = write!(t, "| case | backend | particles | grid nodes | timer |");
     for s in STAGE_NAMES {
         let _ = write!(t, " {s} |");
     }
     let _ = writeln!(t, " sum ms | wall ms/step |");
-    let _ = write!(t, "|---|---|---|");
+    let _ = write!(t, "|---|---|--:|--:|---|");
     for _ in 0..STAGE_NAMES.len() + 2 {
         let _ = write!(t, "--:|");
     }
     let _ = writeln!(t);
     for r in results {
         let total: f64 = r.stages.iter().map(|s| s.1).sum();
-        let _ = write!(t, "| {} | {} | {} |", r.case, r.label, r.stage_source.name());
+        let _ = write!(
+            t,
+            "| {} | {} | {} | {} | {} |",
+            r.case,
+            r.label,
+            r.particles,
+            r.grid_nodes,
+            r.stage_source.name()
+        );
         for s in STAGE_NAMES {
             match r.stages.iter().find(|e| e.0 == s) {
                 Some(e) => {

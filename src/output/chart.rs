@@ -342,11 +342,18 @@ impl LineChart {
         // Title lines, each at the largest scale up to k that fits.
         let mut y = margin;
         let title_lines: Vec<&str> = if self.title.is_empty() { Vec::new() } else { self.title.lines().collect() };
-        for line in &title_lines {
+        // The first line at the largest scale up to k that fits; the others
+        // (labels) all at the one scale that fits the longest of them.
+        let fit = |line: &str| {
             let mut s = k;
             while s > 1 && text_width(line, s) as i64 > w as i64 - 2 * margin {
                 s -= 1;
             }
+            s
+        };
+        let sub_scale = title_lines.iter().skip(1).map(|l| fit(l)).min().unwrap_or(k);
+        for (i, line) in title_lines.iter().enumerate() {
+            let s = if i == 0 { fit(line) } else { sub_scale };
             let tw = text_width(line, s) as i64;
             draw_text(&mut img, ((w as i64 - tw) / 2).max(margin), y, line, s, TEXT);
             y += (font::LINE * s) as i64;
