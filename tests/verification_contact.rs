@@ -23,16 +23,6 @@ fn slope(t: &[f64], y: &[f64]) -> f64 {
     t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum::<f64>() / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
 }
 
-/// A bundled scene with text replacements (material parameters, resolution).
-fn variant(name: &str, edits: &[(&str, &str)]) -> Model {
-    let mut text = std::fs::read_to_string(scene_path(name)).unwrap();
-    for (from, to) in edits {
-        assert!(text.contains(from), "{name} has no '{from}'");
-        text = text.replace(from, to);
-    }
-    model(&parse(&text))
-}
-
 /// Velocity of material 0 along `dir` after `t0`, as (t, v).
 fn along(rows: &[&HistoryRow], dir: [f64; 2], t0: f64) -> (Vec<f64>, Vec<f64>) {
     rows.iter()

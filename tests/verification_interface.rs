@@ -7,15 +7,6 @@ use common::*;
 use mmpm::model::{Model, Particle};
 use mmpm::scene::MaterialKind;
 
-fn variant(name: &str, edits: &[(&str, &str)]) -> Model {
-    let mut text = std::fs::read_to_string(scene_path(name)).unwrap();
-    for (from, to) in edits {
-        assert!(text.contains(from), "{name} has no '{from}'");
-        text = text.replace(from, to);
-    }
-    model(&parse(&text))
-}
-
 fn moduli(m: &Model, i: usize) -> (f64, f64, f64) {
     let MaterialKind::LinearElastic { e, nu, .. } = m.scene.materials[i].kind else { panic!("linear elastic expected") };
     let constrained = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));

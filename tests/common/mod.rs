@@ -18,6 +18,16 @@ pub fn parse(text: &str) -> Scene {
     Scene::parse(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A bundled scene with text replacements (material parameters, resolution).
+pub fn variant(name: &str, edits: &[(&str, &str)]) -> Model {
+    let mut text = std::fs::read_to_string(scene_path(name)).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{name} has no '{from}'");
+        text = text.replace(from, to);
+    }
+    model(&parse(&text))
+}
+
 pub fn model(scene: &Scene) -> Model {
     Model::build(scene).unwrap_or_else(|e| panic!("{e}"))
 }
