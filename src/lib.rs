@@ -17,6 +17,7 @@ pub mod scene;
 pub mod sim;
 pub mod solver;
 pub mod step;
+pub mod study;
 
 pub use model::Model;
 pub use scene::Scene;

@@ -68,6 +68,10 @@ enum Command {
     /// Time a generated case (or --scene) on the CPU path and each GPU adapter;
     /// --scaling sweeps the particle count and the grid and writes CSV + PNG.
     Bench(mmpm::bench::BenchArgs),
+    /// Accuracy study: verification scenes over cell sizes, methods and backends
+    /// (error against wall time and cell size, fitted orders) and the stability
+    /// map over the time-step factor; writes CSV + PNG.
+    Study(mmpm::study::StudyArgs),
 }
 
 fn main() {
@@ -84,6 +88,16 @@ fn real_main() -> Result<()> {
         Command::Adapters => adapters(),
         Command::Bench(args) => {
             let report = mmpm::bench::run(&args, &mut |line: &str| eprintln!("mmpm bench: {line}"))?;
+            print!("{report}");
+            Ok(())
+        }
+        Command::Study(args) => {
+            let command = std::iter::once("mmpm".to_string())
+                .chain(std::env::args().skip(1))
+                .collect::<Vec<_>>()
+                .join(" ");
+            let opts = mmpm::study::StudyOptions::from_args(&args, command);
+            let report = mmpm::study::run_study(&opts, &mut |line: &str| eprintln!("mmpm study: {line}"))?;
             print!("{report}");
             Ok(())
         }
