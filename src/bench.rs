@@ -667,13 +667,13 @@ pub fn format_table(results: &[BenchResult]) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "| case | backend | adapter | method | particles | grid nodes | active nodes | fields | steps | wall s | particle-steps/s | B/particle | B/node/field | GPU B/node/field |"
+        "| case | backend | adapter | method | particles | grid nodes | active nodes | fields | steps | wall s | rounds × worst s | particle-steps/s | B/particle | B/node/field | GPU B/node/field |"
     );
-    let _ = writeln!(t, "|---|---|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|");
+    let _ = writeln!(t, "|---|---|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|");
     for r in results {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} | {} | {:.1} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {} × {:.3} | {} | {} | {} | {:.1} |",
             r.case,
             r.backend,
             r.adapter.as_deref().unwrap_or("—"),
@@ -684,6 +684,8 @@ pub fn format_table(results: &[BenchResult]) -> String {
             r.fields,
             r.steps,
             r.wall_seconds,
+            r.rounds.len(),
+            r.rounds.iter().cloned().fold(0.0, f64::max),
             fmt_rate(r.particle_steps_per_second),
             r.bytes_per_particle,
             r.bytes_per_node_field,
@@ -850,7 +852,7 @@ pub fn scaling(cases: &[Case], method: Method, backends: &[Backend], opts: &Scal
 /// [`STAGE_NAMES`] columns (empty where the step has no such stage or no timer).
 pub fn scaling_csv(points: &[SweepPoint]) -> String {
     let mut t = String::from(
-        "sweep,case,backend,adapter,method,particles,grid_scale,grid_nodes,active_nodes,fields,steps,wall_seconds,particle_steps_per_second,bytes_per_particle,bytes_per_node_field,stage_timer",
+        "sweep,case,backend,adapter,method,particles,grid_scale,grid_nodes,active_nodes,fields,steps,wall_seconds,rounds,worst_wall_seconds,particle_steps_per_second,bytes_per_particle,bytes_per_node_field,stage_timer",
     );
     for s in STAGE_NAMES {
         let _ = write!(t, ",{s}_s");
@@ -867,7 +869,7 @@ pub fn scaling_csv(points: &[SweepPoint]) -> String {
         let r = &p.result;
         let _ = write!(
             t,
-            "{},{},{},{},{},{},{},{},{},{},{},{:.6e},{:.6e},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{:.6e},{},{:.6e},{:.6e},{},{},{}",
             p.sweep,
             q(&r.case),
             q(&r.label),
@@ -880,6 +882,8 @@ pub fn scaling_csv(points: &[SweepPoint]) -> String {
             r.fields,
             r.steps,
             r.wall_seconds,
+            r.rounds.len(),
+            r.rounds.iter().cloned().fold(0.0, f64::max),
             r.particle_steps_per_second,
             r.bytes_per_particle,
             r.bytes_per_node_field,
