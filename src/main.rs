@@ -60,6 +60,10 @@ enum Command {
         /// Skip the PNG snapshots.
         #[arg(long)]
         no_snapshots: bool,
+        /// Also write ParaView files: vtk/*.vtp per output time and particles.pvd
+        /// (+ contact_nodes.pvd in multimaterial scenes); same as [output] vtk = true.
+        #[arg(long)]
+        vtk: bool,
     },
     /// Validate a scene and print its size, time step and memory estimate.
     Check { scene: PathBuf },
@@ -83,7 +87,7 @@ fn main() {
 
 fn real_main() -> Result<()> {
     match Cli::parse().command {
-        Command::Run { scene, gpu, out, no_snapshots } => run(&scene, &gpu, out, no_snapshots),
+        Command::Run { scene, gpu, out, no_snapshots, vtk } => run(&scene, &gpu, out, no_snapshots, vtk),
         Command::Check { scene } => check(&scene),
         Command::Adapters => adapters(),
         Command::Bench(args) => {
@@ -219,7 +223,7 @@ impl Progress for Bar {
     }
 }
 
-fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool) -> Result<()> {
+fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool, vtk: bool) -> Result<()> {
     // Everything that can fail on input fails before the output folder exists.
     let model = load(path)?;
     let mut solver = make_solver(&model, gpu)?;
@@ -244,6 +248,7 @@ fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool) -> 
     let opts = RunOptions {
         out_dir: Some(&out),
         snapshots: !no_snapshots,
+        vtk,
         max_steps: None,
     };
     let outcome = sim::run(&model, solver.as_mut(), &opts, &bar)?;

@@ -5,6 +5,7 @@ use crate::cpu::ContactTally;
 use crate::model::Model;
 use crate::output::history::{self, ContactColumns, HistoryRow};
 use crate::output::snapshot::{self, SnapshotStyle};
+use crate::output::vtk;
 use crate::output::write_atomic;
 use crate::solver::{Solver, SolverError};
 use std::path::{Path, PathBuf};
@@ -30,6 +31,8 @@ pub struct RunOptions<'a> {
     /// Where outputs go; `None` keeps everything in memory.
     pub out_dir: Option<&'a Path>,
     pub snapshots: bool,
+    /// Write ParaView files even if the scene's [output] does not ask for them.
+    pub vtk: bool,
     /// Stop after this many steps (benchmarks, tests); `None` runs to end_time.
     pub max_steps: Option<u64>,
 }
@@ -40,6 +43,8 @@ pub struct RunOutcome {
     pub steps: u64,
     pub wall_seconds: f64,
     pub snapshots: Vec<PathBuf>,
+    /// The `.pvd` collections written (particles, and contact nodes in multimaterial scenes).
+    pub vtk: Vec<PathBuf>,
     pub contact: ContactTally,
     /// The solver's failure, if the run stopped early (outputs up to it are kept).
     pub failure: Option<SolverError>,
@@ -64,8 +69,21 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
         steps: 0,
         wall_seconds: 0.0,
         snapshots: Vec::new(),
+        vtk: Vec::new(),
         contact: ContactTally::default(),
         failure: None,
+    };
+    let mut series = match opts.out_dir.filter(|_| opts.vtk || model.scene.output.vtk) {
+        Some(dir) => {
+            let sub = dir.join(vtk::VTK_DIR);
+            std::fs::create_dir_all(&sub).map_err(|e| RunError::Output {
+                path: sub.display().to_string(),
+                message: e.to_string(),
+            })?;
+            let nodes = model.config.contact.is_some().then(|| vtk::Collection::new(dir.join(vtk::NODES_PVD)));
+            Some((vtk::Collection::new(dir.join(vtk::PARTICLES_PVD)), nodes))
+        }
+        None => None,
     };
     let mut last_output_step = 0u64;
     progress.start(n_steps);
@@ -109,6 +127,9 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
                 })?;
                 out.snapshots.push(path);
             }
+            if let Some((parts, nodes_pvd)) = &mut series {
+                write_vtk(model, solver, opts.out_dir.expect("checked above"), frame, time, &particles, parts, nodes_pvd.as_mut())?;
+            }
             frame += 1;
         }
         if step >= n_steps {
@@ -120,10 +141,48 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
         }
         progress.advance(solver.steps_done());
     }
+    if let Some((parts, nodes_pvd)) = series {
+        out.vtk.push(parts.path().to_path_buf());
+        out.vtk.extend(nodes_pvd.map(|c| c.path().to_path_buf()));
+    }
     out.steps = solver.steps_done();
     out.wall_seconds = start.elapsed().as_secs_f64();
     progress.finish();
     Ok(out)
+}
+
+/// One output time's `.vtp` files, added to their collections. The node state is
+/// that of the last step (a GPU readback, only in multimaterial scenes).
+#[allow(clippy::too_many_arguments)]
+fn write_vtk(
+    model: &Model,
+    solver: &mut dyn Solver,
+    dir: &Path,
+    frame: usize,
+    time: f64,
+    particles: &[crate::model::Particle],
+    parts: &mut vtk::Collection,
+    nodes_pvd: Option<&mut vtk::Collection>,
+) -> Result<(), RunError> {
+    let io = |path: &Path, e: &dyn std::fmt::Display| RunError::Output {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let nodes = match nodes_pvd.is_some() {
+        true => Some(solver.nodes().map_err(|e| io(dir, &e))?),
+        false => None,
+    };
+    let name = format!("{}/particles_{frame:05}.vtp", vtk::VTK_DIR);
+    let path = dir.join(&name);
+    write_atomic(&path, &vtk::particles_vtp(model, particles, nodes.as_deref(), time)).map_err(|e| io(&path, &e))?;
+    parts.push(time, &name).map_err(|e| io(parts.path(), &e))?;
+    if let (Some(c), Some(nodes)) = (nodes_pvd, nodes) {
+        let name = format!("{}/contact_nodes_{frame:05}.vtp", vtk::VTK_DIR);
+        let path = dir.join(&name);
+        write_atomic(&path, &vtk::contact_nodes_vtp(model, &nodes, time)).map_err(|e| io(&path, &e))?;
+        c.push(time, &name).map_err(|e| io(c.path(), &e))?;
+    }
+    Ok(())
 }
 
 /// Write history.csv and summary.json for a finished (or failed) run.
@@ -157,6 +216,7 @@ pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &R
         "interface_fallback_node_steps": outcome.contact.interface_fallback_nodes,
         "max_penetration": if model.config.contact.is_some_and(|c| c.dcheck) { Some(outcome.contact.max_penetration) } else { None },
         "snapshots": outcome.snapshots.len(),
+        "vtk": outcome.vtk.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>(),
     });
     let path = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");

@@ -462,6 +462,7 @@ pub fn solve(problem: Problem, model: &Model, backend: &Backend) -> Result<Watch
         steps: 0,
         wall_seconds: 0.0,
         snapshots: Vec::new(),
+        vtk: Vec::new(),
         contact: ContactTally::default(),
         failure: None,
     };

@@ -489,3 +489,75 @@ impl CpuSolver {
         }
     }
 }
+
+/// What the contact code sees at one node, for outputs (VTK): which fields are
+/// present, and each deformable field's surface normal and gap against its
+/// partner, computed by the same rules as `correct_node` from the node state.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NodeContact {
+    pub present: [bool; MAX_FIELDS],
+    /// Normal out of each deformable field into its partner (None: rigid, absent
+    /// or no normal).
+    pub normal: [Option<[f32; 2]>; MAX_FIELDS],
+    /// Gap along the normal (negative: overlap), when the scene checks gaps.
+    pub gap: [Option<f32>; MAX_FIELDS],
+}
+
+/// `None` unless the node holds two or more fields above the emptiness floors
+/// and the Vmin volume, i.e. unless `contact_correct` would look at it.
+pub fn node_contact(model: &crate::model::Model, fields: &[f32]) -> Option<NodeContact> {
+    let spec = model.config.contact?;
+    let params = &model.params;
+    let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
+    let mut side = [Side::default(); MAX_FIELDS];
+    let mut out = NodeContact::default();
+    let (mut count, mut total_vol, mut rigid) = (0, 0.0f32, None::<usize>);
+    for f in 0..nf {
+        side[f] = Side::read(&fields[f * stride..(f + 1) * stride]);
+        let is_rigid = model.fields[f].rigid;
+        let floor = if is_rigid { params.volume_floor } else { params.mass_floor };
+        out.present[f] = side[f].m > floor;
+        if out.present[f] {
+            count += 1;
+            total_vol += side[f].vol;
+            if is_rigid && rigid.is_none_or(|r| side[f].vol > side[r].vol) {
+                rigid = Some(f);
+            }
+        }
+    }
+    if count < 2 || total_vol < params.vmin_volume {
+        return None;
+    }
+    for a in (0..nf).filter(|&f| out.present[f] && !model.fields[f].rigid) {
+        let (partner, main) = match rigid {
+            Some(r) => (side[r], r),
+            None => {
+                let mut rest = Side::default();
+                let mut main = a;
+                for b in (0..nf).filter(|&b| b != a && out.present[b]) {
+                    rest.add(&side[b]);
+                    if main == a || side[b].m > side[main].m {
+                        main = b;
+                    }
+                }
+                (rest, main)
+            }
+        };
+        let law = &model.laws[a * nf + main];
+        let n = if law.specified != 0 {
+            Some(law.normal)
+        } else {
+            contact_normals(spec.normals, params.rigid_bias, &side[a], &partner, rigid.is_some())
+        };
+        out.normal[a] = n;
+        if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {
+            let delta = [partner.c[0] / partner.m - side[a].c[0] / side[a].m, partner.c[1] / partner.m - side[a].c[1] / side[a].m];
+            let mut gap = dot(delta, n);
+            if params.contact_position > 0.0 {
+                gap -= params.contact_position * ((params.cell_x * n[0]).powi(2) + (params.cell_y * n[1]).powi(2)).sqrt();
+            }
+            out.gap[a] = Some(gap);
+        }
+    }
+    Some(out)
+}

@@ -9,7 +9,7 @@ mod p2g;
 pub mod shape;
 mod stress;
 
-pub use contact::ContactTally;
+pub use contact::{node_contact, ContactTally, NodeContact};
 pub use g2p::particle_ok;
 pub use grid::{bc_mask, node_velocity};
 

@@ -5,6 +5,7 @@ pub mod chart;
 pub mod font;
 pub mod history;
 pub mod snapshot;
+pub mod vtk;
 
 use std::path::Path;
 

@@ -312,6 +312,8 @@ pub enum SnapshotColor {
 pub struct OutputSpec {
     pub snapshots: bool,
     pub color: SnapshotColor,
+    /// ParaView files (.vtp per output time, .pvd collections).
+    pub vtk: bool,
     pub width: u32,
 }
 
@@ -1067,6 +1069,7 @@ impl Validator<'_> {
             snapshots: None,
             color: None,
             width: None,
+            vtk: None,
         });
         let color = match o.color.as_deref().unwrap_or("material") {
             "material" => SnapshotColor::Material,
@@ -1082,6 +1085,7 @@ impl Validator<'_> {
             snapshots: o.snapshots.unwrap_or(true),
             color,
             width: width as u32,
+            vtk: o.vtk.unwrap_or(false),
         })
     }
 }

@@ -144,4 +144,5 @@ pub struct RawOutput {
     pub snapshots: Option<bool>,
     pub color: Option<String>,
     pub width: Option<i64>,
+    pub vtk: Option<bool>,
 }

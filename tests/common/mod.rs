@@ -38,6 +38,7 @@ pub fn run_cpu(model: &Model) -> (RunOutcome, CpuSolver) {
     let opts = RunOptions {
         out_dir: None,
         snapshots: false,
+        vtk: false,
         max_steps: None,
     };
     let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");
@@ -75,6 +76,7 @@ pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::m
             let opts = RunOptions {
                 out_dir: None,
                 snapshots: false,
+                vtk: false,
                 max_steps: None,
             };
             let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");

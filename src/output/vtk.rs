@@ -1,0 +1,252 @@
+//! ParaView output: one VTK XML PolyData file (`.vtp`, raw binary appended data)
+//! per output time for the particles, one for the contact nodes in multimaterial
+//! scenes, and a `.pvd` collection for each so ParaView opens the run as a time
+//! series. Points are vertices (one `Verts` cell each) so they draw without a
+//! glyph filter; 2D vectors and tensors are written with z components (plane
+//! strain: zero shear out of plane) because ParaView expects 3 and 6 components.
+
+use crate::cpu::{node_contact, shape};
+use crate::model::{node, Model, Particle};
+use crate::output::write_atomic;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Names of the files of one series, relative to the output folder.
+pub const PARTICLES_PVD: &str = "particles.pvd";
+pub const NODES_PVD: &str = "contact_nodes.pvd";
+pub const VTK_DIR: &str = "vtk";
+
+enum Kind {
+    Int32,
+    Float32,
+    Float64,
+}
+
+impl Kind {
+    fn name(&self) -> &'static str {
+        match self {
+            Kind::Int32 => "Int32",
+            Kind::Float32 => "Float32",
+            Kind::Float64 => "Float64",
+        }
+    }
+}
+
+/// A PolyData piece of vertices, its arrays written into one appended block with
+/// a UInt64 byte count before each array (header_type="UInt64").
+struct PolyData {
+    n: usize,
+    points: Vec<f64>,
+    arrays: Vec<(String, Kind, usize, Vec<u8>)>,
+}
+
+impl PolyData {
+    fn new(points: Vec<[f64; 2]>) -> PolyData {
+        PolyData {
+            n: points.len(),
+            points: points.iter().flat_map(|p| [p[0], p[1], 0.0]).collect(),
+            arrays: Vec::new(),
+        }
+    }
+    fn int(&mut self, name: &str, v: impl IntoIterator<Item = i32>) {
+        let bytes: Vec<u8> = v.into_iter().flat_map(i32::to_le_bytes).collect();
+        debug_assert_eq!(bytes.len(), self.n * 4);
+        self.arrays.push((name.into(), Kind::Int32, 1, bytes));
+    }
+    fn float(&mut self, name: &str, comps: usize, v: impl IntoIterator<Item = f32>) {
+        let bytes: Vec<u8> = v.into_iter().flat_map(f32::to_le_bytes).collect();
+        debug_assert_eq!(bytes.len(), self.n * comps * 4);
+        self.arrays.push((name.into(), Kind::Float32, comps, bytes));
+    }
+
+    fn to_bytes(&self, time: f64) -> Vec<u8> {
+        let mut xml = String::new();
+        let mut data: Vec<u8> = Vec::new();
+        let mut block = |bytes: &[u8]| -> usize {
+            let offset = data.len();
+            data.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
+            data.extend_from_slice(bytes);
+            offset
+        };
+        let decl = |name: &str, kind: &Kind, comps: usize, offset: usize| {
+            format!("        <DataArray type=\"{}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"appended\" offset=\"{offset}\"/>\n", kind.name())
+        };
+        xml.push_str("<?xml version=\"1.0\"?>\n");
+        xml.push_str("<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <PolyData>\n");
+        // The time also travels inside each file, so one file opened alone says when it is.
+        let _ = writeln!(
+            xml,
+            "    <FieldData>\n      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\">{time:e}</DataArray>\n    </FieldData>"
+        );
+        let _ = writeln!(
+            xml,
+            "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">",
+            n = self.n
+        );
+        xml.push_str("      <PointData>\n");
+        for (name, kind, comps, bytes) in &self.arrays {
+            let off = block(bytes);
+            xml.push_str(&decl(name, kind, *comps, off));
+        }
+        xml.push_str("      </PointData>\n      <Points>\n");
+        let pts: Vec<u8> = self.points.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let off = block(&pts);
+        xml.push_str(&decl("Points", &Kind::Float64, 3, off));
+        xml.push_str("      </Points>\n      <Verts>\n");
+        let conn: Vec<u8> = (0..self.n as i64).flat_map(i64::to_le_bytes).collect();
+        let offs: Vec<u8> = (1..=self.n as i64).flat_map(i64::to_le_bytes).collect();
+        let off = block(&conn);
+        let _ = writeln!(xml, "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\"{off}\"/>");
+        let off = block(&offs);
+        let _ = writeln!(xml, "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"{off}\"/>");
+        xml.push_str("      </Verts>\n    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _");
+        let mut out = xml.into_bytes();
+        out.extend_from_slice(&data);
+        out.extend_from_slice(b"\n  </AppendedData>\n</VTKFile>\n");
+        out
+    }
+}
+
+/// Symmetric tensor in VTK's 6-component order: xx, yy, zz, xy, yz, xz.
+fn sym6(xx: f32, yy: f32, zz: f32, xy: f32) -> [f32; 6] {
+    [xx, yy, zz, xy, 0.0, 0.0]
+}
+
+/// Green–Lagrange strain E = ½(FᵀF − I) from H = F − I (plane strain: E_zz = 0).
+pub fn green_strain(h: [f32; 4]) -> [f32; 6] {
+    let [hxx, hxy, hyx, hyy] = h;
+    let exx = hxx + 0.5 * (hxx * hxx + hyx * hyx);
+    let eyy = hyy + 0.5 * (hxy * hxy + hyy * hyy);
+    let exy = 0.5 * (hxy + hyx) + 0.5 * (hxx * hxy + hyx * hyy);
+    sym6(exx, eyy, 0.0, exy)
+}
+
+/// The contact diagnostics of every node that `contact_correct` looks at.
+fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, crate::cpu::NodeContact)> {
+    let len = model.params.n_fields as usize * model.params.node_stride as usize;
+    nodes
+        .chunks_exact(len)
+        .enumerate()
+        .filter_map(|(i, q)| node_contact(model, q).map(|c| (i, c)))
+        .collect()
+}
+
+/// The particles' file: per particle material, field, mass, current volume,
+/// velocity, displacement, Cauchy stress, Green–Lagrange strain; in
+/// multimaterial scenes (given the grid of the last step) also the number of
+/// the particle's nodes at which its field meets another (`contact_nodes`) and
+/// the shape-weighted surface normal out of its field there (`contact_normal`).
+pub fn particles_vtp(model: &Model, particles: &[Particle], nodes: Option<&[f32]>, time: f64) -> Vec<u8> {
+    let mut pd = PolyData::new(
+        particles
+            .iter()
+            .map(|p| [p.x0[0] as f64 + p.u[0] as f64, p.x0[1] as f64 + p.u[1] as f64])
+            .collect(),
+    );
+    pd.int("material", particles.iter().map(|p| p.material as i32));
+    pd.int("field", particles.iter().map(|p| p.field as i32));
+    pd.float("mass", 1, particles.iter().map(|p| p.mass));
+    pd.float("volume", 1, particles.iter().map(|p| p.vol0 * crate::cpu::materials::jacobian(p.disp_grad)));
+    pd.float("velocity", 3, particles.iter().flat_map(|p| [p.v[0], p.v[1], 0.0]));
+    pd.float("displacement", 3, particles.iter().flat_map(|p| [p.u[0], p.u[1], 0.0]));
+    pd.float("stress", 6, particles.iter().flat_map(|p| sym6(p.stress[0], p.stress[1], p.stress[3], p.stress[2])));
+    pd.float("strain", 6, particles.iter().flat_map(|p| green_strain(p.disp_grad)));
+    if let Some(nodes) = nodes.filter(|_| model.config.contact.is_some()) {
+        let mut at = vec![None; model.n_nodes()];
+        for (i, c) in contact_nodes(model, nodes) {
+            at[i] = Some(c);
+        }
+        let mut count = Vec::with_capacity(particles.len());
+        let mut normal = Vec::with_capacity(particles.len() * 3);
+        for p in particles {
+            let (mut k, mut n) = (0i32, [0.0f32; 2]);
+            if let Some(st) = shape::stencil(model.config.shape, &model.params, p) {
+                st.for_each(&model.params, |i, s, _, _| {
+                    if let Some(c) = at[i] {
+                        if c.present[p.field as usize] {
+                            k += 1;
+                            if let Some(m) = c.normal[p.field as usize] {
+                                n = [n[0] + s * m[0], n[1] + s * m[1]];
+                            }
+                        }
+                    }
+                });
+            }
+            let l = (n[0] * n[0] + n[1] * n[1]).sqrt();
+            if l > 0.0 {
+                n = [n[0] / l, n[1] / l];
+            }
+            count.push(k);
+            normal.extend([n[0], n[1], 0.0]);
+        }
+        pd.int("contact_nodes", count);
+        pd.float("contact_normal", 3, normal);
+    }
+    pd.to_bytes(time)
+}
+
+/// The contact nodes' file: the nodes where two or more fields meet, with the
+/// number of fields, each field's nodal mass (rigid fields: 0, they carry no
+/// mass), and for the first deformable field its normal and, when the scene
+/// checks gaps, its gap to the partner (negative: overlap).
+pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], time: f64) -> Vec<u8> {
+    let p = &model.params;
+    let nx = p.nodes_x as usize;
+    let (nf, stride) = (p.n_fields as usize, p.node_stride as usize);
+    let list = contact_nodes(model, nodes);
+    let mut pd = PolyData::new(
+        list.iter()
+            .map(|(i, _)| {
+                let (ii, jj) = ((i % nx) as f64 - 1.0, (i / nx) as f64 - 1.0);
+                [p.origin_x as f64 + ii * p.cell_x as f64, p.origin_y as f64 + jj * p.cell_y as f64]
+            })
+            .collect(),
+    );
+    pd.int("fields", list.iter().map(|(_, c)| c.present.iter().filter(|&&b| b).count() as i32));
+    pd.float(
+        "field_mass",
+        nf,
+        list.iter().flat_map(|&(i, c)| {
+            (0..nf).map(move |f| if c.present[f] && !model.fields[f].rigid { nodes[(i * nf + f) * stride + node::MASS] } else { 0.0 })
+        }),
+    );
+    let first = |c: &crate::cpu::NodeContact| (0..nf).find(|&f| c.present[f] && !model.fields[f].rigid);
+    pd.int("normal_field", list.iter().map(|(_, c)| first(c).map_or(-1, |f| f as i32)));
+    pd.float(
+        "normal",
+        3,
+        list.iter().flat_map(|(_, c)| {
+            let n = first(c).and_then(|f| c.normal[f]).unwrap_or([0.0; 2]);
+            [n[0], n[1], 0.0]
+        }),
+    );
+    if p.dcheck != 0 {
+        pd.float("gap", 1, list.iter().map(|(_, c)| first(c).and_then(|f| c.gap[f]).unwrap_or(f32::NAN)));
+    }
+    pd.to_bytes(time)
+}
+
+/// A `.pvd` collection, rewritten whole at each output so that a run that
+/// stops early still leaves a series ParaView opens.
+pub struct Collection {
+    path: PathBuf,
+    entries: Vec<(f64, String)>,
+}
+
+impl Collection {
+    pub fn new(path: PathBuf) -> Collection {
+        Collection { path, entries: Vec::new() }
+    }
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+    pub fn push(&mut self, time: f64, file: &str) -> std::io::Result<()> {
+        self.entries.push((time, file.to_string()));
+        let mut xml = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
+        for (t, f) in &self.entries {
+            let _ = writeln!(xml, "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>");
+        }
+        xml.push_str("  </Collection>\n</VTKFile>\n");
+        write_atomic(&self.path, xml.as_bytes())
+    }
+}
