@@ -20,5 +20,5 @@ pub mod step;
 pub mod study;
 
 pub use model::Model;
-pub use scene::Scene;
+pub use scene::{Scene, SceneError};
 pub use solver::{Solver, SolverError};

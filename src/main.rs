@@ -65,8 +65,16 @@ enum Command {
         #[arg(long)]
         vtk: bool,
     },
-    /// Validate a scene and print its size, time step and memory estimate.
+    /// Validate a scene (TOML, or a NairnMPM XML input) and print its size,
+    /// time step and memory estimate.
     Check { scene: PathBuf },
+    /// Convert a NairnMPM XML input into an mmpm TOML scene (SI units).
+    Convert {
+        input: PathBuf,
+        /// The TOML file to write.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// List the GPU adapters with the features that matter to mmpm.
     Adapters,
     /// Time a generated case (or --scene) on the CPU path and each GPU adapter;
@@ -89,6 +97,7 @@ fn real_main() -> Result<()> {
     match Cli::parse().command {
         Command::Run { scene, gpu, out, no_snapshots, vtk } => run(&scene, &gpu, out, no_snapshots, vtk),
         Command::Check { scene } => check(&scene),
+        Command::Convert { input, output } => convert(&input, &output),
         Command::Adapters => adapters(),
         Command::Bench(args) => {
             let report = mmpm::bench::run(&args, &mut |line: &str| eprintln!("mmpm bench: {line}"))?;
@@ -110,7 +119,24 @@ fn real_main() -> Result<()> {
 
 fn load(path: &Path) -> Result<Model> {
     let scene = Scene::load(path)?;
+    for n in &scene.notices {
+        eprintln!("mmpm: note: {n}");
+    }
     Ok(Model::build(&scene)?)
+}
+
+fn convert(input: &Path, output: &Path) -> Result<()> {
+    let file = input.display().to_string();
+    let text = std::fs::read_to_string(input).with_context(|| format!("{file}: cannot read the input"))?;
+    let (toml, scene) = Scene::convert_nairn_xml(&text, &file)?;
+    // The converted scene must also discretise (bodies inside the grid, sizes).
+    Model::build(&scene)?;
+    for n in &scene.notices {
+        eprintln!("mmpm: note: {n}");
+    }
+    mmpm::output::write_atomic(output, toml.as_bytes()).with_context(|| format!("{}: cannot write the scene", output.display()))?;
+    eprintln!("mmpm: wrote {} (run it with `mmpm run {}`)", output.display(), output.display());
+    Ok(())
 }
 
 fn check(path: &Path) -> Result<()> {

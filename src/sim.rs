@@ -86,6 +86,9 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
         None => None,
     };
     let mut last_output_step = 0u64;
+    // Snapshots (PNG, VTK) at the outputs nearest each multiple of output.interval.
+    let snap_k = |step: u64| model.scene.output.interval.map_or(step as f64, |iv| ((step as f64 + 0.5) * model.dt / iv).floor());
+    let mut last_snap_k = -1.0f64;
     progress.start(n_steps);
     let start = Instant::now();
     let mut frame = 0usize;
@@ -117,7 +120,11 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
             };
             out.history.extend(history::measure(model, &particles, step, time, &reaction, columns));
             last_output_step = step;
-            if snapshots {
+            let snap = step == n_steps || snap_k(step) > last_snap_k;
+            if snap {
+                last_snap_k = snap_k(step);
+            }
+            if snap && snapshots {
                 let dir = opts.out_dir.expect("checked above");
                 let path = dir.join(format!("snap_{frame:05}.png"));
                 let img = snapshot::render(model, &particles, time, &style);
@@ -127,10 +134,12 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
                 })?;
                 out.snapshots.push(path);
             }
-            if let Some((parts, nodes_pvd)) = &mut series {
+            if let Some((parts, nodes_pvd)) = series.as_mut().filter(|_| snap) {
                 write_vtk(model, solver, opts.out_dir.expect("checked above"), frame, time, &particles, parts, nodes_pvd.as_mut())?;
             }
-            frame += 1;
+            if snap {
+                frame += 1;
+            }
         }
         if step >= n_steps {
             break;

@@ -1,6 +1,7 @@
 //! Outputs of a run: time history (CSV), summary (JSON), snapshots (PNG); line
 //! charts (PNG) for benchmarks and studies, and the bitmap font both draw with.
 
+pub mod animate;
 pub mod chart;
 pub mod font;
 pub mod history;

@@ -1,6 +1,7 @@
 //! Scene files: TOML text → validated [`Scene`]. Every error names the file, the
 //! key and the fix; nothing past this module sees the raw text.
 
+mod nairn;
 mod raw;
 mod shapes;
 
@@ -25,6 +26,15 @@ pub enum SceneError {
     },
     #[error("{file}: `{key}`: {problem}\n  fix: {fix}")]
     Invalid { file: String, key: String, problem: String, fix: String },
+    /// A NairnMPM XML input: the element and line a problem comes from.
+    #[error("{file}:{line}: <{element}>: {problem}\n  fix: {fix}")]
+    Xml {
+        file: String,
+        line: usize,
+        element: String,
+        problem: String,
+        fix: String,
+    },
 }
 
 impl SceneError {
@@ -314,6 +324,8 @@ pub struct OutputSpec {
     pub color: SnapshotColor,
     /// ParaView files (.vtp per output time, .pvd collections).
     pub vtk: bool,
+    /// Seconds between snapshots (PNG and VTK); `None`: at every output.
+    pub interval: Option<f64>,
     pub width: u32,
 }
 
@@ -329,6 +341,9 @@ pub struct Scene {
     pub multimaterial: Option<MultimaterialSpec>,
     pub contacts: Vec<ContactRow>,
     pub output: OutputSpec,
+    /// What an import from another format could not carry over but does not
+    /// change the physics (e.g. NairnMPM archive settings), one line each.
+    pub notices: Vec<String>,
 }
 
 impl Scene {
@@ -342,8 +357,38 @@ impl Scene {
     }
 
     pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
+        if is_xml(text) {
+            return Scene::from_nairn_xml(text, file);
+        }
         let raw: RawScene = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
         Validator { file }.scene(raw)
+    }
+
+    /// A NairnMPM XML input, imported and validated like a TOML scene; errors
+    /// name the XML element and line they come from.
+    pub fn from_nairn_xml(text: &str, file: &str) -> Result<Scene, SceneError> {
+        Ok(Scene::convert_nairn_xml(text, file)?.1)
+    }
+
+    /// The import as an mmpm TOML scene (for `mmpm convert`), and the scene it gives.
+    pub fn convert_nairn_xml(text: &str, file: &str) -> Result<(String, Scene), SceneError> {
+        let imported = nairn::import(text, file)?;
+        let body = toml::to_string(&imported.raw).expect("raw scenes serialise to TOML");
+        let mut head = format!("# Converted by `mmpm convert` from the NairnMPM input {file}\n# (legacy units mm, g, ms, MPa converted to SI).\n");
+        if let Some(d) = imported.description.as_deref().filter(|d| !d.is_empty()) {
+            head.push_str("#\n");
+            for l in d.lines() {
+                head.push_str(&format!("# {}\n", l.trim()).replace("# \n", "#\n"));
+            }
+        }
+        for n in &imported.notices {
+            head.push_str(&format!("# note: {n}\n"));
+        }
+        let raw: RawScene = toml::from_str(&body).expect("the TOML just written reads back");
+        let mut scene = Validator { file }.scene(raw).map_err(|e| imported.locate(e))?;
+        // Model-level checks (sizes, bodies in the grid) name XML lines too.
+        scene.notices = imported.notices.clone();
+        Ok((format!("{head}\n{body}"), scene))
     }
 
     pub fn material_index(&self, name: &str) -> Option<usize> {
@@ -367,6 +412,11 @@ impl Scene {
             TimeStep::Fixed(dt) => dt,
         }
     }
+}
+
+/// NairnMPM inputs are XML; mmpm's own scenes are TOML, which never starts with '<'.
+fn is_xml(text: &str) -> bool {
+    text.trim_start_matches('\u{feff}').trim_start().starts_with('<')
 }
 
 fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SceneError {
@@ -516,6 +566,7 @@ impl Validator<'_> {
             multimaterial,
             contacts,
             output,
+            notices: Vec::new(),
         };
         if scene.max_wave_speed() <= 0.0 {
             return Err(self.err(
@@ -531,6 +582,15 @@ impl Validator<'_> {
                     "run.dt",
                     format!("dt = {dt:e} s is above the stable limit h/c = {limit:e} s (h = smallest cell size, c = fastest P-wave speed)"),
                     format!("use dt ≤ {:e} (0.5 × the limit is a safe choice), or set run.cfl instead", limit),
+                ));
+            }
+        }
+        if let Some(iv) = scene.output.interval {
+            if !(iv.is_finite() && iv >= scene.run.output_interval) {
+                return Err(self.err(
+                    "output.interval",
+                    format!("must be at least run.output_interval = {:e} s, got {iv}", scene.run.output_interval),
+                    "give the time between snapshots in seconds (a multiple of run.output_interval), or remove the key to snapshot every output",
                 ));
             }
         }
@@ -1070,6 +1130,7 @@ impl Validator<'_> {
             color: None,
             width: None,
             vtk: None,
+            interval: None,
         });
         let color = match o.color.as_deref().unwrap_or("material") {
             "material" => SnapshotColor::Material,
@@ -1086,6 +1147,7 @@ impl Validator<'_> {
             color,
             width: width as u32,
             vtk: o.vtk.unwrap_or(false),
+            interval: o.interval,
         })
     }
 }

@@ -61,6 +61,28 @@ pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
     run_on_full(path, model).map(|(out, _)| out)
 }
 
+/// `run_on`, stopping after `steps` steps.
+pub fn run_on_steps(path: Path, model: &Model, steps: u64) -> Option<RunOutcome> {
+    let mut solver: Box<dyn mmpm::Solver> = match path {
+        Path::Cpu => Box::new(CpuSolver::new(model)),
+        Path::Gpu => {
+            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
+            Box::new(mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}")))
+        }
+    };
+    let opts = RunOptions {
+        out_dir: None,
+        snapshots: false,
+        vtk: false,
+        max_steps: Some(steps),
+    };
+    let out = run(model, solver.as_mut(), &opts, &NoProgress).expect("no outputs written");
+    if let Some(f) = &out.failure {
+        panic!("run failed: {f}");
+    }
+    Some(out)
+}
+
 /// `run_on`, also returning the final particles.
 pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
     use mmpm::Solver;

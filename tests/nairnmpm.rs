@@ -1,0 +1,218 @@
+//! NairnMPM XML inputs: the three files of ../shared/nairnmpm run unchanged
+//! (through `mmpm run` on the CPU path, and on the GPU path), with the block's
+//! acceleration within 3% of NairnMPM's own figures; `mmpm convert` gives the
+//! same model; unsupported or bad input names the element and its line.
+
+mod common;
+
+use mmpm::{Model, Scene, SceneError};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn nairn(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nairnmpm").join(name)
+}
+
+/// NairnMPM 19's accelerations (m/s², slope of the block's vx for t ≥ 15 ms,
+/// ../shared/nairnmpm/README.md); μ = 0.7 sticks.
+const CASES: [(&str, Option<f64>); 3] = [
+    ("slide_ramp_mu000.xml", Some(4.8945)),
+    ("slide_ramp_mu030.xml", Some(2.3662)),
+    ("slide_ramp_mu070.xml", None),
+];
+
+/// Least-squares slope of vx over t ≥ 15 ms, and the largest |vx| there.
+fn slope(rows: &[(f64, f64)]) -> (f64, f64) {
+    let pts: Vec<_> = rows.iter().filter(|(t, _)| *t >= 0.015 - 1e-9).collect();
+    let n = pts.len() as f64;
+    let (mt, mv) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let a = pts.iter().map(|p| (p.0 - mt) * (p.1 - mv)).sum::<f64>() / pts.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
+    (a, pts.iter().map(|p| p.1.abs()).fold(0.0, f64::max))
+}
+
+fn check(name: &str, nairn_a: Option<f64>, rows: &[(f64, f64)], path: &str) {
+    let (a, vmax) = slope(rows);
+    match nairn_a {
+        Some(na) => {
+            let err = (a - na) / na;
+            eprintln!("{name} ({path}): a = {a:.5} m/s², NairnMPM {na}, {:+.2}%", 100.0 * err);
+            assert!(err.abs() < 0.03, "{name} on {path}: a = {a} vs NairnMPM {na} ({:+.2}%)", 100.0 * err);
+        }
+        None => {
+            // NairnMPM: |v| < 0.003 mm/s. Free sliding would reach 4.9 m/s² × 85 ms.
+            eprintln!("{name} ({path}): a = {a:.3e} m/s², |vx| ≤ {vmax:.3e} m/s for t ≥ 15 ms");
+            assert!(vmax < 1e-5, "{name} on {path}: the block should stick, |vx| reaches {vmax} m/s");
+        }
+    }
+}
+
+#[test]
+fn nairnmpm_inputs_through_mmpm_run_on_the_cpu() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, nairn_a) in CASES {
+        let out = dir.path().join(name);
+        let o = Command::new(env!("CARGO_BIN_EXE_mmpm"))
+            .args(["run", "--backend", "cpu", "--no-snapshots", "--out"])
+            .arg(&out)
+            .arg(nairn(name))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{name}: {err}");
+        // What the importer could not carry over is said, with the line.
+        assert!(err.contains(&format!("{name}:27: <ArchiveRoot>")), "{err}");
+        assert!(err.contains("logistic-regression"), "{err}");
+        let hist = std::fs::read_to_string(out.join("history.csv")).unwrap();
+        let rows: Vec<(f64, f64)> = hist
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .filter(|c| c[2] == "Block")
+            .map(|c| (c[1].parse().unwrap(), c[6].parse().unwrap()))
+            .collect();
+        // GlobalArchiveTime 1 ms over MaxTime 100 ms.
+        assert_eq!(rows.len(), 101, "{name}");
+        check(name, nairn_a, &rows, "cpu");
+    }
+}
+
+#[test]
+fn nairnmpm_inputs_on_the_gpu() {
+    for (name, nairn_a) in CASES {
+        let model = Model::build(&Scene::load(&nairn(name)).unwrap()).unwrap();
+        // The file's 100 ms take ~50 s each on lavapipe: the GPU run stops at
+        // 45 ms, which leaves 30 ms of sliding for the slope.
+        let Some(out) = common::run_on_steps(common::Path::Gpu, &model, (0.045 / model.dt).round() as u64) else {
+            return;
+        };
+        let rows: Vec<(f64, f64)> = out.material_rows(0).iter().map(|r| (r.time, r.v[0])).collect();
+        assert!(rows.len() >= 45);
+        check(name, nairn_a, &rows, "gpu");
+    }
+}
+
+#[test]
+fn what_the_import_reads() {
+    let scene = Scene::load(&nairn("slide_ramp_mu030.xml")).unwrap();
+    let model = Model::build(&scene).unwrap();
+    // 40 × 10 mm block and 100 × 2 mm floor at 1 mm cells, 4 particles each.
+    assert_eq!(model.particles.len(), 4 * (400 + 200));
+    assert_eq!(scene.grid.cells, [108, 24]);
+    assert!((scene.grid.origin[0] + 0.004).abs() < 1e-15 && (scene.grid.thickness - 0.001).abs() < 1e-15);
+    let block = &scene.materials[scene.material_index("Block").unwrap()];
+    assert_eq!(block.kind, mmpm::scene::MaterialKind::LinearElastic { e: 1e6, nu: 0.3, rho: 1000.0 });
+    assert!(scene.materials[scene.material_index("Floor").unwrap()].is_rigid());
+    assert_eq!(scene.run.method, mmpm::scene::Method::UsavgPlus);
+    assert_eq!(scene.run.shape, mmpm::scene::ShapeFunction::Ugimp);
+    assert_eq!(scene.run.gravity, [4.905, -8.495709211]);
+    assert_eq!(scene.run.gravity_ramp, 0.01);
+    assert_eq!((scene.run.end_time, scene.run.output_interval, scene.output.interval), (0.1, 0.001, Some(0.05)));
+    // NairnMPM's default time step: half the CFL limit.
+    assert!((model.dt / scene.stable_dt() - 0.5).abs() < 1e-12);
+    assert_eq!(scene.contacts[0].law, mmpm::scene::ContactLaw::Coulomb { friction: 0.3, static_friction: 0.3 });
+    assert_eq!(scene.multimaterial.unwrap().normals, mmpm::scene::Normals::MaxGrad);
+}
+
+#[test]
+fn convert_writes_a_toml_scene_with_the_same_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml = dir.path().join("slide.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_mmpm"))
+        .arg("convert")
+        .arg(nairn("slide_ramp_mu070.xml"))
+        .arg("-o")
+        .arg(&toml)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&toml).unwrap();
+    assert!(text.starts_with("# Converted by `mmpm convert`"), "{text}");
+    assert!(text.contains("friction = 0.7"), "{text}");
+    let from_xml = Model::build(&Scene::load(&nairn("slide_ramp_mu070.xml")).unwrap()).unwrap();
+    let from_toml = Model::build(&Scene::load(&toml).unwrap()).unwrap();
+    assert_eq!(from_xml.particles, from_toml.particles);
+    assert_eq!((from_xml.dt, from_xml.n_steps), (from_toml.dt, from_toml.n_steps));
+    assert_eq!(from_xml.laws, from_toml.laws);
+    assert_eq!(from_xml.params, from_toml.params);
+    // A bad input leaves no file behind.
+    let bad = dir.path().join("bad.xml");
+    std::fs::write(&bad, edit("slide_ramp_mu030.xml", "<nu>0.3</nu>", "<nu>0.5</nu>")).unwrap();
+    let out = dir.path().join("bad.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_mmpm")).arg("convert").arg(&bad).arg("-o").arg(&out).output().unwrap();
+    assert!(!o.status.success());
+    assert!(!out.exists() && !dir.path().join("bad.toml.partial").exists());
+}
+
+fn edit(name: &str, from: &str, to: &str) -> String {
+    let text = std::fs::read_to_string(nairn(name)).unwrap();
+    assert!(text.contains(from), "{name} has no '{from}'");
+    text.replacen(from, to, 1)
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).expect("needle in text") + 1
+}
+
+/// The error for an edited input: it must name the element and its line.
+fn error_for(from: &str, to: &str, needle: &str) -> (String, usize) {
+    let text = edit("slide_ramp_mu030.xml", from, to);
+    let e: SceneError = match Scene::parse(&text, "in.xml") {
+        Ok(s) => match Model::build(&s) {
+            Ok(_) => panic!("'{to}' was accepted"),
+            Err(e) => e,
+        },
+        Err(e) => e,
+    };
+    (e.to_string(), line_of(&text, needle))
+}
+
+#[test]
+fn unsupported_elements_name_the_element_and_line() {
+    let cases = [
+        ("<MatlPtsPerElement>4</MatlPtsPerElement>", "<MatlPtsPerElement>4</MatlPtsPerElement>\n    <Damping>0.1</Damping>", "<Damping>", "<Damping>"),
+        ("<GIMP type=\"uGIMP\"/>", "<GIMP type=\"lCPDI\"/>", "<GIMP", "<GIMP>"),
+        ("<MultiMaterialMode>", "<MultiMaterialMode Normals=\"6\">", "<MultiMaterialMode", "<MultiMaterialMode>"),
+        ("<Analysis>10</Analysis>", "<Analysis>11</Analysis>", "<Analysis>", "<Analysis>"),
+        ("<Material Type=\"35\" Name=\"Floor\">", "<Material Type=\"9\" Name=\"Floor\">", "Type=\"9\"", "<Material>"),
+        ("<alpha>0</alpha>", "<alpha>0</alpha>\n    <yield>10</yield>", "<yield>", "<yield>"),
+        ("thick=\"1\" vx=\"0\" vy=\"0\">\n      <Rect xmin=\"10\"", "thick=\"1\" vx=\"0\" vy=\"0\" temp=\"300\">\n      <Rect xmin=\"10\"", "temp=", "<Body>"),
+        ("<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\" ymax=\"12\"/>", "<Sphere x=\"1\"/>", "<Sphere", "<Sphere>"),
+        ("cosramp(4905.0,t/10)", "4905*sin(t/10)", "sin(t/10)", "<GridBodyXForce>"),
+        ("</Gravity>", "</Gravity>\n  <CustomTasks/>", "<CustomTasks", "<CustomTasks>"),
+        ("<Header>", "<Header>\n    <ConsistentUnits length=\"m\"/>", "<ConsistentUnits", "<ConsistentUnits>"),
+        ("<Friction>&mu;</Friction>", "<Friction lawname=\"Law\"/>", "lawname", "<Friction>"),
+        (
+            "<Material Type=\"35\" Name=\"Floor\">",
+            "<Material Type=\"35\" Name=\"Floor\">\n    <SettingFunction>10*t</SettingFunction>",
+            "<SettingFunction>",
+            "<SettingFunction>",
+        ),
+    ];
+    for (from, to, needle, element) in cases {
+        let (msg, line) = error_for(from, to, needle);
+        assert!(msg.starts_with(&format!("in.xml:{line}: {element}")), "for {to}: expected in.xml:{line}: {element}…, got\n{msg}");
+        assert!(msg.contains("fix:"), "{msg}");
+    }
+}
+
+#[test]
+fn bad_values_name_the_element_and_line() {
+    // Checked by the shared scene validation, reported at the XML element.
+    for (from, to, needle, element) in [
+        ("<nu>0.3</nu>", "<nu>0.5</nu>", "<nu>", "<nu>"),
+        ("<E>1.0</E>", "<E>-1.0</E>", "<E>", "<E>"),
+        ("<Rect xmin=\"10\" xmax=\"50\"", "<Rect xmin=\"10\" xmax=\"150\"", "xmax=\"150\"", "<Rect>"),
+        ("<MaxTime units=\"ms\">&maxtime;</MaxTime>", "<MaxTime units=\"ms\">-1</MaxTime>", "<MaxTime", "<MaxTime>"),
+        ("<E>1.0</E>", "<E>one</E>", "<E>", "<E>"),
+    ] {
+        let (msg, line) = error_for(from, to, needle);
+        assert!(msg.starts_with(&format!("in.xml:{line}: {element}")), "for {to}: expected in.xml:{line}: {element}…, got\n{msg}");
+    }
+    // Malformed XML and an undeclared entity: line and column.
+    let text = edit("slide_ramp_mu030.xml", "<E>1.0</E>", "<E>1.0</F>");
+    let msg = Scene::parse(&text, "in.xml").unwrap_err().to_string();
+    assert!(msg.starts_with(&format!("in.xml:{}:", line_of(&text, "</F>"))), "{msg}");
+    let text = edit("slide_ramp_mu030.xml", "<Friction>&mu;</Friction>", "<Friction>&nu;</Friction>");
+    let msg = Scene::parse(&text, "in.xml").unwrap_err().to_string();
+    assert!(msg.starts_with(&format!("in.xml:{}:", line_of(&text, "&nu;"))), "{msg}");
+}
