@@ -64,6 +64,24 @@ enum Command {
         /// (+ contact_nodes.pvd in multimaterial scenes); same as [output] vtk = true.
         #[arg(long)]
         vtk: bool,
+        /// Also turn the snapshots into <out>/animation.gif (see `mmpm animate`).
+        #[arg(long, conflicts_with = "no_snapshots")]
+        gif: bool,
+    },
+    /// Turn a run's snapshots (snap_NNNNN.png, each labelled with its time) into
+    /// an animated GIF or a lossless APNG.
+    Animate {
+        /// The run's output folder.
+        dir: PathBuf,
+        /// The animation to write: .gif, or .png/.apng for APNG (default <dir>/animation.gif).
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Frames per second (GIF at most 50).
+        #[arg(long, default_value_t = 20.0)]
+        fps: f64,
+        /// Play once instead of looping.
+        #[arg(long)]
+        once: bool,
     },
     /// Validate a scene (TOML, or a NairnMPM XML input) and print its size,
     /// time step and memory estimate.
@@ -95,7 +113,18 @@ fn main() {
 
 fn real_main() -> Result<()> {
     match Cli::parse().command {
-        Command::Run { scene, gpu, out, no_snapshots, vtk } => run(&scene, &gpu, out, no_snapshots, vtk),
+        Command::Run {
+            scene,
+            gpu,
+            out,
+            no_snapshots,
+            vtk,
+            gif,
+        } => run(&scene, &gpu, out, no_snapshots, vtk, gif),
+        Command::Animate { dir, output, fps, once } => {
+            let out = output.unwrap_or_else(|| dir.join("animation.gif"));
+            animate(&dir, &out, fps, !once)
+        }
         Command::Check { scene } => check(&scene),
         Command::Convert { input, output } => convert(&input, &output),
         Command::Adapters => adapters(),
@@ -249,7 +278,17 @@ impl Progress for Bar {
     }
 }
 
-fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool, vtk: bool) -> Result<()> {
+fn animate(dir: &Path, out: &Path, fps: f64, loop_forever: bool) -> Result<()> {
+    use mmpm::output::animate::{self, AnimateOptions, AnimationFormat};
+    let format = AnimationFormat::from_path(out)
+        .with_context(|| format!("{}: the animation must end in .gif, or .png/.apng for APNG", out.display()))?;
+    let frames = animate::snapshot_frames(dir)?;
+    let n = animate::animate(&frames, out, &AnimateOptions { fps, format, loop_forever })?;
+    eprintln!("mmpm: wrote {} ({n} frames at {fps} fps)", out.display());
+    Ok(())
+}
+
+fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool, vtk: bool, gif: bool) -> Result<()> {
     // Everything that can fail on input fails before the output folder exists.
     let model = load(path)?;
     let mut solver = make_solver(&model, gpu)?;
@@ -286,6 +325,11 @@ fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool, vtk
         outcome.particle_steps_per_second(&model),
         out.display()
     );
+    if gif && !outcome.snapshots.is_empty() {
+        animate(&out, &out.join("animation.gif"), 20.0, true)?;
+    } else if gif {
+        eprintln!("mmpm: --gif: the scene writes no snapshots ([output] snapshots = false), so there is no animation");
+    }
     if let Some(f) = outcome.failure {
         bail!("{f}\n  (outputs up to the failure are in {})", out.display());
     }

@@ -106,3 +106,36 @@ fn gpu_backend_without_a_matching_adapter_fails_cleanly() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(!out.exists(), "an output folder was left behind");
 }
+
+#[test]
+fn run_with_vtk_and_gif_then_animate_to_apng() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let o = mmpm()
+        .args(["run", &scene("identity_stick.toml"), "--backend", "cpu", "--vtk", "--gif", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // 11 output times: 11 snapshots, 11 .vtp files per series, 11 GIF frames.
+    let gif = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(std::fs::File::open(out.join("animation.gif")).unwrap())).unwrap();
+    assert_eq!(image::AnimationDecoder::into_frames(gif).count(), 11);
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet ").count(), 11, "{pvd}");
+    assert_eq!(std::fs::read_dir(out.join("vtk")).unwrap().count(), 22, "particles and contact nodes");
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["vtk"], serde_json::json!(["particles.pvd", "contact_nodes.pvd"]));
+    // `animate` on the same folder, as APNG at 5 fps.
+    let apng = dir.path().join("run.png");
+    let o = mmpm().arg("animate").arg(&out).arg("-o").arg(&apng).args(["--fps", "5"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&apng).unwrap())).read_info().unwrap();
+    assert_eq!(dec.info().animation_control().map(|a| a.num_frames), Some(11));
+    // A folder without snapshots, an unknown format and --gif with --no-snapshots are refused.
+    let o = mmpm().arg("animate").arg(dir.path()).output().unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("no snapshots"));
+    let o = mmpm().arg("animate").arg(&out).args(["-o", "x.mp4"]).output().unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains(".gif"));
+    let o = mmpm().args(["run", &scene("identity_stick.toml"), "--gif", "--no-snapshots"]).output().unwrap();
+    assert!(!o.status.success());
+}
