@@ -216,3 +216,100 @@ fn bad_values_name_the_element_and_line() {
     let msg = Scene::parse(&text, "in.xml").unwrap_err().to_string();
     assert!(msg.starts_with(&format!("in.xml:{}:", line_of(&text, "&nu;"))), "{msg}");
 }
+
+/// The rest of what the importer reads, on a small file of its own: numeric
+/// material references, G instead of nu, Oval and Polygon bodies with
+/// velocities, grid-relative coordinates, an imperfect interface between two
+/// materials, a constant rigid setting function, TimeStep, BCLines, constant
+/// gravity, position-based contact and classic shape functions.
+#[test]
+fn the_other_supported_elements() {
+    let xml = r#"<?xml version='1.0'?>
+<!DOCTYPE JANFEAInput SYSTEM "NairnMPM.dtd" [ <!ENTITY h "2"> ]>
+<JANFEAInput version='3'>
+  <Header><Analysis>10</Analysis></Header>
+  <MPMHeader>
+    <MPMMethod>3</MPMMethod>
+    <SkipPostExtrapolation/>
+    <MatlPtsPerElement>9</MatlPtsPerElement>
+    <MaxTime units="ms">2</MaxTime>
+    <TimeStep units="us">0.1</TimeStep>
+    <GlobalArchiveTime>1e-4</GlobalArchiveTime>
+    <MultiMaterialMode Vmin="0.1" Dcheck="1" Normals="2" RigidBias="1.5">
+      <Friction>0.25</Friction>
+    </MultiMaterialMode>
+  </MPMHeader>
+  <Mesh>
+    <Grid xmin="0" xmax="79" ymin="0" ymax="40" thickness="5">
+      <Horiz cellsize="&h;"/>
+      <Vert nx="20" ny="20"/>
+    </Grid>
+  </Mesh>
+  <MaterialPoints>
+    <Body mat="1" vx="100" vy="-50">
+      <Oval xmin="10" xmax="30" ymin="10" ymax="20"/>
+    </Body>
+    <Body matname="Soft">
+      <Polygon><pt x="40" y="4"/><pt x="60" y="4"/><pt x="50" y="20"/></Polygon>
+    </Body>
+    <Body matname="Wall" vx="1000">
+      <Rect xmin="min" xmax="min+2" ymin="0" ymax="max"/>
+    </Body>
+  </MaterialPoints>
+  <Material Type="1" Name="Hard">
+    <E>100</E><G>40</G><rho>2</rho>
+    <Friction mat="2" Dn="1e3" Dt="-1">11</Friction>
+  </Material>
+  <Material Type="1" Name="Soft">
+    <E>10</E><nu>0.25</nu><rho>1</rho>
+  </Material>
+  <Material Type="35" Name="Wall">
+    <SettingFunction2>-20*2</SettingFunction2>
+  </Material>
+  <GridBCs>
+    <BCLine x1="0" y1="0" x2="80" y2="0"><DisBC dir="2" vel="0"/></BCLine>
+    <BCLine x1="max" y1="0" x2="max" y2="max"><DisBC dir="1" vel="0"/><DisBC dir="2" vel="0"/></BCLine>
+  </GridBCs>
+  <Gravity><BodyYForce>-9810</BodyYForce></Gravity>
+</JANFEAInput>
+"#;
+    use mmpm::scene::{Bc, ContactLaw, MaterialKind, Method, RigidVelocity, ShapeFunction};
+    let s = Scene::parse(xml, "other.xml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.run.method, Method::UslMinus);
+    assert_eq!(s.run.shape, ShapeFunction::Linear);
+    assert_eq!(s.run.end_time, 0.002);
+    assert_eq!(s.run.output_interval, 1e-4);
+    assert!((s.run.gravity[1] + 9.81).abs() < 1e-12 && s.run.gravity_ramp == 0.0);
+    // 79 mm at 2 mm cells rounds up to 40 cells; 40 mm in 20 cells.
+    assert_eq!(s.grid.cells, [40, 20]);
+    assert!((s.grid.cell[0] - 0.002).abs() < 1e-15 && (s.grid.thickness - 0.005).abs() < 1e-15);
+    assert_eq!(s.grid.bc, [Bc::Free, Bc::Fixed, Bc::Slip, Bc::Free]);
+    match s.materials[0].kind {
+        MaterialKind::LinearElastic { e, nu, rho } => assert!((e - 1e8).abs() < 1e-3 && (nu - 0.25).abs() < 1e-12 && rho == 2000.0),
+        ref k => panic!("{k:?}"),
+    }
+    // The wall moves at its Body's vx and the SettingFunction2's vy, in m/s.
+    let wall = &s.materials[s.material_index("Wall").unwrap()];
+    assert_eq!(wall.kind, MaterialKind::Rigid { velocity: RigidVelocity::Constant([1.0, -0.04]) });
+    assert_eq!(s.bodies[0].velocity, [0.1, -0.05]);
+    assert_eq!(s.bodies[0].particles_per_cell, 3);
+    let mm = s.multimaterial.unwrap();
+    assert_eq!((mm.vmin, mm.dcheck, mm.rigid_bias, mm.contact_position), (0.1, true, 1.5, None));
+    assert_eq!(mm.normals, mmpm::scene::Normals::AvgGrad);
+    assert_eq!(s.contacts[0].law, ContactLaw::Coulomb { friction: 0.25, static_friction: 0.25 });
+    // Dn 1e3 MPa/mm = 1e12 Pa/m; Dnc defaults to Dn; Dt < 0 is perfect.
+    assert_eq!(s.contacts[1].materials, Some([0, 1]));
+    assert_eq!(s.contacts[1].law, ContactLaw::Interface { dt: -1.0, dn_tension: 1e12, dn_compression: 1e12 });
+    let model = Model::build(&s).unwrap();
+    assert_eq!(model.dt, 1e-7, "TimeStep below the CFL limit is taken");
+    assert!(s.notices.is_empty(), "{:?}", s.notices);
+    // Position-based contact (an interface would refuse it, as the error names).
+    let xml2 = xml
+        .replace("<Friction>0.25</Friction>", "<ContactPosition>0.8</ContactPosition><Friction>0.25</Friction>")
+        .replace(">11</Friction>", ">0.5</Friction>");
+    let s = Scene::parse(&xml2, "other.xml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s.multimaterial.unwrap().contact_position, Some(0.8));
+    assert_eq!(s.contacts[1].law, ContactLaw::Coulomb { friction: 0.5, static_friction: 0.5 });
+    let e = Scene::parse(&xml.replace("<Friction>0.25</Friction>", "<ContactPosition>0.8</ContactPosition><Friction>0.25</Friction>"), "other.xml").unwrap_err();
+    assert!(e.to_string().starts_with("other.xml:35: <Friction>: an interface"), "{e}");
+}

@@ -158,3 +158,31 @@ fn green_strain_of_a_stretch_and_a_rotation() {
     let e = mmpm::output::vtk::green_strain([c - 1.0, -s, s, c - 1.0]);
     assert!(e.iter().all(|v| v.abs() < 1e-6), "{e:?}");
 }
+
+#[test]
+fn single_field_scene_writes_particles_only() {
+    let model = common::model(&common::load("bar_vibration.toml"));
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = CpuSolver::new(&model);
+    let opts = RunOptions {
+        out_dir: Some(dir.path()),
+        snapshots: false,
+        vtk: true,
+        max_steps: Some(40),
+    };
+    let outcome = run(&model, &mut solver, &opts, &NoProgress).unwrap();
+    let parts = dir.path().join("particles.pvd");
+    assert_eq!(outcome.vtk, vec![parts.clone()]);
+    assert!(!dir.path().join("contact_nodes.pvd").exists());
+    let Some(json) = read_series(&[&parts]) else {
+        return;
+    };
+    let frames = json[parts.to_str().unwrap()].as_array().unwrap();
+    assert_eq!(frames.len(), outcome.history.len());
+    let arrays = frames.last().unwrap()["arrays"].as_object().unwrap();
+    assert_eq!(arrays["stress"]["tuples"].as_u64(), Some(model.particles.len() as u64));
+    assert!(!arrays.contains_key("contact_nodes") && !arrays.contains_key("contact_normal"));
+    // The bar vibrates: it has velocities and strains by then.
+    assert!(arrays["velocity"]["max_abs"].as_f64().unwrap() > 0.0);
+    assert!(arrays["strain"]["max_abs"].as_f64().unwrap() > 0.0);
+}
