@@ -181,6 +181,7 @@ fn unsupported_elements_name_the_element_and_line() {
         ("</Gravity>", "</Gravity>\n  <CustomTasks/>", "<CustomTasks", "<CustomTasks>"),
         ("<Header>", "<Header>\n    <ConsistentUnits length=\"m\"/>", "<ConsistentUnits", "<ConsistentUnits>"),
         ("<Friction>&mu;</Friction>", "<Friction lawname=\"Law\"/>", "lawname", "<Friction>"),
+        ("<Material Type=\"35\" Name=\"Floor\">", "<Material Type=\"61\" Name=\"L\"><coef>1</coef></Material>\n  <Material Type=\"35\" Name=\"Floor\">", "<coef>", "<coef>"),
         (
             "<Material Type=\"35\" Name=\"Floor\">",
             "<Material Type=\"35\" Name=\"Floor\">\n    <SettingFunction>10*t</SettingFunction>",
@@ -262,10 +263,13 @@ fn the_other_supported_elements() {
   </Material>
   <Material Type="1" Name="Soft">
     <E>10</E><nu>0.25</nu><rho>1</rho>
+    <Friction matname="Wall" lawname="Grip"/>
   </Material>
   <Material Type="35" Name="Wall">
     <SettingFunction2>-20*2</SettingFunction2>
   </Material>
+  <Material Type="61" Name="Grip"><coeff>0.4</coeff><coeffStatic>0.5</coeffStatic></Material>
+  <Material Type="62" Name="Glue"><Dnt>10</Dnt><Dt>5</Dt></Material>
   <GridBCs>
     <BCLine x1="0" y1="0" x2="80" y2="0"><DisBC dir="2" vel="0"/></BCLine>
     <BCLine x1="max" y1="0" x2="max" y2="max"><DisBC dir="1" vel="0"/><DisBC dir="2" vel="0"/></BCLine>
@@ -300,6 +304,13 @@ fn the_other_supported_elements() {
     // Dn 1e3 MPa/mm = 1e12 Pa/m; Dnc defaults to Dn; Dt < 0 is perfect.
     assert_eq!(s.contacts[1].materials, Some([0, 1]));
     assert_eq!(s.contacts[1].law, ContactLaw::Interface { dt: -1.0, dn_tension: 1e12, dn_compression: 1e12 });
+    // Contact-law materials: by name (Type 61) and by number (Type 62, the fifth material).
+    assert_eq!(s.contacts[2].materials, Some([1, 2]));
+    assert_eq!(s.contacts[2].law, ContactLaw::Coulomb { friction: 0.4, static_friction: 0.5 });
+    let s5 = Scene::parse(&xml.replace("lawname=\"Grip\"", "law=\"5\""), "other.xml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(s5.contacts[2].law, ContactLaw::Interface { dt: 5e9, dn_tension: 1e10, dn_compression: 1e10 });
+    let e = Scene::parse(&xml.replace("lawname=\"Grip\"", "lawname=\"Hard\""), "other.xml").unwrap_err();
+    assert!(e.to_string().contains("<Friction>: material 'Hard' is not a contact law"), "{e}");
     let model = Model::build(&s).unwrap();
     assert_eq!(model.dt, 1e-7, "TimeStep below the CFL limit is taken");
     assert!(s.notices.is_empty(), "{:?}", s.notices);

@@ -50,8 +50,14 @@ const PA_PER_M_PER_MPA_PER_MM: f64 = 1e9;
 enum Ty {
     Isotropic,
     RigidContact,
-    CoulombLaw,
-    InterfaceLaw,
+    /// Contact-law materials (Types 60, 61, 62): referenced by `<Friction law|lawname>`.
+    Law,
+}
+
+/// A `<Friction>`: an old-style value, or a reference to a contact-law material.
+enum Fric {
+    Row(RawContact),
+    Law(String),
 }
 
 struct Mat<'a, 'i> {
@@ -62,7 +68,8 @@ struct Mat<'a, 'i> {
     /// Setting functions of a rigid material (vx, vy), when given.
     setting: [Option<f64>; 2],
     /// Pair rows from `<Friction mat|matname=…>` children: (other material, law).
-    pairs: Vec<(Node<'a, 'i>, String, RawContact)>,
+    pairs: Vec<(Node<'a, 'i>, String, Fric)>,
+    /// The law of a contact-law material.
     law: Option<RawContact>,
 }
 
@@ -348,13 +355,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         if let Some((mm, default_law)) = head.multimaterial {
             raw.multimaterial = Some(mm);
             let mut rows = Vec::new();
-            if let Some((node, law)) = default_law {
-                rows.push((node, law));
+            if let Some((node, f)) = default_law {
+                rows.push((node, self.resolve(node, &f, &mats)?));
             } else {
                 rows.push((head.mm_node.expect("set with multimaterial"), RawContact { law: Some("frictionless".into()), ..Default::default() }));
             }
             for (mi, m) in mats.iter().enumerate() {
-                for (node, other, law) in &m.pairs {
+                for (node, other, f) in &m.pairs {
                     // A number is the 1-based definition order, as in NairnMPM's mat="#".
                     let by_number = other.trim().parse::<usize>().ok().filter(|&k| k >= 1 && k <= mats.len()).map(|k| k - 1);
                     let Some(oi) = mats.iter().position(|o| &o.name == other).or(by_number) else {
@@ -363,7 +370,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     if !used[mi] || !used[oi] {
                         continue;
                     }
-                    let mut law = law.clone_row();
+                    let mut law = self.resolve(*node, f, &mats)?;
                     law.materials = Some([m.name.clone(), mats[oi].name.clone()]);
                     rows.push((*node, law));
                 }
@@ -580,7 +587,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         Ok(head)
     }
 
-    fn multimaterial(&mut self, c: Node<'d, 'i>) -> R<(RawMultimaterial, Option<(Node<'d, 'i>, RawContact)>)> {
+    fn multimaterial(&mut self, c: Node<'d, 'i>) -> R<(RawMultimaterial, Option<(Node<'d, 'i>, Fric)>)> {
         self.attrs(c, &["Vmin", "Dcheck", "Normals", "RigidBias"])?;
         self.origin("multimaterial", c);
         let mut mm = RawMultimaterial {
@@ -589,8 +596,8 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         };
         mm.dcheck = Some(match self.attr_num(c, "Dcheck")? {
             None => true,
-            Some(v) if v == 0.0 => false,
-            Some(v) if v == 1.0 => true,
+            Some(0.0) => false,
+            Some(1.0) => true,
             Some(v) => return Err(self.err(c, format!("Dcheck = {v}"), "use Dcheck=\"0\" or \"1\"")),
         });
         match self.attr_num(c, "Normals")? {
@@ -625,12 +632,18 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     }
 
     /// An old-style `<Friction>` value (with Dn, Dnc, Dt for interfaces).
-    fn friction(&mut self, k: Node, extra: &[&str]) -> R<RawContact> {
+    fn friction(&mut self, k: Node, extra: &[&str]) -> R<Fric> {
+        if let Some(r) = k.attribute("lawname").or(k.attribute("law")) {
+            let mut allowed = vec!["law", "lawname"];
+            allowed.extend_from_slice(extra);
+            self.attrs(k, &allowed)?;
+            if !self.leaf(k)?.is_empty() {
+                self.note(k, "the value is not used when a contact law is named (as in NairnMPM)");
+            }
+            return Ok(Fric::Law(r.to_string()));
+        }
         let mut allowed = vec!["Dn", "Dnt", "Dnc", "Dt"];
         allowed.extend_from_slice(extra);
-        if k.attribute("law").is_some() || k.attribute("lawname").is_some() {
-            return Err(self.err(k, "contact-law materials (law=, lawname=) are not imported", "give the old-style value: μ (≥ 0), −1 stick, 11 with Dn, Dnc, Dt for an interface, or < −10 for one field"));
-        }
         self.attrs(k, &allowed)?;
         let v = self.num(k)?;
         let mut row = RawContact::default();
@@ -654,7 +667,27 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         if v < 10.0 && allowed.iter().take(4).any(|a| k.attribute(*a).is_some()) {
             self.note(k, "Dn, Dnc and Dt only act with an interface value (≥ 10), as in NairnMPM");
         }
-        Ok(row)
+        Ok(Fric::Row(row))
+    }
+
+    /// The contact row a `<Friction>` stands for; a law is found by name, or by
+    /// number (1-based definition order).
+    fn resolve(&self, node: Node, f: &Fric, mats: &[Mat]) -> R<RawContact> {
+        let r = match f {
+            Fric::Row(row) => return Ok(row.clone_row()),
+            Fric::Law(r) => r,
+        };
+        let by_number = r.trim().parse::<usize>().ok().filter(|&k| k >= 1 && k <= mats.len()).map(|k| k - 1);
+        let m = mats
+            .iter()
+            .position(|m| &m.name == r)
+            .or(by_number)
+            .map(|i| &mats[i])
+            .ok_or_else(|| self.err(node, format!("no contact law named or numbered '{r}'"), "define it as a <Material Type=\"61\"> (Coulomb) or Type=\"62\" (linear interface)"))?;
+        m.law
+            .as_ref()
+            .map(|l| l.clone_row())
+            .ok_or_else(|| self.err(node, format!("material '{}' is not a contact law", m.name), "name a Type 60, 61 or 62 material"))
     }
 
     fn material(&mut self, n: Node<'d, 'i>) -> R<Mat<'d, 'i>> {
@@ -666,19 +699,18 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         let ty = match n.attribute("Type") {
             Some("1") => Ty::Isotropic,
             Some("35") => Ty::RigidContact,
-            Some("61") => Ty::CoulombLaw,
-            Some("62") => Ty::InterfaceLaw,
+            Some("60") | Some("61") | Some("62") => Ty::Law,
             Some(t) => {
                 return Err(self.err(
                     n,
                     format!("material Type {t} is not imported"),
-                    "mmpm imports Type 1 (isotropic elastic) and Type 35 (rigid contact); write other materials in TOML",
+                    "mmpm imports Type 1 (isotropic elastic), 35 (rigid contact) and the contact laws 60, 61, 62; write other materials in TOML",
                 ))
             }
             None => return Err(self.err(n, "a <Material> needs a Type", "add Type=\"1\" or Type=\"35\"")),
         };
-        if matches!(ty, Ty::CoulombLaw | Ty::InterfaceLaw) {
-            return Err(self.err(n, "contact-law materials (Types 60–65) are not imported", "give the law as an old-style <Friction> value in <MultiMaterialMode> or the material"));
+        if ty == Ty::Law {
+            return self.contact_law(n, name);
         }
         let mut m = Mat {
             node: n,
@@ -719,7 +751,6 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     m.setting[k] = Some(v * M_PER_MM);
                 }
                 (_, "Friction") => {
-                    self.attrs(c, &["mat", "matname", "Dn", "Dnt", "Dnc", "Dt"])?;
                     let other = c
                         .attribute("matname")
                         .or(c.attribute("mat"))
@@ -743,8 +774,65 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             }
         }
         // Numeric partner references (mat="2") are 1-based definition order; resolved by the caller.
-        let _ = &m.law;
         Ok(m)
+    }
+
+    /// Type 60 (one field), 61 (Coulomb: coeff < 0 stick, 0 frictionless,
+    /// > 0 μ, optional coeffStatic) and 62 (linear interface: Dn or Dnt, Dnc,
+    /// Dt in MPa/mm, negative = perfect, the default).
+    fn contact_law(&mut self, n: Node<'d, 'i>, name: String) -> R<Mat<'d, 'i>> {
+        let ty = n.attribute("Type").unwrap_or("");
+        let mut law = RawContact::default();
+        let (mut coeff, mut coeff_static, mut d) = (None, None, [None::<f64>; 4]);
+        for c in self.kids(n)? {
+            self.attrs(c, &[])?;
+            match (ty, c.tag_name().name()) {
+                ("61", "coeff") => coeff = Some(self.num(c)?),
+                ("61", "coeffStatic") => coeff_static = Some(self.num(c)?),
+                ("62", "Dn") | ("62", "Dnt") => d[0] = Some(self.num(c)?),
+                ("62", "Dnc") => d[1] = Some(self.num(c)?),
+                ("62", "Dt") => d[2] = Some(self.num(c)?),
+                _ => {
+                    let known = match ty {
+                        "61" => "coeff, coeffStatic",
+                        "62" => "Dn (or Dnt), Dnc, Dt",
+                        _ => "nothing",
+                    };
+                    return Err(self.unsupported(c, &format!("Material Type=\"{ty}\""), known));
+                }
+            }
+        }
+        match ty {
+            "60" => law.law = Some("single".into()),
+            "61" => {
+                let mu = coeff.ok_or_else(|| self.err(n, "a Coulomb law needs <coeff>", "add <coeff>μ</coeff> (negative: stick, 0: frictionless)"))?;
+                if mu < 0.0 {
+                    law.law = Some("stick".into());
+                } else if mu == 0.0 && coeff_static.is_none() {
+                    law.law = Some("frictionless".into());
+                } else {
+                    law.law = Some("coulomb".into());
+                    law.friction = Some(mu);
+                    law.static_friction = coeff_static;
+                }
+            }
+            _ => {
+                let conv = |x: Option<f64>| x.map(|v| if v < 0.0 { -1.0 } else { v * PA_PER_M_PER_MPA_PER_MM }).unwrap_or(-1.0);
+                law.law = Some("interface".into());
+                law.dn_tension = Some(conv(d[0]));
+                law.dn_compression = Some(conv(d[1].or(d[0])));
+                law.dt = Some(conv(d[2]));
+            }
+        }
+        Ok(Mat {
+            node: n,
+            name,
+            ty: Ty::Law,
+            row: RawMaterial::default(),
+            setting: [None, None],
+            pairs: Vec::new(),
+            law: Some(law),
+        })
     }
 
     fn body_material(&self, body: Node, mats: &[Mat]) -> R<usize> {
@@ -938,8 +1026,8 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     return Err(self.err(d, "only a constant zero velocity from t = 0 is imported", "use style=\"1\" with value 0, or a rigid body for a moving wall"));
                 }
                 match self.attr_num(d, "dir")? {
-                    Some(v) if v == 1.0 => dirs[side][0] = true,
-                    Some(v) if v == 2.0 => dirs[side][1] = true,
+                    Some(1.0) => dirs[side][0] = true,
+                    Some(2.0) => dirs[side][1] = true,
                     _ => return Err(self.err(d, "dir must be 1 (x) or 2 (y)", "use dir=\"1\" or dir=\"2\"")),
                 }
             }
@@ -1027,7 +1115,7 @@ struct Head<'a, 'i> {
     ppc: i64,
     cfl: Option<f64>,
     time_step: Option<(f64, Node<'a, 'i>)>,
-    multimaterial: Option<(RawMultimaterial, Option<(Node<'a, 'i>, RawContact)>)>,
+    multimaterial: Option<(RawMultimaterial, Option<(Node<'a, 'i>, Fric)>)>,
     mm_node: Option<Node<'a, 'i>>,
 }
 
