@@ -61,6 +61,18 @@ impl RunOutcome {
 }
 
 pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: &dyn Progress) -> Result<RunOutcome, RunError> {
+    run_watched(model, solver, opts, progress, &mut |_| {})
+}
+
+/// `run`, also handing the particles read back at each output time to `watch`
+/// (the accuracy study measures overlaps on them).
+pub fn run_watched(
+    model: &Model,
+    solver: &mut dyn Solver,
+    opts: &RunOptions,
+    progress: &dyn Progress,
+    watch: &mut dyn FnMut(&[crate::model::Particle]),
+) -> Result<RunOutcome, RunError> {
     let n_steps = opts.max_steps.unwrap_or(model.n_steps).min(model.n_steps);
     let style = SnapshotStyle::from_output(&model.scene.output);
     let snapshots = opts.snapshots && model.scene.output.snapshots && opts.out_dir.is_some();
@@ -80,8 +92,8 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
                 path: sub.display().to_string(),
                 message: e.to_string(),
             })?;
-            let nodes = model.config.contact.is_some().then(|| vtk::Collection::new(dir.join(vtk::NODES_PVD)));
-            Some((vtk::Collection::new(dir.join(vtk::PARTICLES_PVD)), nodes))
+            let nodes = model.config.contact.is_some().then(|| vtk::Collection::new(dir.join(vtk::NODES_PVD), model));
+            Some((vtk::Collection::new(dir.join(vtk::PARTICLES_PVD), model), nodes))
         }
         None => None,
     };
@@ -119,6 +131,7 @@ pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: 
                 interface_fallback_nodes: tally.interface_fallback_nodes as f64 / span,
             };
             out.history.extend(history::measure(model, &particles, step, time, &reaction, columns));
+            watch(&particles);
             last_output_step = step;
             let snap = step == n_steps || snap_k(step) > last_snap_k;
             if snap {

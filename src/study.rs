@@ -19,12 +19,11 @@
 //! (the map as a grid). The library never prints: progress goes to the `log`
 //! callback of [`run_study`].
 
-use crate::cpu::ContactTally;
 use crate::cpu::CpuSolver;
 use crate::gpu::{GpuContext, GpuOptions, GpuSolver};
 use crate::model::Model;
 use crate::model::Particle;
-use crate::output::history::{self, ContactColumns, HistoryRow};
+use crate::output::history::HistoryRow;
 use crate::output::write_atomic;
 use crate::scene::{MaterialKind, Scene};
 use crate::sim::RunOutcome;
@@ -456,58 +455,19 @@ pub fn solve(problem: Problem, model: &Model, backend: &Backend) -> Result<Watch
         Backend::Cpu => Box::new(CpuSolver::new(model)),
         Backend::Gpu(ctx) => Box::new(GpuSolver::with_context(ctx.clone(), model)?),
     };
-    let n_steps = model.n_steps;
-    let mut out = RunOutcome {
-        history: Vec::new(),
-        steps: 0,
-        wall_seconds: 0.0,
-        snapshots: Vec::new(),
-        vtk: Vec::new(),
-        contact: ContactTally::default(),
-        failure: None,
-    };
     let mut penetration = 0.0f64;
     let mut last_particles = Vec::new();
-    let mut last_output = 0u64;
-    let start = Instant::now();
-    loop {
-        let step = solver.steps_done();
-        if model.is_output_step(step, n_steps) {
-            let read = solver.particles().and_then(|p| solver.take_tally().map(|t| (p, t)));
-            let (particles, tally) = match read {
-                Ok(v) => v,
-                Err(e) => {
-                    out.failure = Some(e);
-                    break;
-                }
-            };
-            let span = (step - last_output).max(1) as f64;
-            let reaction: Vec<[f64; 2]> = tally.reaction.iter().map(|f| [f[0] / span, f[1] / span]).collect();
-            out.contact.add(&tally);
-            let columns = ContactColumns {
-                contact_nodes: tally.contact_nodes as f64 / span,
-                no_normal_nodes: tally.no_normal_nodes as f64 / span,
-                low_mass_nodes: tally.low_mass_nodes as f64 / span,
-                friction_work: out.contact.friction_work,
-                penetration: tally.max_penetration as f64,
-                ..Default::default()
-            };
-            out.history
-                .extend(history::measure(model, &particles, step, step as f64 * model.dt, &reaction, columns));
-            penetration = penetration.max(geometric_penetration(problem, &particles));
-            last_particles = particles;
-            last_output = step;
-        }
-        if step >= n_steps {
-            break;
-        }
-        if let Err(e) = solver.step() {
-            out.failure = Some(e);
-            break;
-        }
-    }
-    out.steps = solver.steps_done();
-    out.wall_seconds = start.elapsed().as_secs_f64();
+    let opts = crate::sim::RunOptions {
+        out_dir: None,
+        snapshots: false,
+        vtk: false,
+        max_steps: None,
+    };
+    let out = crate::sim::run_watched(model, solver.as_mut(), &opts, &crate::sim::NoProgress, &mut |particles| {
+        penetration = penetration.max(geometric_penetration(problem, particles));
+        last_particles = particles.to_vec();
+    })
+    .expect("in-memory runs write no files");
     Ok(Watched {
         outcome: out,
         penetration,

@@ -122,6 +122,7 @@ fn run_with_vtk_and_gif_then_animate_to_apng() {
     assert_eq!(image::AnimationDecoder::into_frames(gif).count(), 11);
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
     assert_eq!(pvd.matches("<DataSet ").count(), 11, "{pvd}");
+    assert!(pvd.contains("<!-- mmpm: material: 0 = "), "{pvd}");
     assert_eq!(std::fs::read_dir(out.join("vtk")).unwrap().count(), 22, "particles and contact nodes");
     let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["vtk"], serde_json::json!(["particles.pvd", "contact_nodes.pvd"]));

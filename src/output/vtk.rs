@@ -230,19 +230,28 @@ pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], time: f64) -> Vec<u8> {
 /// stops early still leaves a series ParaView opens.
 pub struct Collection {
     path: PathBuf,
+    /// What the `material` and `field` indices name, as an XML comment.
+    legend: String,
     entries: Vec<(f64, String)>,
 }
 
 impl Collection {
-    pub fn new(path: PathBuf) -> Collection {
-        Collection { path, entries: Vec::new() }
+    pub fn new(path: PathBuf, model: &Model) -> Collection {
+        let list = |names: Vec<String>| names.iter().enumerate().map(|(i, n)| format!("{i} = {n}")).collect::<Vec<_>>().join(", ");
+        let materials = list(model.scene.materials.iter().map(|m| m.name.clone()).collect());
+        let fields = list(model.fields.iter().map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() }).collect());
+        // "--" may not appear inside an XML comment.
+        let legend = format!("material: {materials}; field: {fields}").replace("--", "- -");
+        Collection { path, legend, entries: Vec::new() }
     }
     pub fn path(&self) -> &Path {
         &self.path
     }
     pub fn push(&mut self, time: f64, file: &str) -> std::io::Result<()> {
         self.entries.push((time, file.to_string()));
-        let mut xml = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
+        let mut xml = String::from("<?xml version=\"1.0\"?>\n");
+        let _ = writeln!(xml, "<!-- mmpm: {} -->", self.legend);
+        xml.push_str("<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
         for (t, f) in &self.entries {
             let _ = writeln!(xml, "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>");
         }
