@@ -324,3 +324,56 @@ fn the_other_supported_elements() {
     let e = Scene::parse(&xml.replace("<Friction>0.25</Friction>", "<ContactPosition>0.8</ContactPosition><Friction>0.25</Friction>"), "other.xml").unwrap_err();
     assert!(e.to_string().starts_with("other.xml:35: <Friction>: an interface"), "{e}");
 }
+
+/// The μ = 0.3 input written in consistent SI units (m, kg, s) gives the model
+/// the legacy file gives; a units attribute beside <ConsistentUnits> is refused.
+#[test]
+fn consistent_units_give_the_same_model() {
+    let xml = r#"<?xml version='1.0'?>
+<JANFEAInput version='3'>
+  <Header>
+    <Analysis>10</Analysis>
+    <ConsistentUnits length="m" mass="kg" time="s"/>
+  </Header>
+  <MPMHeader>
+    <MPMMethod>2</MPMMethod>
+    <GIMP type="uGIMP"/>
+    <MatlPtsPerElement>4</MatlPtsPerElement>
+    <MaxTime>0.1</MaxTime>
+    <ArchiveTime>0.05</ArchiveTime>
+    <GlobalArchiveTime>0.001</GlobalArchiveTime>
+    <MultiMaterialMode><Friction>0.3</Friction></MultiMaterialMode>
+  </MPMHeader>
+  <Mesh>
+    <Grid xmin="-0.004" xmax="0.104" ymin="-0.004" ymax="0.020">
+      <Horiz cellsize="0.001"/>
+      <Vert cellsize="0.001"/>
+    </Grid>
+  </Mesh>
+  <MaterialPoints>
+    <Body matname="Floor" thick="0.001"><Rect xmin="0" xmax="0.1" ymin="0" ymax="0.002"/></Body>
+    <Body matname="Block" thick="0.001"><Rect xmin="0.01" xmax="0.05" ymin="0.002" ymax="0.012"/></Body>
+  </MaterialPoints>
+  <Material Type="1" Name="Block"><rho>1000</rho><E>1e6</E><nu>0.3</nu><alpha>0</alpha></Material>
+  <Material Type="35" Name="Floor"/>
+  <Gravity>
+    <GridBodyXForce>cosramp(4.905,t/0.01)</GridBodyXForce>
+    <GridBodyYForce>cosramp(-8.495709211,t/0.01)</GridBodyYForce>
+  </Gravity>
+</JANFEAInput>
+"#;
+    let si = Scene::parse(xml, "si.xml").unwrap_or_else(|e| panic!("{e}"));
+    let legacy = Scene::load(&nairn("slide_ramp_mu030.xml")).unwrap();
+    let (a, b) = (Model::build(&si).unwrap(), Model::build(&legacy).unwrap());
+    assert_eq!(a.particles.len(), b.particles.len());
+    for (p, q) in a.particles.iter().zip(&b.particles) {
+        assert!((p.x0[0] - q.x0[0]).abs() < 1e-9 && (p.x0[1] - q.x0[1]).abs() < 1e-9 && (p.mass - q.mass).abs() <= 1e-6 * q.mass, "{p:?} vs {q:?}");
+    }
+    assert!((a.dt - b.dt).abs() < 1e-12 * b.dt && a.n_steps == b.n_steps);
+    assert_eq!(si.run.gravity_ramp, legacy.run.gravity_ramp);
+    assert!((si.run.gravity[1] - legacy.run.gravity[1]).abs() < 1e-12);
+    let e = Scene::parse(&xml.replace("<MaxTime>0.1</MaxTime>", "<MaxTime units=\"ms\">100</MaxTime>"), "si.xml").unwrap_err();
+    assert!(e.to_string().starts_with("si.xml:11: <MaxTime>: a units attribute together with <ConsistentUnits>"), "{e}");
+    let e = Scene::parse(&xml.replace(" mass=\"kg\"", ""), "si.xml").unwrap_err();
+    assert!(e.to_string().starts_with("si.xml:5: <ConsistentUnits>: no mass attribute"), "{e}");
+}

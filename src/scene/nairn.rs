@@ -42,9 +42,62 @@ impl Imported {
     }
 }
 
-const M_PER_MM: f64 = 1e-3;
-/// Legacy stiffness per length MPa/mm → Pa/m.
-const PA_PER_M_PER_MPA_PER_MM: f64 = 1e9;
+/// Factors from the file's units to SI. Legacy units (no `<ConsistentUnits>`)
+/// are mm, g, s with NairnMPM's exceptions: density g/cm³, moduli MPa,
+/// interface stiffness MPa/mm, and `t` in functions in ms. Consistent units
+/// take every quantity in the declared length, mass and time.
+#[derive(Clone, Copy, Debug)]
+struct Units {
+    length: f64,
+    mass: f64,
+    time: f64,
+    legacy: bool,
+}
+
+impl Units {
+    const LEGACY: Units = Units {
+        length: 1e-3,
+        mass: 1e-3,
+        time: 1.0,
+        legacy: true,
+    };
+    fn velocity(&self) -> f64 {
+        self.length / self.time
+    }
+    fn acceleration(&self) -> f64 {
+        self.length / (self.time * self.time)
+    }
+    fn density(&self) -> f64 {
+        if self.legacy {
+            1e3
+        } else {
+            self.mass / self.length.powi(3)
+        }
+    }
+    fn stress(&self) -> f64 {
+        if self.legacy {
+            1e6
+        } else {
+            self.mass / (self.length * self.time * self.time)
+        }
+    }
+    /// Interface stiffness, stress per length.
+    fn stiffness(&self) -> f64 {
+        if self.legacy {
+            1e9
+        } else {
+            self.stress() / self.length
+        }
+    }
+    /// The variable `t` of functions.
+    fn function_time(&self) -> f64 {
+        if self.legacy {
+            1e-3
+        } else {
+            self.time
+        }
+    }
+}
 
 #[derive(Clone, Copy, PartialEq)]
 enum Ty {
@@ -91,6 +144,7 @@ pub fn import(text: &str, file: &str) -> Result<Imported, SceneError> {
     let mut r = Reader {
         file,
         doc: &doc,
+        units: Units::LEGACY,
         notices: Vec::new(),
         origins: Vec::new(),
     };
@@ -111,6 +165,7 @@ pub fn import(text: &str, file: &str) -> Result<Imported, SceneError> {
 struct Reader<'d, 'i> {
     file: &'d str,
     doc: &'d Document<'i>,
+    units: Units,
     notices: Vec<String>,
     origins: Vec<(String, usize, String)>,
 }
@@ -201,13 +256,26 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         }
         Ok(v as i64)
     }
-    /// Header times: seconds unless `units` says ms or µs (NairnMPM's rule).
+    /// Header times: seconds unless `units` says ms or µs (NairnMPM's rule);
+    /// with consistent units, in their time unit.
     fn time(&self, n: Node) -> R<f64> {
         self.attrs(n, &["units"])?;
         let v = self.num(n)?;
         Ok(v * self.time_units(n)?)
     }
+    /// `units` attributes scale as in legacy mode even under consistent units in
+    /// NairnMPM, which is only right for mm-g-s; mmpm refuses the mix.
+    fn no_units_attr(&self, n: Node) -> R<()> {
+        if !self.units.legacy && n.attribute("units").is_some() {
+            return Err(self.err(n, "a units attribute together with <ConsistentUnits> is ambiguous", "remove the attribute and give the value in the consistent units"));
+        }
+        Ok(())
+    }
     fn time_units(&self, n: Node) -> R<f64> {
+        self.no_units_attr(n)?;
+        if !self.units.legacy {
+            return Ok(self.units.time);
+        }
         Ok(match n.attribute("units") {
             None | Some("s") | Some("sec") => 1.0,
             Some("ms") | Some("msec") => 1e-3,
@@ -217,6 +285,10 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     }
     /// Length unit factor to metres (legacy default mm).
     fn length_units(&self, n: Node) -> R<f64> {
+        self.no_units_attr(n)?;
+        if !self.units.legacy {
+            return Ok(self.units.length);
+        }
         Ok(match n.attribute("units") {
             None | Some("mm") => 1e-3,
             Some("m") => 1.0,
@@ -235,8 +307,14 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         }
         self.attrs(root, &["version"])?;
         let mut raw = RawScene::default();
+        // The header first: its <ConsistentUnits> scales everything else.
+        let header = self
+            .kids(root)?
+            .into_iter()
+            .find(|c| c.tag_name().name() == "Header")
+            .ok_or_else(|| self.err(root, "no <Header>", "add <Header> with <Analysis>10</Analysis>"))?;
+        self.header(header)?;
         let mut mats: Vec<Mat> = Vec::new();
-        let mut header = None;
         let mut mpm = None;
         let mut mesh = None;
         let mut points = None;
@@ -244,7 +322,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         let mut bcs = None;
         for c in self.kids(root)? {
             match c.tag_name().name() {
-                "Header" => header = Some(c),
+                "Header" => {}
                 "MPMHeader" => mpm = Some(c),
                 "Mesh" => mesh = Some(c),
                 "MaterialPoints" => points = Some(c),
@@ -254,8 +332,6 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 _ => return Err(self.unsupported(c, "JANFEAInput", "Header, MPMHeader, Mesh, MaterialPoints, Material, GridBCs, Gravity")),
             }
         }
-        let header = header.ok_or_else(|| self.err(root, "no <Header>", "add <Header> with <Analysis>10</Analysis>"))?;
-        self.header(header)?;
         let mpm = mpm.ok_or_else(|| self.err(root, "no <MPMHeader>", "add <MPMHeader> with <MaxTime>"))?;
         let mesh = mesh.ok_or_else(|| self.err(root, "no <Mesh>", "add <Mesh><Grid …></Mesh>"))?;
         let points = points.ok_or_else(|| self.err(root, "no <MaterialPoints>", "add <MaterialPoints> with <Body> elements"))?;
@@ -284,17 +360,17 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     self.note(body, format!("angle = {a}° rotates material axes; the isotropic and rigid materials mmpm imports have none, so it changes nothing"));
                 }
             }
-            let thick = self.attr_num(body, "thick")?.map(|t| t * M_PER_MM).unwrap_or(grid.thickness);
+            let thick = self.attr_num(body, "thick")?.map(|t| t * self.units.length).unwrap_or(grid.thickness);
             match thickness {
                 None => thickness = Some((thick, body)),
                 Some((t, _)) if (t - thick).abs() > 1e-12 * t => {
-                    return Err(self.err(body, format!("thick = {} mm differs from an earlier body's {} mm", thick / M_PER_MM, t / M_PER_MM), "mmpm has one plane-strain thickness: give every body the same thick"))
+                    return Err(self.err(body, format!("thick = {thick} m differs from an earlier body's {t} m"), "mmpm has one plane-strain thickness: give every body the same thick"))
                 }
                 _ => {}
             }
             let v = [
-                self.attr_num(body, "vx")?.unwrap_or(0.0) * M_PER_MM,
-                self.attr_num(body, "vy")?.unwrap_or(0.0) * M_PER_MM,
+                self.attr_num(body, "vx")?.unwrap_or(0.0) * self.units.velocity(),
+                self.attr_num(body, "vy")?.unwrap_or(0.0) * self.units.velocity(),
             ];
             let rigid = mats[mi].ty == Ty::RigidContact;
             if rigid {
@@ -423,9 +499,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             match c.tag_name().name() {
                 "Description" => {}
                 "Analysis" => analysis = Some((self.int(c)?, c)),
-                "ConsistentUnits" => {
-                    return Err(self.err(c, "consistent units are not imported: mmpm reads NairnMPM's legacy units (mm, g, ms, MPa)", "remove <ConsistentUnits> and give the values in legacy units"))
-                }
+                "ConsistentUnits" => self.consistent_units(c)?,
                 _ => return Err(self.unsupported(c, "Header", "Description, Analysis")),
             }
         }
@@ -438,6 +512,28 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             )),
             None => Err(self.err(h, "<Header> has no <Analysis>", "add <Analysis>10</Analysis> (plane strain MPM)")),
         }
+    }
+
+    fn consistent_units(&mut self, c: Node) -> R<()> {
+        self.attrs(c, &["length", "mass", "time"])?;
+        let pick = |key: &str, table: &[(&[&str], f64)]| -> R<f64> {
+            let v = c.attribute(key).ok_or_else(|| {
+                self.err(c, format!("no {key} attribute: NairnMPM's user units (L, M, T) have no scale mmpm could convert"), "give length, mass and time, e.g. length=\"mm\" mass=\"g\" time=\"s\"")
+            })?;
+            table
+                .iter()
+                .find(|(names, _)| names.contains(&v))
+                .map(|(_, f)| *f)
+                .ok_or_else(|| self.err(c, format!("{key}=\"{v}\" is not a unit NairnMPM knows"), format!("use one of {}", table.iter().flat_map(|(n, _)| n.iter()).copied().collect::<Vec<_>>().join(", "))))
+        };
+        let length = pick(
+            "length",
+            &[(&["km"], 1e3), (&["m"], 1.0), (&["dm"], 0.1), (&["cm"], 1e-2), (&["mm"], 1e-3), (&["um", "microns"], 1e-6), (&["nm"], 1e-9)],
+        )?;
+        let mass = pick("mass", &[(&["kg"], 1.0), (&["g"], 1e-3), (&["mg"], 1e-6), (&["ug"], 1e-9)])?;
+        let time = pick("time", &[(&["s", "sec"], 1.0), (&["ms", "msec"], 1e-3), (&["us"], 1e-6)])?;
+        self.units = Units { length, mass, time, legacy: false };
+        Ok(())
     }
 
     fn mpm_header(&mut self, h: Node<'d, 'i>, raw: &mut RawScene) -> R<Head<'d, 'i>> {
@@ -658,7 +754,8 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             row.friction = Some(v);
         } else {
             row.law = Some("interface".into());
-            let d = |x: Option<f64>| x.map(|d| if d < 0.0 { -1.0 } else { d * PA_PER_M_PER_MPA_PER_MM }).unwrap_or(-1.0);
+            let stiff = self.units.stiffness();
+            let d = |x: Option<f64>| x.map(|d| if d < 0.0 { -1.0 } else { d * stiff }).unwrap_or(-1.0);
             let dn = self.attr_num(k, "Dn")?.or(self.attr_num(k, "Dnt")?);
             row.dt = Some(d(self.attr_num(k, "Dt")?));
             row.dn_tension = Some(d(dn));
@@ -729,10 +826,10 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         for c in self.kids(n)? {
             let p = c.tag_name().name();
             match (ty, p) {
-                (Ty::Isotropic, "E") => m.row.e = Some(self.num(c)? * 1e6),
+                (Ty::Isotropic, "E") => m.row.e = Some(self.num(c)? * self.units.stress()),
                 (Ty::Isotropic, "nu") => m.row.nu = Some(self.num(c)?),
-                (Ty::Isotropic, "G") => g = Some((self.num(c)? * 1e6, c)),
-                (Ty::Isotropic, "rho") => m.row.rho = Some(self.num(c)? * 1e3),
+                (Ty::Isotropic, "G") => g = Some((self.num(c)? * self.units.stress(), c)),
+                (Ty::Isotropic, "rho") => m.row.rho = Some(self.num(c)? * self.units.density()),
                 (Ty::Isotropic, "alpha") => {
                     self.num(c)?;
                 }
@@ -748,7 +845,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     let Some(v) = e.affine().filter(|a| a.1 == 0.0).map(|a| a.0) else {
                         return Err(self.err(c, format!("the velocity function '{text}' varies in time; mmpm imports constant rigid velocities"), "give a constant in mm/s, or a velocity table in TOML"));
                     };
-                    m.setting[k] = Some(v * M_PER_MM);
+                    m.setting[k] = Some(v * self.units.velocity());
                 }
                 (_, "Friction") => {
                     let other = c
@@ -817,7 +914,8 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 }
             }
             _ => {
-                let conv = |x: Option<f64>| x.map(|v| if v < 0.0 { -1.0 } else { v * PA_PER_M_PER_MPA_PER_MM }).unwrap_or(-1.0);
+                let k = self.units.stiffness();
+                let conv = |x: Option<f64>| x.map(|v| if v < 0.0 { -1.0 } else { v * k }).unwrap_or(-1.0);
                 law.law = Some("interface".into());
                 law.dn_tension = Some(conv(d[0]));
                 law.dn_compression = Some(conv(d[1].or(d[0])));
@@ -899,7 +997,8 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         let [Some((hx, nx)), Some((hy, ny))] = cells else {
             return Err(self.err(grid, "<Grid> needs <Horiz> and <Vert>", "add <Horiz cellsize=…/> and <Vert cellsize=…/>"));
         };
-        let thickness = self.attr_num(grid, "thickness")?.map(|t| t * u).unwrap_or(M_PER_MM);
+        // NairnMPM's default thickness is 1 length unit.
+        let thickness = self.attr_num(grid, "thickness")?.unwrap_or(1.0) * u;
         Ok(GridInfo {
             raw: RawGrid {
                 origin: Some([x0, y0]),
@@ -1074,7 +1173,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             self.origin("run.gravity", c);
             let text = self.leaf(c)?;
             if !grid_fn {
-                total[axis] += self.parse_num(c, "body force", &text)? * M_PER_MM;
+                total[axis] += self.parse_num(c, "body force", &text)? * self.units.acceleration();
                 continue;
             }
             let e = Expr::parse(&text).map_err(|why| self.err(c, format!("cannot read the function '{text}': {why}"), "write a constant or cosramp(value, t/T) in mm/s² and ms"))?;
@@ -1088,9 +1187,9 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     ))
                 }
             };
-            total[axis] += value * M_PER_MM;
-            if let Some(t_ms) = t_ramp {
-                let t = t_ms * 1e-3;
+            total[axis] += value * self.units.acceleration();
+            if let Some(t_fn) = t_ramp {
+                let t = t_fn * self.units.function_time();
                 match ramp {
                     Some((r, _)) if (r - t).abs() > 1e-12 * r => return Err(self.err(c, "the two components ramp over different times", "use one ramp time T for both")),
                     _ => ramp = Some((t, c)),
