@@ -470,13 +470,14 @@ impl CpuSolver {
             step: &self.step_params,
         };
         let node_len = ctx.nf * ctx.stride;
-        // Fixed chunks, summed in order: the tally does not depend on threads.
+        // One tally per row of the active region, summed in row order: the
+        // tally does not depend on threads.
         let parts: Vec<ContactTally> = self
-            .nodes
-            .par_chunks_mut(node_len * 1024)
-            .map(|chunk| {
+            .active
+            .rows(&mut self.nodes, params.nodes_x as usize, node_len)
+            .map(|(_, row)| {
                 let mut t = ContactTally::default();
-                for fields in chunk.chunks_mut(node_len) {
+                for fields in row.chunks_mut(node_len) {
                     correct_node(&ctx, fields, &mut t);
                 }
                 t

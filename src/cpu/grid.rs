@@ -63,9 +63,72 @@ pub fn node_velocity(params: &Params, q: &[f32], i: i64, j: i64) -> [f32; 2] {
     [if hx { 0.0 } else { q[node::PX] / m }, if hy { 0.0 } else { q[node::PY] / m }]
 }
 
+/// The box of nodes (grid indices with the ghost layer, half-open) that the
+/// scatters touched since the last reset. Every node outside it is zero, so the
+/// node stages sweep only it: their cost follows the particles, not the grid box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Region {
+    pub i0: usize,
+    pub i1: usize,
+    pub j0: usize,
+    pub j1: usize,
+}
+
+impl Region {
+    pub const EMPTY: Region = Region {
+        i0: usize::MAX,
+        i1: 0,
+        j0: usize::MAX,
+        j1: 0,
+    };
+    pub fn is_empty(&self) -> bool {
+        self.i0 >= self.i1 || self.j0 >= self.j1
+    }
+    pub fn union(self, o: Region) -> Region {
+        Region {
+            i0: self.i0.min(o.i0),
+            i1: self.i1.max(o.i1),
+            j0: self.j0.min(o.j0),
+            j1: self.j1.max(o.j1),
+        }
+    }
+    #[inline(always)]
+    pub fn add(&mut self, st: &super::shape::Stencil) {
+        let (i, j) = (st.base[0] as usize, st.base[1] as usize);
+        self.i0 = self.i0.min(i);
+        self.i1 = self.i1.max(i + st.n);
+        self.j0 = self.j0.min(j);
+        self.j1 = self.j1.max(j + st.n);
+    }
+    /// Each row's part of the region in a node buffer (`node_len` values a
+    /// node, `nx` nodes a row), with the index of its first node, in row order.
+    pub fn rows<'a>(&self, buf: &'a mut [f32], nx: usize, node_len: usize) -> impl ParallelIterator<Item = (usize, &'a mut [f32])> + 'a {
+        let r = *self;
+        buf.par_chunks_mut(nx * node_len)
+            .enumerate()
+            .filter(move |(j, _)| !r.is_empty() && (r.j0..r.j1).contains(j))
+            .map(move |(j, row)| (j * nx + r.i0, &mut row[r.i0 * node_len..r.i1 * node_len]))
+    }
+    /// Zero the region of a buffer, on this thread.
+    pub fn zero(&self, buf: &mut [f32], nx: usize, node_len: usize) {
+        if self.is_empty() {
+            return;
+        }
+        for j in self.j0..self.j1 {
+            buf[(j * nx + self.i0) * node_len..(j * nx + self.i1) * node_len].fill(0.0);
+        }
+    }
+}
+
 impl CpuSolver {
+    pub(crate) fn node_len(&self) -> usize {
+        self.model.params.n_fields as usize * self.model.params.node_stride as usize
+    }
+
     pub fn reset_grid(&mut self) {
-        self.nodes.par_iter_mut().for_each(|x| *x = 0.0);
+        let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
+        self.active.rows(&mut self.nodes, nx, len).for_each(|(_, row)| row.fill(0.0));
+        self.active = Region::EMPTY;
     }
 
     pub fn update_momenta(&mut self) {
@@ -74,7 +137,8 @@ impl CpuSolver {
         let g = [self.step_params.gravity_x, self.step_params.gravity_y];
         let fv = self.step_params.field_velocity;
         let nf = self.model.params.n_fields as usize;
-        self.nodes.par_chunks_mut(stride * nf).for_each(|fields| {
+        let nx = self.model.params.nodes_x as usize;
+        self.active.rows(&mut self.nodes, nx, stride * nf).flat_map_iter(|(_, row)| row.chunks_mut(stride * nf)).for_each(|fields| {
             for (f, q) in fields.chunks_mut(stride).enumerate() {
                 let m = q[node::MASS];
                 if m == 0.0 {
@@ -102,24 +166,28 @@ impl CpuSolver {
         let nf = params.n_fields as usize;
         let dt = self.step_params.dt;
         let fv = self.step_params.field_velocity;
-        self.nodes.par_chunks_mut(stride * nf).enumerate().for_each(|(n, fields)| {
-            let (hx, hy) = bc_mask(&params, n);
-            if !(hx || hy) {
-                return;
-            }
-            for (f, q) in fields.chunks_mut(stride).enumerate() {
-                if fv[f][2] != 0.0 {
+        let nx = params.nodes_x as usize;
+        let active = self.active;
+        active.rows(&mut self.nodes, nx, stride * nf).for_each(|(first, row)| {
+            for (k, fields) in row.chunks_mut(stride * nf).enumerate() {
+                let (hx, hy) = bc_mask(&params, first + k);
+                if !(hx || hy) {
                     continue;
                 }
+                for (f, q) in fields.chunks_mut(stride).enumerate() {
+                    if fv[f][2] != 0.0 {
+                        continue;
+                    }
                 // Zero the held momentum and give the force that change, so the
                 // FLIP update sees the same acceleration the grid did.
                 if hx {
                     q[node::FX] -= q[node::PX] / dt;
                     q[node::PX] = 0.0;
                 }
-                if hy {
-                    q[node::FY] -= q[node::PY] / dt;
-                    q[node::PY] = 0.0;
+                    if hy {
+                        q[node::FY] -= q[node::PY] / dt;
+                        q[node::PY] = 0.0;
+                    }
                 }
             }
         });

@@ -22,8 +22,11 @@ pub struct CpuSolver {
     pub(crate) particles: Vec<Particle>,
     /// (node × field × quantity), node-major: all fields of a node are adjacent.
     pub(crate) nodes: Vec<f32>,
-    /// One grid per thread for the scatters.
+    /// One grid per thread for the scatters, and the box each last wrote.
     scratch: Vec<Vec<f32>>,
+    dirty: Vec<grid::Region>,
+    /// The nodes touched since the last reset (everything outside is zero).
+    pub(crate) active: grid::Region,
     pub(crate) step_params: StepParams,
     pub(crate) tally: ContactTally,
     /// First particle found outside the grid, non-finite or inverted.
@@ -43,6 +46,8 @@ impl CpuSolver {
             particles: model.particles.clone(),
             nodes: vec![0.0; len],
             scratch: (0..threads).map(|_| vec![0.0; len]).collect(),
+            dirty: vec![grid::Region::EMPTY; threads],
+            active: grid::Region::EMPTY,
             step_params: model.step_params(0.0),
             tally: ContactTally::default(),
             fault: None,

@@ -3,6 +3,7 @@
 
 use super::materials::jacobian;
 use super::shape::stencil;
+use super::grid::Region;
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
 use rayon::prelude::*;
@@ -10,22 +11,27 @@ use rayon::prelude::*;
 impl CpuSolver {
     /// Each thread scatters a fixed slice of particles into its own copy of the
     /// grid, then the copies are summed node by node in thread order, so the
-    /// result is the same for a given thread count.
-    fn scatter(&mut self, add: impl Fn(&Particle, &mut [f32]) + Sync) {
+    /// result is the same for a given thread count. Each copy is zero outside
+    /// the box its last scatter touched, so only that box is cleared and summed.
+    fn scatter(&mut self, add: impl Fn(&Particle, &mut [f32], &mut Region) + Sync) {
+        let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         let n_threads = self.scratch.len();
         let chunk = self.particles.len().div_ceil(n_threads).max(1);
         let particles = &self.particles;
-        self.scratch.par_iter_mut().enumerate().for_each(|(t, buf)| {
-            buf.iter_mut().for_each(|x| *x = 0.0);
+        self.scratch.par_iter_mut().zip(self.dirty.par_iter_mut()).enumerate().for_each(|(t, (buf, dirty))| {
+            dirty.zero(buf, nx, len);
+            let mut region = Region::EMPTY;
             let lo = (t * chunk).min(particles.len());
             let hi = ((t + 1) * chunk).min(particles.len());
             for p in &particles[lo..hi] {
-                add(p, buf);
+                add(p, buf, &mut region);
             }
+            *dirty = region;
         });
+        let touched = self.dirty.iter().fold(Region::EMPTY, |a, &b| a.union(b));
         let scratch = &self.scratch;
-        self.nodes.par_chunks_mut(4096).enumerate().for_each(|(c, out)| {
-            let base = c * 4096;
+        touched.rows(&mut self.nodes, nx, len).for_each(|(first, out)| {
+            let base = first * len;
             for (k, o) in out.iter_mut().enumerate() {
                 let mut s = *o;
                 for buf in scratch {
@@ -34,6 +40,7 @@ impl CpuSolver {
                 *o = s;
             }
         });
+        self.active = self.active.union(touched);
     }
 
     pub fn p2g(&mut self, forces: bool) {
@@ -45,10 +52,11 @@ impl CpuSolver {
         let position_vector = contact.is_some_and(|c| c.contact_position.is_some());
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
-        self.scatter(move |p, buf| {
+        self.scatter(move |p, buf, region| {
             let Some(st) = stencil(shape, &params, p) else {
                 return;
             };
+            region.add(&st);
             let mat = &materials[p.material as usize];
             let rigid = mat.kind == KIND_RIGID;
             let vol = jacobian(p.disp_grad) * p.vol0;
@@ -90,13 +98,14 @@ impl CpuSolver {
         let stride = params.node_stride as usize;
         let materials = self.model.materials.clone();
         // The scatter zeroes its buffers and adds into the grid: keep the grid.
-        self.scatter(move |p, buf| {
+        self.scatter(move |p, buf, region| {
             if materials[p.material as usize].kind == KIND_RIGID {
                 return;
             }
             let Some(st) = stencil(shape, &params, p) else {
                 return;
             };
+            region.add(&st);
             let vol = jacobian(p.disp_grad) * p.vol0;
             let s = p.stress;
             st.for_each(&params, |n, _w, gx, gy| {
