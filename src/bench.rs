@@ -916,28 +916,44 @@ fn sweep_series(points: &[SweepPoint], sweep: &str, x: impl Fn(&BenchResult) -> 
     series
 }
 
+/// At least one decade of throughput on the log axis, so that noise of a few
+/// percent does not fill the chart's height and read as a trend.
+fn decade_range(series: &[Series]) -> Option<(f64, f64)> {
+    let ys = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|y| *y > 0.0 && y.is_finite());
+    let (lo, hi) = ys.fold((f64::INFINITY, 0.0f64), |(lo, hi), y| (lo.min(y), hi.max(y)));
+    if !(lo > 0.0 && hi.is_finite()) || hi / lo >= 10.0 {
+        return None;
+    }
+    let mid = (lo * hi).sqrt();
+    Some((mid / 10f64.sqrt(), mid * 10f64.sqrt()))
+}
+
 /// Throughput against particles, one line per backend and case.
 pub fn scaling_chart(points: &[SweepPoint], title: &str) -> LineChart {
+    let series = sweep_series(points, "particles", |r| r.particles as f64);
     LineChart {
         title: title.to_string(),
         x_label: "particles".into(),
         y_label: "particle-steps per second".into(),
         x_log: true,
         y_log: true,
-        series: sweep_series(points, "particles", |r| r.particles as f64),
+        y_range: decade_range(&series),
+        series,
         ..Default::default()
     }
 }
 
 /// Throughput against grid nodes at a fixed particle count.
 pub fn grid_chart(points: &[SweepPoint], title: &str) -> LineChart {
+    let series = sweep_series(points, "grid", |r| r.grid_nodes as f64);
     LineChart {
         title: title.to_string(),
         x_label: "grid nodes (particles fixed)".into(),
         y_label: "particle-steps per second".into(),
         x_log: true,
         y_log: true,
-        series: sweep_series(points, "grid", |r| r.grid_nodes as f64),
+        y_range: decade_range(&series),
+        series,
         ..Default::default()
     }
 }
