@@ -196,7 +196,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     fn unsupported(&self, n: Node, parent: &str, known: &str) -> SceneError {
         self.err(
             n,
-            format!("NairnMPM element <{}> in <{parent}> is not supported by mmpm", n.tag_name().name()),
+            format!("mmpm does not import <{}> inside <{parent}> (not modelled, or not a place NairnMPM reads it)", n.tag_name().name()),
             format!("remove it, or write the scene in mmpm's TOML format (scenes/README.md); mmpm imports in <{parent}>: {known}"),
         )
     }
@@ -860,6 +860,17 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     let known = if ty == Ty::Isotropic { "E, nu, G, rho, alpha, largeRotation, Friction" } else { "SettingFunction, SettingFunction2, Friction" };
                     return Err(self.unsupported(c, &format!("Material Type=\"{}\"", n.attribute("Type").unwrap_or("")), known));
                 }
+            }
+        }
+        if ty == Ty::Isotropic {
+            // Said here, where the fix can name the XML element.
+            let has = |t: &str| self.kids(n).map(|k| k.iter().any(|c| c.tag_name().name() == t)).unwrap_or(false);
+            let given = ["E", "nu", "G"].iter().filter(|t| has(t)).count();
+            if given < 2 {
+                return Err(self.err(n, format!("isotropic material '{}' needs two of <E>, <nu> and <G>", m.name), "add <E> and <nu> (legacy units: MPa)"));
+            }
+            if !has("rho") {
+                return Err(self.err(n, format!("isotropic material '{}' has no <rho>", m.name), "add <rho> (legacy units: g/cm³)"));
             }
         }
         if let Some((g, c)) = g {
