@@ -63,6 +63,17 @@ pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
 
 /// `run_on`, stopping after `steps` steps.
 pub fn run_on_steps(path: Path, model: &Model, steps: u64) -> Option<RunOutcome> {
+    run_with(path, model, Some(steps)).map(|(out, _)| out)
+}
+
+/// `run_on`, also returning the final particles.
+pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
+    run_with(path, model, None)
+}
+
+/// The run and its final particles, to the end time or `max_steps`; a
+/// failure of the solver fails the test.
+fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
     let mut solver: Box<dyn mmpm::Solver> = match path {
         Path::Cpu => Box::new(CpuSolver::new(model)),
         Path::Gpu => {
@@ -74,41 +85,14 @@ pub fn run_on_steps(path: Path, model: &Model, steps: u64) -> Option<RunOutcome>
         out_dir: None,
         snapshots: false,
         vtk: false,
-        max_steps: Some(steps),
+        max_steps,
     };
     let out = run(model, solver.as_mut(), &opts, &NoProgress).expect("no outputs written");
     if let Some(f) = &out.failure {
-        panic!("run failed: {f}");
+        panic!("{path:?} run failed: {f}");
     }
-    Some(out)
-}
-
-/// `run_on`, also returning the final particles.
-pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
-    use mmpm::Solver;
-    match path {
-        Path::Cpu => {
-            let (out, mut s) = run_cpu(model);
-            let p = s.particles().unwrap();
-            Some((out, p))
-        }
-        Path::Gpu => {
-            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
-            let mut solver = mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}"));
-            let opts = RunOptions {
-                out_dir: None,
-                snapshots: false,
-                vtk: false,
-                max_steps: None,
-            };
-            let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");
-            if let Some(f) = &out.failure {
-                panic!("GPU run failed: {f}");
-            }
-            let p = solver.particles().unwrap();
-            Some((out, p))
-        }
-    }
+    let particles = solver.particles().unwrap();
+    Some((out, particles))
 }
 
 /// Times where `y(t)` crosses zero, by linear interpolation.
