@@ -7,7 +7,6 @@
 
 use crate::cpu::{node_contact, shape};
 use crate::model::{node, Model, Particle};
-use crate::output::write_atomic;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -226,14 +225,19 @@ pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], time: f64) -> Vec<u8> {
     pd.to_bytes(time)
 }
 
-/// A `.pvd` collection, rewritten whole at each output so that a run that
-/// stops early still leaves a series ParaView opens.
+/// A `.pvd` collection that is a complete file after every output, so a run
+/// that stops early still leaves a series ParaView opens. Each entry is written
+/// over the closing tags, which are then written again: O(1) per output, not a
+/// rewrite of the whole list (a long run has thousands of outputs).
 pub struct Collection {
     path: PathBuf,
     /// What the `material` and `field` indices name, as an XML comment.
     legend: String,
-    entries: Vec<(f64, String)>,
+    /// The open file and the offset of its closing tags.
+    file: Option<(std::fs::File, u64)>,
 }
+
+const PVD_CLOSE: &str = "  </Collection>\n</VTKFile>\n";
 
 impl Collection {
     pub fn new(path: PathBuf, model: &Model) -> Collection {
@@ -242,20 +246,28 @@ impl Collection {
         let fields = list(model.fields.iter().map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() }).collect());
         // "--" may not appear inside an XML comment.
         let legend = format!("material: {materials}; field: {fields}").replace("--", "- -");
-        Collection { path, legend, entries: Vec::new() }
+        Collection { path, legend, file: None }
     }
     pub fn path(&self) -> &Path {
         &self.path
     }
     pub fn push(&mut self, time: f64, file: &str) -> std::io::Result<()> {
-        self.entries.push((time, file.to_string()));
-        let mut xml = String::from("<?xml version=\"1.0\"?>\n");
-        let _ = writeln!(xml, "<!-- mmpm: {} -->", self.legend);
-        xml.push_str("<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
-        for (t, f) in &self.entries {
-            let _ = writeln!(xml, "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>");
+        use std::io::{Seek, SeekFrom, Write};
+        if self.file.is_none() {
+            let mut head = String::from("<?xml version=\"1.0\"?>\n");
+            let _ = writeln!(head, "<!-- mmpm: {} -->", self.legend);
+            head.push_str("<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n");
+            let mut f = std::fs::File::create(&self.path)?;
+            f.write_all(head.as_bytes())?;
+            self.file = Some((f, head.len() as u64));
         }
-        xml.push_str("  </Collection>\n</VTKFile>\n");
-        write_atomic(&self.path, xml.as_bytes())
+        let (f, end) = self.file.as_mut().expect("opened above");
+        let entry = format!("    <DataSet timestep=\"{time:e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n");
+        f.seek(SeekFrom::Start(*end))?;
+        f.write_all(entry.as_bytes())?;
+        f.write_all(PVD_CLOSE.as_bytes())?;
+        f.flush()?;
+        *end += entry.len() as u64;
+        Ok(())
     }
 }
