@@ -1,5 +1,5 @@
 // p2g.wgsl: particle -> grid scatters, mirroring src/cpu/p2g.rs: `p2g` (mass,
-// momentum, the contact quantities when CONTACT, the internal force when
+// momentum, the contact quantities a scene reads (SCATTER_*), the internal force when
 // FORCES) and `grid_forces` (internal force alone, added to the grid as is).
 // One thread per particle; sums meet in `add_node` (atomics), so their order,
 // and the last bits of each sum, differ from the CPU's.
@@ -47,10 +47,14 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
                 add_node(o + Q_FX, -(vol * (s.x * gx + s.z * gy)));
                 add_node(o + Q_FY, -(vol * (s.z * gx + s.y * gy)));
             }
-            if CONTACT {
+            if SCATTER_VOL {
                 add_node(o + Q_VOL, w * vol);
+            }
+            if SCATTER_GRAD {
                 add_node(o + Q_GX, gx * vol);
                 add_node(o + Q_GY, gy * vol);
+            }
+            if SCATTER_CVEC {
                 add_node(o + Q_CX, wm * c.x);
                 add_node(o + Q_CY, wm * c.y);
             }

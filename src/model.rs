@@ -171,6 +171,43 @@ pub struct StepConfig {
     /// Multimaterial mode with contact between fields.
     pub contact: Option<MultimaterialSpec>,
     pub has_rigid: bool,
+    /// Which contact quantities P2G scatters (none without contact).
+    pub scatter: ContactScatter,
+}
+
+/// The contact quantities a scene's contact laws and options read; P2G
+/// scatters only those (each is 9 atomic adds per particle with uGIMP).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ContactScatter {
+    /// VOL: the Vmin check, volume-based normals, interface areas, the choice
+    /// between several rigid fields.
+    pub volume: bool,
+    /// GX, GY: normals from volume gradients (pairs without a fixed normal).
+    pub gradient: bool,
+    /// CX, CY: the gap check and interface openings.
+    pub vector: bool,
+}
+
+impl ContactScatter {
+    /// Everything, for a contact scene whose needs are not worked out (tests).
+    pub const ALL: ContactScatter = ContactScatter {
+        volume: true,
+        gradient: true,
+        vector: true,
+    };
+
+    fn for_scene(mm: &MultimaterialSpec, laws: &[PairLaw], nf: usize, rigid_fields: usize) -> ContactScatter {
+        let pairs = || (0..nf).flat_map(move |a| (0..nf).filter(move |&b| b != a).map(move |b| a * nf + b));
+        let interface = pairs().any(|k| laws[k].law == LAW_INTERFACE);
+        // A law that moves with the centre of mass needs no normal.
+        let computed_normals = pairs().any(|k| laws[k].law != LAW_SINGLE && laws[k].specified == 0);
+        let volume_normals = matches!(mm.normals, crate::scene::Normals::MaxVol | crate::scene::Normals::AvgGrad);
+        ContactScatter {
+            volume: mm.vmin > 0.0 || interface || rigid_fields > 1 || (computed_normals && volume_normals),
+            gradient: computed_normals,
+            vector: mm.dcheck || interface,
+        }
+    }
 }
 
 impl StepConfig {
@@ -368,12 +405,16 @@ impl Model {
             Bc::Slip => BC_SLIP,
             Bc::Fixed => BC_FIXED,
         };
+        let contact = scene.multimaterial.filter(|_| nf > 1);
         let config = StepConfig {
             method: scene.run.method,
             shape: scene.run.shape,
             n_fields: nf as u32,
-            contact: scene.multimaterial.filter(|_| nf > 1),
+            contact,
             has_rigid: fields.iter().any(|f| f.rigid),
+            scatter: contact.map_or(ContactScatter::default(), |mm| {
+                ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
+            }),
         };
         let mm = scene.multimaterial;
         let params = Params {

@@ -73,6 +73,7 @@ fn configs() -> Vec<StepConfig> {
                 n_fields: 1,
                 contact: None,
                 has_rigid: false,
+                scatter: Default::default(),
             });
             for normals in [Normals::MaxGrad, Normals::MaxVol, Normals::AvgGrad, Normals::OwnGrad, Normals::Specified] {
                 for (dcheck, position) in [(false, None), (true, None), (true, Some(0.8))] {
@@ -90,6 +91,7 @@ fn configs() -> Vec<StepConfig> {
                             n_fields,
                             contact,
                             has_rigid,
+                            scatter: mmpm::model::ContactScatter::ALL,
                         });
                     }
                 }

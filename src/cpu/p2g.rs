@@ -50,6 +50,7 @@ impl CpuSolver {
         let stride = params.node_stride as usize;
         let contact = self.model.config.contact;
         let position_vector = contact.is_some_and(|c| c.contact_position.is_some());
+        let sc = self.model.config.scatter;
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
         self.scatter(move |p, buf, region| {
@@ -80,10 +81,14 @@ impl CpuSolver {
                     q[node::FX] -= vol * (s[0] * gx + s[2] * gy);
                     q[node::FY] -= vol * (s[2] * gx + s[1] * gy);
                 }
-                if contact.is_some() {
+                if sc.volume {
                     q[node::VOL] += w * vol;
+                }
+                if sc.gradient {
                     q[node::GX] += gx * vol;
                     q[node::GY] += gy * vol;
+                }
+                if sc.vector {
                     q[node::CX] += wm * c[0];
                     q[node::CY] += wm * c[1];
                 }

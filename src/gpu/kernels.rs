@@ -149,7 +149,9 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
                 "p2g",
                 with(&[
                     ("SHAPE", shape),
-                    ("CONTACT", b(config.contact.is_some())),
+                    ("SCATTER_VOL", b(config.scatter.volume)),
+                    ("SCATTER_GRAD", b(config.scatter.gradient)),
+                    ("SCATTER_CVEC", b(config.scatter.vector)),
                     ("FORCES", b(forces)),
                     ("POSITION_VECTOR", b(position)),
                 ]),
