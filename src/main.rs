@@ -151,7 +151,7 @@ fn load(path: &Path) -> Result<Model> {
     for n in &scene.notices {
         eprintln!("mmpm: note: {n}");
     }
-    Ok(Model::build(&scene)?)
+    Ok(Model::build(&scene).map_err(|e| scene.locate(e))?)
 }
 
 fn convert(input: &Path, output: &Path) -> Result<()> {
@@ -159,7 +159,7 @@ fn convert(input: &Path, output: &Path) -> Result<()> {
     let text = std::fs::read_to_string(input).with_context(|| format!("{file}: cannot read the input"))?;
     let (toml, scene) = Scene::convert_nairn_xml(&text, &file)?;
     // The converted scene must also discretise (bodies inside the grid, sizes).
-    Model::build(&scene)?;
+    Model::build(&scene).map_err(|e| scene.locate(e))?;
     for n in &scene.notices {
         eprintln!("mmpm: note: {n}");
     }

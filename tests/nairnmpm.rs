@@ -159,7 +159,7 @@ fn error_for(from: &str, to: &str, needle: &str) -> (String, usize) {
     let e: SceneError = match Scene::parse(&text, "in.xml") {
         Ok(s) => match Model::build(&s) {
             Ok(_) => panic!("'{to}' was accepted"),
-            Err(e) => e,
+            Err(e) => s.locate(e),
         },
         Err(e) => e,
     };
@@ -205,6 +205,8 @@ fn bad_values_name_the_element_and_line() {
         ("<Rect xmin=\"10\" xmax=\"50\"", "<Rect xmin=\"10\" xmax=\"150\"", "xmax=\"150\"", "<Rect>"),
         ("<MaxTime units=\"ms\">&maxtime;</MaxTime>", "<MaxTime units=\"ms\">-1</MaxTime>", "<MaxTime", "<MaxTime>"),
         ("<E>1.0</E>", "<E>one</E>", "<E>", "<E>"),
+        // Found by Model::build (overlapping bodies), located all the same.
+        ("<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\"", "<Rect xmin=\"10\" xmax=\"50\" ymin=\"1\"", "ymin=\"1\"", "<Rect>"),
     ] {
         let (msg, line) = error_for(from, to, needle);
         assert!(msg.starts_with(&format!("in.xml:{line}: {element}")), "for {to}: expected in.xml:{line}: {element}…, got\n{msg}");

@@ -344,6 +344,8 @@ pub struct Scene {
     /// What an import from another format could not carry over but does not
     /// change the physics (e.g. NairnMPM archive settings), one line each.
     pub notices: Vec<String>,
+    /// For an imported file: which element and line each scene key came from.
+    pub origins: Vec<(String, usize, String)>,
 }
 
 impl Scene {
@@ -388,7 +390,14 @@ impl Scene {
         let mut scene = Validator { file }.scene(raw).map_err(|e| imported.locate(e))?;
         // Model-level checks (sizes, bodies in the grid) name XML lines too.
         scene.notices = imported.notices.clone();
+        scene.origins = imported.origins;
         Ok((format!("{head}\n{body}"), scene))
+    }
+
+    /// An error about this scene (e.g. from `Model::build`) at the XML element
+    /// and line its key came from, for an imported file; as it is otherwise.
+    pub fn locate(&self, e: SceneError) -> SceneError {
+        nairn::locate(&self.origins, e)
     }
 
     pub fn material_index(&self, name: &str) -> Option<usize> {
@@ -567,6 +576,7 @@ impl Validator<'_> {
             contacts,
             output,
             notices: Vec::new(),
+            origins: Vec::new(),
         };
         if scene.max_wave_speed() <= 0.0 {
             return Err(self.err(

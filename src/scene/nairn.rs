@@ -21,24 +21,29 @@ pub struct Imported {
 impl Imported {
     /// Re-attribute a validation error of the raw scene to the XML element it came from.
     pub fn locate(&self, e: SceneError) -> SceneError {
-        let SceneError::Invalid { file, key, problem, fix } = e else {
-            return e;
-        };
-        let best = self
-            .origins
-            .iter()
-            .filter(|(k, _, _)| key == *k || (key.starts_with(k.as_str()) && matches!(key.as_bytes()[k.len()], b'.' | b'[')))
-            .max_by_key(|(k, _, _)| k.len());
-        match best {
-            Some((_, line, element)) => SceneError::Xml {
-                file,
-                line: *line,
-                element: element.clone(),
-                problem: format!("{problem} (scene key `{key}`)"),
-                fix,
-            },
-            None => SceneError::Invalid { file, key, problem, fix },
-        }
+        locate(&self.origins, e)
+    }
+}
+
+/// An `Invalid` error whose key came from an XML element, as an error at that
+/// element and line (the longest key prefix that has an origin wins).
+pub fn locate(origins: &[(String, usize, String)], e: SceneError) -> SceneError {
+    let SceneError::Invalid { file, key, problem, fix } = e else {
+        return e;
+    };
+    let best = origins
+        .iter()
+        .filter(|(k, _, _)| key == *k || (key.starts_with(k.as_str()) && matches!(key.as_bytes()[k.len()], b'.' | b'[')))
+        .max_by_key(|(k, _, _)| k.len());
+    match best {
+        Some((_, line, element)) => SceneError::Xml {
+            file,
+            line: *line,
+            element: element.clone(),
+            problem: format!("{problem} (scene key `{key}`)"),
+            fix,
+        },
+        None => SceneError::Invalid { file, key, problem, fix },
     }
 }
 
