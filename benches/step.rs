@@ -59,46 +59,35 @@ fn time_steps(s: &mut dyn Solver, iters: u64) -> Duration {
 }
 
 fn settle(s: &mut dyn Solver) {
-    for _ in 0..SETTLE {
-        s.step().unwrap_or_else(|e| panic!("{e}"));
+    time_steps(s, SETTLE);
+}
+
+/// Whole steps of one case at every size on one backend (`make` builds its solver).
+fn steps_group(c: &mut Criterion, backend: &str, case: Case, make: &dyn Fn(&Model) -> Box<dyn Solver>) {
+    let mut g = c.benchmark_group(format!("step/{backend}/{}", case.name()));
+    g.sample_size(10)
+        .warm_up_time(Duration::from_secs(1))
+        .measurement_time(Duration::from_secs(3))
+        .sampling_mode(SamplingMode::Flat);
+    for n in SIZES {
+        let m = model(case, n);
+        g.throughput(Throughput::Elements(m.particles.len() as u64));
+        let mut s = make(&m);
+        settle(s.as_mut());
+        g.bench_function(BenchmarkId::from_parameter(m.particles.len()), |b| {
+            b.iter_custom(|iters| time_steps(s.as_mut(), iters))
+        });
     }
-    s.particles().unwrap_or_else(|e| panic!("{e}"));
+    g.finish();
 }
 
 fn full_steps(c: &mut Criterion) {
     let ctx = gpu();
     for case in [Case::Single, Case::Contact] {
-        let mut g = c.benchmark_group(format!("step/cpu/{}", case.name()));
-        g.sample_size(10)
-            .warm_up_time(Duration::from_secs(1))
-            .measurement_time(Duration::from_secs(3))
-            .sampling_mode(SamplingMode::Flat);
-        for n in SIZES {
-            let m = model(case, n);
-            g.throughput(Throughput::Elements(m.particles.len() as u64));
-            let mut s = CpuSolver::new(&m);
-            settle(&mut s);
-            g.bench_function(BenchmarkId::from_parameter(m.particles.len()), |b| {
-                b.iter_custom(|iters| time_steps(&mut s, iters))
-            });
+        steps_group(c, "cpu", case, &|m| Box::new(CpuSolver::new(m)));
+        if let Some(ctx) = &ctx {
+            steps_group(c, "gpu", case, &|m| Box::new(GpuSolver::with_context(ctx.clone(), m).unwrap_or_else(|e| panic!("{e}"))));
         }
-        g.finish();
-        let Some(ctx) = &ctx else { continue };
-        let mut g = c.benchmark_group(format!("step/gpu/{}", case.name()));
-        g.sample_size(10)
-            .warm_up_time(Duration::from_secs(1))
-            .measurement_time(Duration::from_secs(3))
-            .sampling_mode(SamplingMode::Flat);
-        for n in SIZES {
-            let m = model(case, n);
-            g.throughput(Throughput::Elements(m.particles.len() as u64));
-            let mut s = GpuSolver::with_context(ctx.clone(), &m).unwrap_or_else(|e| panic!("{e}"));
-            settle(&mut s);
-            g.bench_function(BenchmarkId::from_parameter(m.particles.len()), |b| {
-                b.iter_custom(|iters| time_steps(&mut s, iters))
-            });
-        }
-        g.finish();
     }
 }
 
