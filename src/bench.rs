@@ -145,102 +145,57 @@ pub fn case_toml(spec: &CaseSpec, end_time: f64) -> String {
         cells[0],
         cells[1]
     );
-    match spec.case {
-        Case::Single => {
-            let _ = write!(
-                t,
-                r#"[run]
+    // The contact case adds a rigid floor (spanning the tight box only, so the
+    // grid sweep keeps the particles), tilted gravity and a Coulomb pair.
+    let (cfl, gravity, bc, floor_material, floor_body, contact) = match spec.case {
+        Case::Single => ("0.5", "[0.0, -9.80665]", "bc = { bottom = \"fixed\" }\n", String::new(), String::new(), String::new()),
+        Case::Contact => (
+            "0.25",
+            "[4.903325, -8.492806]",
+            "",
+            "\n[[material]]\nname = \"floor\"\nkind = \"rigid\"\n".to_string(),
+            format!(
+                "[[body]]\nmaterial = \"floor\"\nshape = {{ rect = {{ min = [0.0, 0.0], max = [{:e}, {y0:e}] }} }}\nparticles_per_cell = {PPC}\n\n",
+                tight[0] as f64 * CELL
+            ),
+            "[multimaterial]\n\n[[contact]]\nmaterials = [\"block\", \"floor\"]\nlaw = \"coulomb\"\nfriction = 0.3\nnormal = [0.0, -1.0]\n\n".to_string(),
+        ),
+    };
+    let _ = write!(
+        t,
+        r#"[run]
 end_time = {end_time:e}
 output_interval = {end_time:e}
-cfl = 0.5
+cfl = {cfl}
 method = "{method}"
 shape = "uGIMP"
-gravity = [0.0, -9.80665]
+gravity = {gravity}
 
 [grid]
 origin = [0.0, 0.0]
 size = [{sx:e}, {sy:e}]
 cells = [{cx}, {cy}]
-bc = {{ bottom = "fixed" }}
-
+{bc}
 [[material]]
 name = "block"
 kind = "elastic"
 E = 1.0e6
 nu = 0.3
 rho = 1000.0
-
-[[body]]
+{floor_material}
+{floor_body}[[body]]
 material = "block"
 shape = {{ rect = {{ min = [{x0:e}, {y0:e}], max = [{x1:e}, {y1:e}] }} }}
 particles_per_cell = {PPC}
 
-[output]
+{contact}[output]
 snapshots = false
 "#,
-                sx = size[0],
-                sy = size[1],
-                cx = cells[0],
-                cy = cells[1],
-            );
-        }
-        Case::Contact => {
-            // The floor spans the tight box only, so the grid sweep keeps the particles.
-            let fx1 = tight[0] as f64 * CELL;
-            let _ = write!(
-                t,
-                r#"[run]
-end_time = {end_time:e}
-output_interval = {end_time:e}
-cfl = 0.25
-method = "{method}"
-shape = "uGIMP"
-gravity = [4.903325, -8.492806]
-
-[grid]
-origin = [0.0, 0.0]
-size = [{sx:e}, {sy:e}]
-cells = [{cx}, {cy}]
-
-[[material]]
-name = "block"
-kind = "elastic"
-E = 1.0e6
-nu = 0.3
-rho = 1000.0
-
-[[material]]
-name = "floor"
-kind = "rigid"
-
-[[body]]
-material = "floor"
-shape = {{ rect = {{ min = [0.0, 0.0], max = [{fx1:e}, {y0:e}] }} }}
-particles_per_cell = {PPC}
-
-[[body]]
-material = "block"
-shape = {{ rect = {{ min = [{x0:e}, {y0:e}], max = [{x1:e}, {y1:e}] }} }}
-particles_per_cell = {PPC}
-
-[multimaterial]
-
-[[contact]]
-materials = ["block", "floor"]
-law = "coulomb"
-friction = 0.3
-normal = [0.0, -1.0]
-
-[output]
-snapshots = false
-"#,
-                sx = size[0],
-                sy = size[1],
-                cx = cells[0],
-                cy = cells[1],
-            );
-        }
-    }
+        sx = size[0],
+        sy = size[1],
+        cx = cells[0],
+        cy = cells[1],
+    );
     t
 }
 
