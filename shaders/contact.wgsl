@@ -65,6 +65,19 @@ fn unit(a: vec2<f32>) -> MaybeUnit {
     return MaybeUnit(vec2<f32>(0.0, 0.0), false);
 }
 
+// The partner's contact vector less a's, per unit mass: the jump in
+// displacement (or position) across the interface, [u] = dx_b - dx_a.
+fn contact_jump(a: Side, b: Side) -> vec2<f32> {
+    return vec2<f32>(b.c.x / b.m - a.c.x / a.m, b.c.y / b.m - a.c.y / a.m);
+}
+
+// The grid spacing along the normal, h_perp.
+fn perp_spacing(n: vec2<f32>) -> f32 {
+    let hx = params.cell_x * n.x;
+    let hy = params.cell_y * n.y;
+    return sqrt(hx * hx + hy * hy);
+}
+
 // The surface normal from material a into its partner b (physics.md section 2).
 fn contact_normals(a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
     let ga = a.g;
@@ -198,13 +211,9 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
                 return pair_result(PAIR_LOW_MASS);
             }
         }
-        let delta = vec2<f32>(b.c.x / b.m - a.c.x / a.m, b.c.y / b.m - a.c.y / a.m);
-        var gap = dot2(delta, n);
+        var gap = dot2(contact_jump(a, b), n);
         if params.contact_position > 0.0 {
-            let hx = params.cell_x * n.x;
-            let hy = params.cell_y * n.y;
-            let h_perp = sqrt(hx * hx + hy * hy);
-            gap -= params.contact_position * h_perp;
+            gap -= params.contact_position * perp_spacing(n);
         }
         if PASS == 2u {
             let dt = step_params.dt;
@@ -256,13 +265,10 @@ fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl:
     var energy = 0.0f;
     var fallback = false;
     if PASS == 2u {
-        let delta = vec2<f32>(b.c.x / b.m - a.c.x / a.m, b.c.y / b.m - a.c.y / a.m);
+        let delta = contact_jump(a, b);
         let open_n = dot2(delta, n);
         let open_t = vec2<f32>(delta.x - open_n * n.x, delta.y - open_n * n.y);
-        let hx = params.cell_x * n.x;
-        let hy = params.cell_y * n.y;
-        let h_perp = sqrt(hx * hx + hy * hy);
-        let area = sqrt(2.0 * min(a.vol, b.vol) * (a.vol + b.vol)) / h_perp;
+        let area = sqrt(2.0 * min(a.vol, b.vol) * (a.vol + b.vol)) / perp_spacing(n);
         let step_dt = step_params.dt;
         let limit = 2.25 * m_red / (step_dt * step_dt);
         if !normal_perfect {

@@ -111,6 +111,17 @@ fn neg(a: [f32; 2]) -> [f32; 2] {
     [-a[0], -a[1]]
 }
 
+/// The partner's contact vector less a's, per unit mass: the jump in
+/// displacement (or position) across the interface, [u] = Δx_b − Δx_a.
+fn contact_jump(a: &Side, b: &Side) -> [f32; 2] {
+    [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m]
+}
+
+/// The grid spacing along the normal, h⊥.
+fn perp_spacing(params: &Params, n: [f32; 2]) -> f32 {
+    ((params.cell_x * n[0]).powi(2) + (params.cell_y * n[1]).powi(2)).sqrt()
+}
+
 /// The surface normal from material a into its partner b (physics.md §2).
 fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
     let (ga, gb) = (a.g, b.g);
@@ -234,11 +245,9 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &
                 return PairResult::LowMass;
             }
         }
-        let delta = [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m];
-        let mut gap = dot(delta, n);
+        let mut gap = dot(contact_jump(a, b), n);
         if ctx.params.contact_position > 0.0 {
-            let h_perp = ((ctx.params.cell_x * n[0]).powi(2) + (ctx.params.cell_y * n[1]).powi(2)).sqrt();
-            gap -= ctx.params.contact_position * h_perp;
+            gap -= ctx.params.contact_position * perp_spacing(ctx.params, n);
         }
         if ctx.pass == ContactPass::PostUpdate {
             let dt = ctx.step.dt;
@@ -288,11 +297,10 @@ fn interface_pair(ctx: &Ctx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f
     let mut take_tangent = law.dt == -1.0;
     let (mut force, mut energy, mut fallback) = ([0.0f32; 2], 0.0f32, false);
     if ctx.pass == ContactPass::PostUpdate {
-        let delta = [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m];
+        let delta = contact_jump(a, b);
         let open_n = dot(delta, n);
         let open_t = [delta[0] - open_n * n[0], delta[1] - open_n * n[1]];
-        let h_perp = ((ctx.params.cell_x * n[0]).powi(2) + (ctx.params.cell_y * n[1]).powi(2)).sqrt();
-        let area = (2.0 * a.vol.min(b.vol) * (a.vol + b.vol)).sqrt() / h_perp;
+        let area = (2.0 * a.vol.min(b.vol) * (a.vol + b.vol)).sqrt() / perp_spacing(ctx.params, n);
         let limit = 2.25 * m_red / (ctx.step.dt * ctx.step.dt);
         if !normal_perfect {
             let d = if open_n > 0.0 { law.dn_tension } else { law.dn_compression };
@@ -327,31 +335,67 @@ fn interface_pair(ctx: &Ctx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f
     PairResult::Interface { dp: change, force, energy, fallback }
 }
 
-/// Correct one node's fields in place.
-fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
-    let nf = ctx.nf;
-    let mut side = [Side::default(); MAX_FIELDS];
-    let mut present = [false; MAX_FIELDS];
-    let mut count = 0;
-    let mut total_vol = 0.0f32;
-    let mut rigid: Option<usize> = None;
+/// One node's fields as the contact code reads them: present where above its
+/// emptiness floor (volume for rigid fields, mass otherwise), and the rigid
+/// field with the largest volume, if any.
+struct NodeFields {
+    side: [Side; MAX_FIELDS],
+    present: [bool; MAX_FIELDS],
+    rigid: Option<usize>,
+}
+
+/// `None` unless two or more fields are present and together fill Vmin.
+fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_rigid: impl Fn(usize) -> bool) -> Option<NodeFields> {
+    let mut n = NodeFields {
+        side: [Side::default(); MAX_FIELDS],
+        present: [false; MAX_FIELDS],
+        rigid: None,
+    };
+    let (mut count, mut total_vol) = (0, 0.0f32);
     for f in 0..nf {
-        side[f] = Side::read(&fields[f * ctx.stride..(f + 1) * ctx.stride]);
-        let is_rigid = ctx.step.field_velocity[f][2] != 0.0;
-        let floor = if is_rigid { ctx.params.volume_floor } else { ctx.params.mass_floor };
-        present[f] = side[f].m > floor;
-        if present[f] {
+        n.side[f] = Side::read(&fields[f * stride..(f + 1) * stride]);
+        let rigid = is_rigid(f);
+        let floor = if rigid { params.volume_floor } else { params.mass_floor };
+        n.present[f] = n.side[f].m > floor;
+        if n.present[f] {
             count += 1;
-            total_vol += side[f].vol;
-            if is_rigid && rigid.is_none_or(|r| side[f].vol > side[r].vol) {
-                rigid = Some(f);
+            total_vol += n.side[f].vol;
+            if rigid && n.rigid.is_none_or(|r| n.side[f].vol > n.side[r].vol) {
+                n.rigid = Some(f);
             }
         }
     }
-    if count < 2 || total_vol < ctx.params.vmin_volume {
-        return;
+    (!(count < 2 || total_vol < params.vmin_volume)).then_some(n)
+}
+
+/// The fields of `others` except `a`, lumped into one partner, and the one
+/// with the most mass (whose law with `a` applies).
+fn lumped_rest(side: &[Side; MAX_FIELDS], a: usize, others: impl Iterator<Item = usize>) -> (Side, usize) {
+    let mut rest = Side::default();
+    let mut main = a;
+    for b in others.filter(|&b| b != a) {
+        rest.add(&side[b]);
+        if main == a || side[b].m > side[main].m {
+            main = b;
+        }
     }
-    let deformable: Vec<usize> = (0..nf).filter(|&f| present[f] && ctx.step.field_velocity[f][2] == 0.0).collect();
+    (rest, main)
+}
+
+/// Correct one node's fields in place.
+fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
+    let nf = ctx.nf;
+    let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
+        return;
+    };
+    // On the stack: this runs for every multi-field node of every pass.
+    let mut buf = [0usize; MAX_FIELDS];
+    let mut nd = 0;
+    for f in (0..nf).filter(|&f| present[f] && ctx.step.field_velocity[f][2] == 0.0) {
+        buf[nd] = f;
+        nd += 1;
+    }
+    let deformable = &buf[..nd];
     if deformable.is_empty() {
         return;
     }
@@ -383,7 +427,7 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
     };
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
-        for &a in &deformable {
+        for &a in deformable {
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), &ctx.laws[a * nf + r]);
             record(res, &mut change[a], &mut force[a]);
         }
@@ -399,17 +443,8 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
         force[b] = neg(fa);
     } else {
         // Each against the lumped rest, from the uncorrected momenta.
-        for &a in &deformable {
-            let mut rest = Side::default();
-            let mut main = a;
-            for &b in &deformable {
-                if b != a {
-                    rest.add(&side[b]);
-                    if main == a || side[b].m > side[main].m {
-                        main = b;
-                    }
-                }
-            }
+        for &a in deformable {
+            let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
             let res = contact_pair(ctx, &side[a], &rest, None, &ctx.laws[a * nf + main]);
             record(res, &mut change[a], &mut force[a]);
         }
@@ -433,7 +468,7 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
         }
     }
     let dt = ctx.step.dt;
-    for &a in &deformable {
+    for &a in deformable {
         let q = &mut fields[a * ctx.stride..(a + 1) * ctx.stride];
         if ctx.pass == ContactPass::PostUpdate {
             // The momentum change and, for interfaces, the traction over the step.
@@ -510,39 +545,16 @@ pub fn node_contact(model: &crate::model::Model, fields: &[f32]) -> Option<NodeC
     let spec = model.config.contact?;
     let params = &model.params;
     let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
-    let mut side = [Side::default(); MAX_FIELDS];
-    let mut out = NodeContact::default();
-    let (mut count, mut total_vol, mut rigid) = (0, 0.0f32, None::<usize>);
-    for f in 0..nf {
-        side[f] = Side::read(&fields[f * stride..(f + 1) * stride]);
-        let is_rigid = model.fields[f].rigid;
-        let floor = if is_rigid { params.volume_floor } else { params.mass_floor };
-        out.present[f] = side[f].m > floor;
-        if out.present[f] {
-            count += 1;
-            total_vol += side[f].vol;
-            if is_rigid && rigid.is_none_or(|r| side[f].vol > side[r].vol) {
-                rigid = Some(f);
-            }
-        }
-    }
-    if count < 2 || total_vol < params.vmin_volume {
-        return None;
-    }
-    for a in (0..nf).filter(|&f| out.present[f] && !model.fields[f].rigid) {
+    let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
+    let mut out = NodeContact {
+        present,
+        ..Default::default()
+    };
+    for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
-            None => {
-                let mut rest = Side::default();
-                let mut main = a;
-                for b in (0..nf).filter(|&b| b != a && out.present[b]) {
-                    rest.add(&side[b]);
-                    if main == a || side[b].m > side[main].m {
-                        main = b;
-                    }
-                }
-                (rest, main)
-            }
+            // No rigid field present, so the present ones are the deformable ones.
+            None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
         };
         let law = &model.laws[a * nf + main];
         let n = if law.specified != 0 {
@@ -552,10 +564,9 @@ pub fn node_contact(model: &crate::model::Model, fields: &[f32]) -> Option<NodeC
         };
         out.normal[a] = n;
         if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {
-            let delta = [partner.c[0] / partner.m - side[a].c[0] / side[a].m, partner.c[1] / partner.m - side[a].c[1] / side[a].m];
-            let mut gap = dot(delta, n);
+            let mut gap = dot(contact_jump(&side[a], &partner), n);
             if params.contact_position > 0.0 {
-                gap -= params.contact_position * ((params.cell_x * n[0]).powi(2) + (params.cell_y * n[1]).powi(2)).sqrt();
+                gap -= params.contact_position * perp_spacing(params, n);
             }
             out.gap[a] = Some(gap);
         }
