@@ -190,18 +190,17 @@ fn write_vtk(
         path: path.display().to_string(),
         message: e.to_string(),
     };
-    let nodes = match nodes_pvd.is_some() {
-        true => Some(solver.nodes().map_err(|e| io(dir, &e))?),
-        false => None,
-    };
+    // The nodes and their diagnostics, once for both files.
+    let nodes = if nodes_pvd.is_some() { Some(solver.nodes().map_err(|e| io(dir, &e))?) } else { None };
+    let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, n));
     let name = format!("{}/particles_{frame:05}.vtp", vtk::VTK_DIR);
     let path = dir.join(&name);
-    write_atomic(&path, &vtk::particles_vtp(model, particles, nodes.as_deref(), time)).map_err(|e| io(&path, &e))?;
+    write_atomic(&path, &vtk::particles_vtp(model, particles, contacts.as_deref(), time)).map_err(|e| io(&path, &e))?;
     parts.push(time, &name).map_err(|e| io(parts.path(), &e))?;
-    if let (Some(c), Some(nodes)) = (nodes_pvd, nodes) {
+    if let (Some(c), Some(nodes), Some(contacts)) = (nodes_pvd, nodes, contacts) {
         let name = format!("{}/contact_nodes_{frame:05}.vtp", vtk::VTK_DIR);
         let path = dir.join(&name);
-        write_atomic(&path, &vtk::contact_nodes_vtp(model, &nodes, time)).map_err(|e| io(&path, &e))?;
+        write_atomic(&path, &vtk::contact_nodes_vtp(model, &nodes, &contacts, time)).map_err(|e| io(&path, &e))?;
         c.push(time, &name).map_err(|e| io(c.path(), &e))?;
     }
     Ok(())

@@ -120,8 +120,9 @@ pub fn green_strain(h: [f32; 4]) -> [f32; 6] {
     sym6(exx, eyy, 0.0, exy)
 }
 
-/// The contact diagnostics of every node that `contact_correct` looks at.
-fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, crate::cpu::NodeContact)> {
+/// The contact diagnostics of every node that `contact_correct` looks at
+/// (node index, diagnostics), for both files of one output time.
+pub fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, crate::cpu::NodeContact)> {
     let len = model.params.n_fields as usize * model.params.node_stride as usize;
     nodes
         .chunks_exact(len)
@@ -132,10 +133,11 @@ fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, crate::cpu::NodeCo
 
 /// The particles' file: per particle material, field, mass, current volume,
 /// velocity, displacement, Cauchy stress, Green–Lagrange strain; in
-/// multimaterial scenes (given the grid of the last step) also the number of
-/// the particle's nodes at which its field meets another (`contact_nodes`) and
-/// the shape-weighted surface normal out of its field there (`contact_normal`).
-pub fn particles_vtp(model: &Model, particles: &[Particle], nodes: Option<&[f32]>, time: f64) -> Vec<u8> {
+/// multimaterial scenes (given [`contact_nodes`] of the last step's grid) also
+/// the number of the particle's nodes at which its field meets another
+/// (`contact_nodes`) and the shape-weighted surface normal out of its field
+/// there (`contact_normal`).
+pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(usize, crate::cpu::NodeContact)]>, time: f64) -> Vec<u8> {
     let mut pd = PolyData::new(
         particles
             .iter()
@@ -150,9 +152,9 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], nodes: Option<&[f32]
     pd.float("displacement", 3, particles.iter().flat_map(|p| [p.u[0], p.u[1], 0.0]));
     pd.float("stress", 6, particles.iter().flat_map(|p| sym6(p.stress[0], p.stress[1], p.stress[3], p.stress[2])));
     pd.float("strain", 6, particles.iter().flat_map(|p| green_strain(p.disp_grad)));
-    if let Some(nodes) = nodes.filter(|_| model.config.contact.is_some()) {
+    if let Some(contacts) = contacts.filter(|_| model.config.contact.is_some()) {
         let mut at = vec![None; model.n_nodes()];
-        for (i, c) in contact_nodes(model, nodes) {
+        for &(i, c) in contacts {
             at[i] = Some(c);
         }
         let mut count = Vec::with_capacity(particles.len());
@@ -188,11 +190,10 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], nodes: Option<&[f32]
 /// number of fields, each field's nodal mass (rigid fields: 0, they carry no
 /// mass), and for the first deformable field its normal and, when the scene
 /// checks gaps, its gap to the partner (negative: overlap).
-pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], time: f64) -> Vec<u8> {
+pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, crate::cpu::NodeContact)], time: f64) -> Vec<u8> {
     let p = &model.params;
     let nx = p.nodes_x as usize;
     let (nf, stride) = (p.n_fields as usize, p.node_stride as usize);
-    let list = contact_nodes(model, nodes);
     let mut pd = PolyData::new(
         list.iter()
             .map(|(i, _)| {
