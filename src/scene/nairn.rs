@@ -424,7 +424,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             for c in self.kids(m.node)? {
                 self.origin(format!("material[{k}].{}", c.tag_name().name()), c);
             }
-            let mut row = m.row.clone_row();
+            let mut row = m.row.clone();
             if m.ty == Ty::RigidContact {
                 let v = rigid_velocity[mi].map(|(v, _)| v).unwrap_or([0.0; 2]);
                 let v = [m.setting[0].unwrap_or(v[0]), m.setting[1].unwrap_or(v[1])];
@@ -776,7 +776,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     /// number (1-based definition order).
     fn resolve(&self, node: Node, f: &Fric, mats: &[Mat]) -> R<RawContact> {
         let r = match f {
-            Fric::Row(row) => return Ok(row.clone_row()),
+            Fric::Row(row) => return Ok(row.clone()),
             Fric::Law(r) => r,
         };
         let by_number = r.trim().parse::<usize>().ok().filter(|&k| k >= 1 && k <= mats.len()).map(|k| k - 1);
@@ -788,7 +788,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             .ok_or_else(|| self.err(node, format!("no contact law named or numbered '{r}'"), "define it as a <Material Type=\"61\"> (Coulomb) or Type=\"62\" (linear interface)"))?;
         m.law
             .as_ref()
-            .map(|l| l.clone_row())
+            .cloned()
             .ok_or_else(|| self.err(node, format!("material '{}' is not a contact law", m.name), "name a Type 60, 61 or 62 material"))
     }
 
@@ -1413,39 +1413,6 @@ impl Parser<'_> {
             }
             Some(c) => Err(format!("unexpected '{c}'")),
             None => Err("unexpected end".into()),
-        }
-    }
-}
-
-trait CloneRow {
-    fn clone_row(&self) -> Self;
-}
-
-impl CloneRow for RawMaterial {
-    fn clone_row(&self) -> Self {
-        RawMaterial {
-            name: self.name.clone(),
-            kind: self.kind.clone(),
-            e: self.e,
-            nu: self.nu,
-            rho: self.rho,
-            velocity: None,
-            field: self.field.clone(),
-        }
-    }
-}
-
-impl CloneRow for RawContact {
-    fn clone_row(&self) -> Self {
-        RawContact {
-            materials: self.materials.clone(),
-            law: self.law.clone(),
-            friction: self.friction,
-            static_friction: self.static_friction,
-            normal: self.normal,
-            dt: self.dt,
-            dn_tension: self.dn_tension,
-            dn_compression: self.dn_compression,
         }
     }
 }
