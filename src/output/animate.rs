@@ -164,17 +164,8 @@ pub fn animate(frames: &[PathBuf], out: &Path, opts: &AnimateOptions) -> Result<
         AnimationFormat::Gif => encode_gif(frames, out, opts, (width, height))?,
         AnimationFormat::Apng => encode_apng(frames, out, opts, (width, height))?,
     };
-    super::write_atomic(out, &bytes).map_err(|source| {
-        // write_atomic leaves its temporary file behind when the write itself fails.
-        let _ = std::fs::remove_file(partial_path(out));
-        AnimateError::Write { path: out.to_path_buf(), source }
-    })?;
+    super::write_atomic(out, &bytes).map_err(|source| AnimateError::Write { path: out.to_path_buf(), source })?;
     Ok(frames.len())
-}
-
-/// The temporary name [`super::write_atomic`] writes to.
-fn partial_path(path: &Path) -> PathBuf {
-    path.with_extension(format!("{}.partial", path.extension().and_then(|e| e.to_str()).unwrap_or("tmp")))
 }
 
 /// Decode one frame as RGB, re-checking its size: the file may have changed
