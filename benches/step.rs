@@ -86,7 +86,9 @@ fn full_steps(c: &mut Criterion) {
     for case in [Case::Single, Case::Contact] {
         steps_group(c, "cpu", case, &|m| Box::new(CpuSolver::new(m)));
         if let Some(ctx) = &ctx {
-            steps_group(c, "gpu", case, &|m| Box::new(GpuSolver::with_context(ctx.clone(), m).unwrap_or_else(|e| panic!("{e}"))));
+            steps_group(c, "gpu", case, &|m| {
+                Box::new(GpuSolver::with_context(ctx.clone(), m).unwrap_or_else(|e| panic!("{e}")))
+            });
         }
     }
 }

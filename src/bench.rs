@@ -148,7 +148,14 @@ pub fn case_toml(spec: &CaseSpec, end_time: f64) -> String {
     // The contact case adds a rigid floor (spanning the tight box only, so the
     // grid sweep keeps the particles), tilted gravity and a Coulomb pair.
     let (cfl, gravity, bc, floor_material, floor_body, contact) = match spec.case {
-        Case::Single => ("0.5", "[0.0, -9.80665]", "bc = { bottom = \"fixed\" }\n", String::new(), String::new(), String::new()),
+        Case::Single => (
+            "0.5",
+            "[0.0, -9.80665]",
+            "bc = { bottom = \"fixed\" }\n",
+            String::new(),
+            String::new(),
+            String::new(),
+        ),
         Case::Contact => (
             "0.25",
             "[4.903325, -8.492806]",

@@ -280,8 +280,7 @@ impl Progress for Bar {
 
 fn animate(dir: &Path, out: &Path, fps: f64, loop_forever: bool) -> Result<()> {
     use mmpm::output::animate::{self, AnimateOptions, AnimationFormat};
-    let format = AnimationFormat::from_path(out)
-        .with_context(|| format!("{}: the animation must end in .gif, or .png/.apng for APNG", out.display()))?;
+    let format = AnimationFormat::from_path(out).with_context(|| format!("{}: the animation must end in .gif, or .png/.apng for APNG", out.display()))?;
     let frames = animate::snapshot_frames(dir)?;
     let n = animate::animate(&frames, out, &AnimateOptions { fps, format, loop_forever })?;
     eprintln!("mmpm: wrote {} ({n} frames at {fps} fps)", out.display());

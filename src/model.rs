@@ -332,7 +332,11 @@ impl Model {
                 ContactLaw::Interface { .. } => (LAW_INTERFACE, 0.0, 0.0),
             };
             let (dt, dn_tension, dn_compression) = match l {
-                ContactLaw::Interface { dt, dn_tension, dn_compression } => (dt as f32, dn_tension as f32, dn_compression as f32),
+                ContactLaw::Interface {
+                    dt,
+                    dn_tension,
+                    dn_compression,
+                } => (dt as f32, dn_tension as f32, dn_compression as f32),
                 _ => (0.0, 0.0, 0.0),
             };
             PairLaw {

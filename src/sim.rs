@@ -99,7 +99,13 @@ pub fn run_watched(
     };
     let mut last_output_step = 0u64;
     // Snapshots (PNG, VTK) at the outputs nearest each multiple of output.interval.
-    let snap_k = |step: u64| model.scene.output.interval.map_or(step as f64, |iv| ((step as f64 + 0.5) * model.dt / iv).floor());
+    let snap_k = |step: u64| {
+        model
+            .scene
+            .output
+            .interval
+            .map_or(step as f64, |iv| ((step as f64 + 0.5) * model.dt / iv).floor())
+    };
     let mut last_snap_k = -1.0f64;
     progress.start(n_steps);
     let start = Instant::now();
@@ -148,7 +154,16 @@ pub fn run_watched(
                 out.snapshots.push(path);
             }
             if let Some((parts, nodes_pvd)) = series.as_mut().filter(|_| snap) {
-                write_vtk(model, solver, opts.out_dir.expect("checked above"), frame, time, &particles, parts, nodes_pvd.as_mut())?;
+                write_vtk(
+                    model,
+                    solver,
+                    opts.out_dir.expect("checked above"),
+                    frame,
+                    time,
+                    &particles,
+                    parts,
+                    nodes_pvd.as_mut(),
+                )?;
             }
             if snap {
                 frame += 1;
@@ -191,7 +206,11 @@ fn write_vtk(
         message: e.to_string(),
     };
     // The nodes and their diagnostics, once for both files.
-    let nodes = if nodes_pvd.is_some() { Some(solver.nodes().map_err(|e| io(dir, &e))?) } else { None };
+    let nodes = if nodes_pvd.is_some() {
+        Some(solver.nodes().map_err(|e| io(dir, &e))?)
+    } else {
+        None
+    };
     let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, n));
     let name = format!("{}/particles_{frame:05}.vtp", vtk::VTK_DIR);
     let path = dir.join(&name);

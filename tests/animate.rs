@@ -15,8 +15,8 @@ fn synthetic(k: u32) -> RgbImage {
     let fg = [[213, 94, 0], [0, 158, 115], [86, 180, 233]][k as usize % 3];
     RgbImage::from_fn(W, H, |x, y| {
         let on = match k {
-            0 => x < W / 2,                     // left half
-            1 => (x / 8 + y / 8) % 2 == 0,      // checkerboard
+            0 => x < W / 2,                                                 // left half
+            1 => (x / 8 + y / 8) % 2 == 0,                                  // checkerboard
             _ => (x as i32 - 32).pow(2) + (y as i32 - 24).pow(2) < 15 * 15, // disc
         };
         Rgb(if on { fg } else { bg })
@@ -38,15 +38,16 @@ fn run_folder() -> (tempfile::TempDir, Vec<RgbImage>) {
 }
 
 fn opts(format: AnimationFormat, fps: f64) -> AnimateOptions {
-    AnimateOptions { fps, format, loop_forever: true }
+    AnimateOptions {
+        fps,
+        format,
+        loop_forever: true,
+    }
 }
 
 /// Names in the folder, sorted, to check that nothing was left behind.
 fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
     v.sort();
     v
 }
@@ -103,9 +104,14 @@ fn apng_is_lossless_with_fps_delays() {
     assert_eq!(image::open(&out).unwrap().into_rgb8(), imgs[0]);
 
     // Play once, and a frame rate that is not a whole number stays exact.
-    let once = AnimateOptions { loop_forever: false, ..opts(AnimationFormat::Apng, 29.97) };
+    let once = AnimateOptions {
+        loop_forever: false,
+        ..opts(AnimationFormat::Apng, 29.97)
+    };
     animate(&frames, &out, &once).unwrap();
-    let mut reader = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap())).read_info().unwrap();
+    let mut reader = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&out).unwrap()))
+        .read_info()
+        .unwrap();
     assert_eq!(reader.info().animation_control.unwrap().num_plays, 1);
     reader.next_frame(&mut buf).unwrap();
     let fctl = reader.info().frame_control.unwrap();
@@ -145,7 +151,10 @@ fn gif_round_trip() {
     assert!(bytes.windows(11).any(|w| w == b"NETSCAPE2.0"));
 
     // 30 fps: centisecond delays alternate so that the total stays n / fps.
-    let once = AnimateOptions { loop_forever: false, ..opts(AnimationFormat::Gif, 30.0) };
+    let once = AnimateOptions {
+        loop_forever: false,
+        ..opts(AnimationFormat::Gif, 30.0)
+    };
     animate(&frames, &out, &once).unwrap();
     let bytes = std::fs::read(&out).unwrap();
     assert!(!bytes.windows(11).any(|w| w == b"NETSCAPE2.0"), "play once: no loop extension");
@@ -198,7 +207,10 @@ fn errors_name_the_file_and_leave_nothing() {
         let err = fails(&mixed, &out, &opts(format, 10.0));
         assert!(matches!(err, AnimateError::SizeMismatch { .. }), "{err}");
         let msg = err.to_string();
-        assert!(msg.starts_with(&odd.display().to_string()) && msg.contains("65×48") && msg.contains("64×48"), "{msg}");
+        assert!(
+            msg.starts_with(&odd.display().to_string()) && msg.contains("65×48") && msg.contains("64×48"),
+            "{msg}"
+        );
         std::fs::remove_file(&odd).unwrap();
 
         // A broken frame, named in the error.
@@ -271,4 +283,3 @@ fn gif_keeps_flat_colours_when_quantising() {
     // (speed 1: 19 / 6.5; speed 30: 78 / 18.3).
     assert!(bar <= 64 && mean <= 14.0, "gradient off by {bar} levels (mean {mean:.1})");
 }
-

@@ -130,7 +130,9 @@ fn run_with_vtk_and_gif_then_animate_to_apng() {
     let apng = dir.path().join("run.png");
     let o = mmpm().arg("animate").arg(&out).arg("-o").arg(&apng).args(["--fps", "5"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&apng).unwrap())).read_info().unwrap();
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&apng).unwrap()))
+        .read_info()
+        .unwrap();
     assert_eq!(dec.info().animation_control().map(|a| a.num_frames), Some(11));
     // A folder without snapshots, an unknown format and --gif with --no-snapshots are refused.
     let o = mmpm().arg("animate").arg(dir.path()).output().unwrap();

@@ -20,8 +20,18 @@ fn each_scene_scatters_what_it_reads() {
     // Computed normals: gradients; avggrad also volumes; the position check the vector.
     assert_eq!(scatter("disks_contact.toml", &[]), ContactScatter::ALL);
     let maxgrad = scatter("disks_contact.toml", &[("[multimaterial]", "[multimaterial]\nnormals = \"maxgrad\"")]);
-    assert_eq!(maxgrad, ContactScatter { volume: false, gradient: true, vector: true });
-    let maxgrad_vmin = scatter("disks_contact.toml", &[("[multimaterial]", "[multimaterial]\nnormals = \"maxgrad\"\nvmin = 0.1")]);
+    assert_eq!(
+        maxgrad,
+        ContactScatter {
+            volume: false,
+            gradient: true,
+            vector: true
+        }
+    );
+    let maxgrad_vmin = scatter(
+        "disks_contact.toml",
+        &[("[multimaterial]", "[multimaterial]\nnormals = \"maxgrad\"\nvmin = 0.1")],
+    );
     assert!(maxgrad_vmin.volume);
     // An interface reads volumes (its area) and the vector (its opening).
     let i = scatter("interface_tension.toml", &[]);

@@ -109,7 +109,13 @@ fn what_the_import_reads() {
     assert_eq!((scene.run.end_time, scene.run.output_interval, scene.output.interval), (0.1, 0.001, Some(0.05)));
     // NairnMPM's default time step: half the CFL limit.
     assert!((model.dt / scene.stable_dt() - 0.5).abs() < 1e-12);
-    assert_eq!(scene.contacts[0].law, mmpm::scene::ContactLaw::Coulomb { friction: 0.3, static_friction: 0.3 });
+    assert_eq!(
+        scene.contacts[0].law,
+        mmpm::scene::ContactLaw::Coulomb {
+            friction: 0.3,
+            static_friction: 0.3
+        }
+    );
     assert_eq!(scene.multimaterial.unwrap().normals, mmpm::scene::Normals::MaxGrad);
 }
 
@@ -138,7 +144,13 @@ fn convert_writes_a_toml_scene_with_the_same_model() {
     let bad = dir.path().join("bad.xml");
     std::fs::write(&bad, edit("slide_ramp_mu030.xml", "<nu>0.3</nu>", "<nu>0.5</nu>")).unwrap();
     let out = dir.path().join("bad.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_mmpm")).arg("convert").arg(&bad).arg("-o").arg(&out).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_mmpm"))
+        .arg("convert")
+        .arg(&bad)
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
     assert!(!o.status.success());
     assert!(!out.exists() && !dir.path().join("bad.toml.partial").exists());
 }
@@ -169,19 +181,54 @@ fn error_for(from: &str, to: &str, needle: &str) -> (String, usize) {
 #[test]
 fn unsupported_elements_name_the_element_and_line() {
     let cases = [
-        ("<MatlPtsPerElement>4</MatlPtsPerElement>", "<MatlPtsPerElement>4</MatlPtsPerElement>\n    <Damping>0.1</Damping>", "<Damping>", "<Damping>"),
+        (
+            "<MatlPtsPerElement>4</MatlPtsPerElement>",
+            "<MatlPtsPerElement>4</MatlPtsPerElement>\n    <Damping>0.1</Damping>",
+            "<Damping>",
+            "<Damping>",
+        ),
         ("<GIMP type=\"uGIMP\"/>", "<GIMP type=\"lCPDI\"/>", "<GIMP", "<GIMP>"),
-        ("<MultiMaterialMode>", "<MultiMaterialMode Normals=\"6\">", "<MultiMaterialMode", "<MultiMaterialMode>"),
+        (
+            "<MultiMaterialMode>",
+            "<MultiMaterialMode Normals=\"6\">",
+            "<MultiMaterialMode",
+            "<MultiMaterialMode>",
+        ),
         ("<Analysis>10</Analysis>", "<Analysis>11</Analysis>", "<Analysis>", "<Analysis>"),
-        ("<Material Type=\"35\" Name=\"Floor\">", "<Material Type=\"9\" Name=\"Floor\">", "Type=\"9\"", "<Material>"),
+        (
+            "<Material Type=\"35\" Name=\"Floor\">",
+            "<Material Type=\"9\" Name=\"Floor\">",
+            "Type=\"9\"",
+            "<Material>",
+        ),
         ("<alpha>0</alpha>", "<alpha>0</alpha>\n    <yield>10</yield>", "<yield>", "<yield>"),
-        ("thick=\"1\" vx=\"0\" vy=\"0\">\n      <Rect xmin=\"10\"", "thick=\"1\" vx=\"0\" vy=\"0\" temp=\"300\">\n      <Rect xmin=\"10\"", "temp=", "<Body>"),
-        ("<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\" ymax=\"12\"/>", "<Sphere x=\"1\"/>", "<Sphere", "<Sphere>"),
+        (
+            "thick=\"1\" vx=\"0\" vy=\"0\">\n      <Rect xmin=\"10\"",
+            "thick=\"1\" vx=\"0\" vy=\"0\" temp=\"300\">\n      <Rect xmin=\"10\"",
+            "temp=",
+            "<Body>",
+        ),
+        (
+            "<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\" ymax=\"12\"/>",
+            "<Sphere x=\"1\"/>",
+            "<Sphere",
+            "<Sphere>",
+        ),
         ("cosramp(4905.0,t/10)", "4905*sin(t/10)", "sin(t/10)", "<GridBodyXForce>"),
         ("</Gravity>", "</Gravity>\n  <CustomTasks/>", "<CustomTasks", "<CustomTasks>"),
-        ("<Header>", "<Header>\n    <ConsistentUnits length=\"m\"/>", "<ConsistentUnits", "<ConsistentUnits>"),
+        (
+            "<Header>",
+            "<Header>\n    <ConsistentUnits length=\"m\"/>",
+            "<ConsistentUnits",
+            "<ConsistentUnits>",
+        ),
         ("<Friction>&mu;</Friction>", "<Friction lawname=\"Law\"/>", "lawname", "<Friction>"),
-        ("<Material Type=\"35\" Name=\"Floor\">", "<Material Type=\"61\" Name=\"L\"><coef>1</coef></Material>\n  <Material Type=\"35\" Name=\"Floor\">", "<coef>", "<coef>"),
+        (
+            "<Material Type=\"35\" Name=\"Floor\">",
+            "<Material Type=\"61\" Name=\"L\"><coef>1</coef></Material>\n  <Material Type=\"35\" Name=\"Floor\">",
+            "<coef>",
+            "<coef>",
+        ),
         (
             "<Material Type=\"35\" Name=\"Floor\">",
             "<Material Type=\"35\" Name=\"Floor\">\n    <SettingFunction>10*t</SettingFunction>",
@@ -191,7 +238,10 @@ fn unsupported_elements_name_the_element_and_line() {
     ];
     for (from, to, needle, element) in cases {
         let (msg, line) = error_for(from, to, needle);
-        assert!(msg.starts_with(&format!("in.xml:{line}: {element}")), "for {to}: expected in.xml:{line}: {element}…, got\n{msg}");
+        assert!(
+            msg.starts_with(&format!("in.xml:{line}: {element}")),
+            "for {to}: expected in.xml:{line}: {element}…, got\n{msg}"
+        );
         assert!(msg.contains("fix:"), "{msg}");
     }
 }
@@ -203,13 +253,26 @@ fn bad_values_name_the_element_and_line() {
         ("<nu>0.3</nu>", "<nu>0.5</nu>", "<nu>", "<nu>"),
         ("<E>1.0</E>", "<E>-1.0</E>", "<E>", "<E>"),
         ("<Rect xmin=\"10\" xmax=\"50\"", "<Rect xmin=\"10\" xmax=\"150\"", "xmax=\"150\"", "<Rect>"),
-        ("<MaxTime units=\"ms\">&maxtime;</MaxTime>", "<MaxTime units=\"ms\">-1</MaxTime>", "<MaxTime", "<MaxTime>"),
+        (
+            "<MaxTime units=\"ms\">&maxtime;</MaxTime>",
+            "<MaxTime units=\"ms\">-1</MaxTime>",
+            "<MaxTime",
+            "<MaxTime>",
+        ),
         ("<E>1.0</E>", "<E>one</E>", "<E>", "<E>"),
         // Found by Model::build (overlapping bodies), located all the same.
-        ("<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\"", "<Rect xmin=\"10\" xmax=\"50\" ymin=\"1\"", "ymin=\"1\"", "<Rect>"),
+        (
+            "<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\"",
+            "<Rect xmin=\"10\" xmax=\"50\" ymin=\"1\"",
+            "ymin=\"1\"",
+            "<Rect>",
+        ),
     ] {
         let (msg, line) = error_for(from, to, needle);
-        assert!(msg.starts_with(&format!("in.xml:{line}: {element}")), "for {to}: expected in.xml:{line}: {element}…, got\n{msg}");
+        assert!(
+            msg.starts_with(&format!("in.xml:{line}: {element}")),
+            "for {to}: expected in.xml:{line}: {element}…, got\n{msg}"
+        );
     }
     // Malformed XML and an undeclared entity: line and column.
     let text = edit("slide_ramp_mu030.xml", "<E>1.0</E>", "<E>1.0</F>");
@@ -296,21 +359,52 @@ fn the_other_supported_elements() {
     }
     // The wall moves at its Body's vx and the SettingFunction2's vy, in m/s.
     let wall = &s.materials[s.material_index("Wall").unwrap()];
-    assert_eq!(wall.kind, MaterialKind::Rigid { velocity: RigidVelocity::Constant([1.0, -0.04]) });
+    assert_eq!(
+        wall.kind,
+        MaterialKind::Rigid {
+            velocity: RigidVelocity::Constant([1.0, -0.04])
+        }
+    );
     assert_eq!(s.bodies[0].velocity, [0.1, -0.05]);
     assert_eq!(s.bodies[0].particles_per_cell, 3);
     let mm = s.multimaterial.unwrap();
     assert_eq!((mm.vmin, mm.dcheck, mm.rigid_bias, mm.contact_position), (0.1, true, 1.5, None));
     assert_eq!(mm.normals, mmpm::scene::Normals::AvgGrad);
-    assert_eq!(s.contacts[0].law, ContactLaw::Coulomb { friction: 0.25, static_friction: 0.25 });
+    assert_eq!(
+        s.contacts[0].law,
+        ContactLaw::Coulomb {
+            friction: 0.25,
+            static_friction: 0.25
+        }
+    );
     // Dn 1e3 MPa/mm = 1e12 Pa/m; Dnc defaults to Dn; Dt < 0 is perfect.
     assert_eq!(s.contacts[1].materials, Some([0, 1]));
-    assert_eq!(s.contacts[1].law, ContactLaw::Interface { dt: -1.0, dn_tension: 1e12, dn_compression: 1e12 });
+    assert_eq!(
+        s.contacts[1].law,
+        ContactLaw::Interface {
+            dt: -1.0,
+            dn_tension: 1e12,
+            dn_compression: 1e12
+        }
+    );
     // Contact-law materials: by name (Type 61) and by number (Type 62, the fifth material).
     assert_eq!(s.contacts[2].materials, Some([1, 2]));
-    assert_eq!(s.contacts[2].law, ContactLaw::Coulomb { friction: 0.4, static_friction: 0.5 });
+    assert_eq!(
+        s.contacts[2].law,
+        ContactLaw::Coulomb {
+            friction: 0.4,
+            static_friction: 0.5
+        }
+    );
     let s5 = Scene::parse(&xml.replace("lawname=\"Grip\"", "law=\"5\""), "other.xml").unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(s5.contacts[2].law, ContactLaw::Interface { dt: 5e9, dn_tension: 1e10, dn_compression: 1e10 });
+    assert_eq!(
+        s5.contacts[2].law,
+        ContactLaw::Interface {
+            dt: 5e9,
+            dn_tension: 1e10,
+            dn_compression: 1e10
+        }
+    );
     let e = Scene::parse(&xml.replace("lawname=\"Grip\"", "lawname=\"Hard\""), "other.xml").unwrap_err();
     assert!(e.to_string().contains("<Friction>: material 'Hard' is not a contact law"), "{e}");
     let model = Model::build(&s).unwrap();
@@ -322,8 +416,18 @@ fn the_other_supported_elements() {
         .replace(">11</Friction>", ">0.5</Friction>");
     let s = Scene::parse(&xml2, "other.xml").unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(s.multimaterial.unwrap().contact_position, Some(0.8));
-    assert_eq!(s.contacts[1].law, ContactLaw::Coulomb { friction: 0.5, static_friction: 0.5 });
-    let e = Scene::parse(&xml.replace("<Friction>0.25</Friction>", "<ContactPosition>0.8</ContactPosition><Friction>0.25</Friction>"), "other.xml").unwrap_err();
+    assert_eq!(
+        s.contacts[1].law,
+        ContactLaw::Coulomb {
+            friction: 0.5,
+            static_friction: 0.5
+        }
+    );
+    let e = Scene::parse(
+        &xml.replace("<Friction>0.25</Friction>", "<ContactPosition>0.8</ContactPosition><Friction>0.25</Friction>"),
+        "other.xml",
+    )
+    .unwrap_err();
     assert!(e.to_string().starts_with("other.xml:35: <Friction>: an interface"), "{e}");
 }
 
@@ -369,13 +473,20 @@ fn consistent_units_give_the_same_model() {
     let (a, b) = (Model::build(&si).unwrap(), Model::build(&legacy).unwrap());
     assert_eq!(a.particles.len(), b.particles.len());
     for (p, q) in a.particles.iter().zip(&b.particles) {
-        assert!((p.x0[0] - q.x0[0]).abs() < 1e-9 && (p.x0[1] - q.x0[1]).abs() < 1e-9 && (p.mass - q.mass).abs() <= 1e-6 * q.mass, "{p:?} vs {q:?}");
+        assert!(
+            (p.x0[0] - q.x0[0]).abs() < 1e-9 && (p.x0[1] - q.x0[1]).abs() < 1e-9 && (p.mass - q.mass).abs() <= 1e-6 * q.mass,
+            "{p:?} vs {q:?}"
+        );
     }
     assert!((a.dt - b.dt).abs() < 1e-12 * b.dt && a.n_steps == b.n_steps);
     assert_eq!(si.run.gravity_ramp, legacy.run.gravity_ramp);
     assert!((si.run.gravity[1] - legacy.run.gravity[1]).abs() < 1e-12);
     let e = Scene::parse(&xml.replace("<MaxTime>0.1</MaxTime>", "<MaxTime units=\"ms\">100</MaxTime>"), "si.xml").unwrap_err();
-    assert!(e.to_string().starts_with("si.xml:11: <MaxTime>: a units attribute together with <ConsistentUnits>"), "{e}");
+    assert!(
+        e.to_string()
+            .starts_with("si.xml:11: <MaxTime>: a units attribute together with <ConsistentUnits>"),
+        "{e}"
+    );
     let e = Scene::parse(&xml.replace(" mass=\"kg\"", ""), "si.xml").unwrap_err();
     assert!(e.to_string().starts_with("si.xml:5: <ConsistentUnits>: no mass attribute"), "{e}");
 }

@@ -168,7 +168,11 @@ fn other_checks() {
         &["unknown method 'MUSL'", "USAVG+"],
     );
     // The interface law needs its three stiffnesses, each -1 (perfect) or >= 0.
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"), Some("contact[0].dt"), &["required key is missing"]);
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\n"),
+        Some("contact[0].dt"),
+        &["required key is missing"],
+    );
     check(
         &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\ndt = -2.0\ndn_tension = 0.0\ndn_compression = -1.0\n"),
         Some("contact[0].dt"),
@@ -179,7 +183,11 @@ fn other_checks() {
         Some("contact[0].law"),
         &["displacements"],
     );
-    check(&format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\ndt = 1.0\n"), Some("contact[0].dt"), &["takes no dt"]);
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\ndt = 1.0\n"),
+        Some("contact[0].dt"),
+        &["takes no dt"],
+    );
     check(
         &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\n"),
         Some("contact[0].friction"),

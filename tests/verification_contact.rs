@@ -273,7 +273,10 @@ fn v8_contact_momentum_by_normal_method() {
     // owngrad's error depends on how far the two own normals are from equal
     // and opposite; on this head-on impact it is about 20× the round-off of the
     // pair methods (1.3e-8 against 4–7e-10).
-    assert!(errors[3] > 10.0 * errors[..3].iter().cloned().fold(0.0, f64::max), "owngrad should not conserve momentum: {errors:?}");
+    assert!(
+        errors[3] > 10.0 * errors[..3].iter().cloned().fold(0.0, f64::max),
+        "owngrad should not conserve momentum: {errors:?}"
+    );
 }
 
 /// V8 detection: with approach alone (or the displacement check, which cannot

@@ -8,7 +8,9 @@ use mmpm::model::{Model, Particle};
 use mmpm::scene::MaterialKind;
 
 fn moduli(m: &Model, i: usize) -> (f64, f64, f64) {
-    let MaterialKind::LinearElastic { e, nu, .. } = m.scene.materials[i].kind else { panic!("linear elastic expected") };
+    let MaterialKind::LinearElastic { e, nu, .. } = m.scene.materials[i].kind else {
+        panic!("linear elastic expected")
+    };
     let constrained = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
     (e, constrained, e / (2.0 * (1.0 + nu)))
 }
@@ -25,7 +27,11 @@ fn fit(points: &[(f64, f64)]) -> (f64, f64) {
 /// line in coordinate `along` over the particles selected by `keep`, and
 /// evaluated at `at`.
 fn displacement_at(ps: &[Particle], mat: u32, k: usize, along: usize, at: f64, keep: impl Fn(&Particle) -> bool) -> f64 {
-    let pts: Vec<(f64, f64)> = ps.iter().filter(|p| p.material == mat && keep(p)).map(|p| (p.x0[along] as f64, p.u[k] as f64)).collect();
+    let pts: Vec<(f64, f64)> = ps
+        .iter()
+        .filter(|p| p.material == mat && keep(p))
+        .map(|p| (p.x0[along] as f64, p.u[k] as f64))
+        .collect();
     let (s, c) = fit(&pts);
     s * at + c
 }
@@ -49,7 +55,13 @@ fn mean_stress(ps: &[Particle], k: usize, keep: impl Fn(&Particle) -> bool) -> f
 #[test]
 fn v4_interface_in_uniaxial_tension() {
     for d_n in [5.0e6, 5.0e7] {
-        let m = variant("interface_tension.toml", &[("dn_tension = 5.0e6\ndn_compression = 5.0e6", &format!("dn_tension = {d_n:e}\ndn_compression = {d_n:e}"))]);
+        let m = variant(
+            "interface_tension.toml",
+            &[(
+                "dn_tension = 5.0e6\ndn_compression = 5.0e6",
+                &format!("dn_tension = {d_n:e}\ndn_compression = {d_n:e}"),
+            )],
+        );
         let (_, m1, _) = moduli(&m, 0);
         let (_, m2, _) = moduli(&m, 1);
         let (l1, l2, height, elongation) = (0.02, 0.02, 0.004, 2.0e-6);
@@ -92,7 +104,11 @@ fn v5_interface_in_simple_shear() {
         let above = displacement_at(&ps, 1, 0, 1, h1, mid);
         let jump = above - below;
         let err = (jump - tau / d_t) / (tau / d_t);
-        eprintln!("V5 {path:?}: τ = {tau:.2} Pa, jump {jump:.4e} vs τ/D_t {:.4e} ({:+.2}%)", tau / d_t, 100.0 * err);
+        eprintln!(
+            "V5 {path:?}: τ = {tau:.2} Pa, jump {jump:.4e} vs τ/D_t {:.4e} ({:+.2}%)",
+            tau / d_t,
+            100.0 * err
+        );
         assert!(err.abs() < 0.03);
     }
 }
@@ -117,20 +133,44 @@ fn v6_soft_interface_vibration_and_fallback() {
         let soft_fraction = out.contact.interface_fallback_nodes as f64 / out.contact.contact_nodes as f64;
         // Energy balance: kinetic + strain + the interface's spring energy.
         let energy: Vec<f64> = (0..rows.len())
-            .map(|i| out.material_rows(0)[i].kinetic_energy + out.material_rows(1)[i].kinetic_energy + rows[i].strain_energy + out.material_rows(1)[i].strain_energy + rows[i].contact.interface_energy)
+            .map(|i| {
+                out.material_rows(0)[i].kinetic_energy
+                    + out.material_rows(1)[i].kinetic_energy
+                    + rows[i].strain_energy
+                    + out.material_rows(1)[i].strain_energy
+                    + rows[i].contact.interface_energy
+            })
             .collect();
         let e0 = energy[0];
         let (lo, hi) = energy.iter().fold((f64::MAX, f64::MIN), |(a, b), e| (a.min(*e), b.max(*e)));
         let spring_max = rows.iter().map(|r| r.contact.interface_energy).fold(0.0, f64::max);
-        eprintln!("V6 {path:?}: total energy with the interface's within [{:.3}, {:.3}] of the start; the spring stores up to {:.2} of it", lo / e0, hi / e0, spring_max / e0);
-        assert!(lo > 0.9 * e0 && hi < 1.1 * e0 && spring_max > 0.5 * e0, "the interface energy must close the balance");
-        eprintln!("V6 {path:?}: ω = {measured:.1} rad/s vs {omega:.1} ({:+.2}%), fallback in {:.1}% of interface node-steps", 100.0 * err, 100.0 * soft_fraction);
+        eprintln!(
+            "V6 {path:?}: total energy with the interface's within [{:.3}, {:.3}] of the start; the spring stores up to {:.2} of it",
+            lo / e0,
+            hi / e0,
+            spring_max / e0
+        );
+        assert!(
+            lo > 0.9 * e0 && hi < 1.1 * e0 && spring_max > 0.5 * e0,
+            "the interface energy must close the balance"
+        );
+        eprintln!(
+            "V6 {path:?}: ω = {measured:.1} rad/s vs {omega:.1} ({:+.2}%), fallback in {:.1}% of interface node-steps",
+            100.0 * err,
+            100.0 * soft_fraction
+        );
         assert!(err.abs() < 0.03);
-        let stiff = variant("interface_vibration.toml", &[("dn_tension = 1.0e9\ndn_compression = 1.0e9", "dn_tension = 1.0e14\ndn_compression = 1.0e14")]);
+        let stiff = variant(
+            "interface_vibration.toml",
+            &[("dn_tension = 1.0e9\ndn_compression = 1.0e9", "dn_tension = 1.0e14\ndn_compression = 1.0e14")],
+        );
         let out = run_on(path, &stiff).unwrap();
         let stiff_fraction = out.contact.interface_fallback_nodes as f64 / out.contact.contact_nodes as f64;
         eprintln!("V6 {path:?} D_n = 1e14: fallback in {:.1}% of interface node-steps", 100.0 * stiff_fraction);
-        assert!(stiff_fraction > 0.9 && stiff_fraction > 2.0 * soft_fraction, "a too-stiff interface must fall back (and be counted)");
+        assert!(
+            stiff_fraction > 0.9 && stiff_fraction > 2.0 * soft_fraction,
+            "a too-stiff interface must fall back (and be counted)"
+        );
     }
 }
 
@@ -151,8 +191,17 @@ fn history_difference(a: &mmpm::sim::RunOutcome, b: &mmpm::sim::RunOutcome, scal
 /// the second the frictionless block of V1 on its rigid floor.
 #[test]
 fn interface_limits_equal_bonded_and_frictionless() {
-    let bonded = variant("interface_tension.toml", &[("dt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6", "dt = -1.0\ndn_tension = -1.0\ndn_compression = -1.0")]);
-    let single = variant("interface_tension.toml", &[("law = \"interface\"\ndt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6", "law = \"single\"")]);
+    let bonded = variant(
+        "interface_tension.toml",
+        &[(
+            "dt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6",
+            "dt = -1.0\ndn_tension = -1.0\ndn_compression = -1.0",
+        )],
+    );
+    let single = variant(
+        "interface_tension.toml",
+        &[("law = \"interface\"\ndt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6", "law = \"single\"")],
+    );
     let (a, b) = (run_on(Path::Cpu, &bonded).unwrap(), run_on(Path::Cpu, &single).unwrap());
     // Scales: the grip's 2 µm travel and its peak speed 4e-5 m/s.
     let d = history_difference(&a, &b, 2e-6, 4e-5);
@@ -160,7 +209,10 @@ fn interface_limits_equal_bonded_and_frictionless() {
     assert!(d < 1e-3, "bonded interface differs from one body by {d:e}");
 
     let slide = |law: &str| {
-        let text = std::fs::read_to_string(scene_path("slide_flat.toml")).unwrap().replace("cell = 0.001", "cell = 0.002").replace("law = \"coulomb\"\nfriction = 0.3", law);
+        let text = std::fs::read_to_string(scene_path("slide_flat.toml"))
+            .unwrap()
+            .replace("cell = 0.001", "cell = 0.002")
+            .replace("law = \"coulomb\"\nfriction = 0.3", law);
         model(&parse(&text))
     };
     let (a, b) = (

@@ -122,7 +122,10 @@ fn check_series(path: SolverPath) {
         }
     }
     // The disks meet at t ≈ 1.09 s and part before t = 3 s.
-    assert!(contact_frames >= 3 && contact_frames < pframes.len() - 5, "{contact_frames} frames with contact nodes");
+    assert!(
+        contact_frames >= 3 && contact_frames < pframes.len() - 5,
+        "{contact_frames} frames with contact nodes"
+    );
     // The last frame is the final state, to f32 round-off.
     let lastf = pframes.last().unwrap();
     let x_sum: f64 = last.iter().map(|p| p.x0[0] as f64 + p.u[0] as f64).sum();

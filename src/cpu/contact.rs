@@ -332,7 +332,12 @@ fn interface_pair(ctx: &Ctx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f
     if take_tangent {
         change = [change[0] + tan[0], change[1] + tan[1]];
     }
-    PairResult::Interface { dp: change, force, energy, fallback }
+    PairResult::Interface {
+        dp: change,
+        force,
+        energy,
+        fallback,
+    }
 }
 
 /// One node's fields as the contact code reads them: present where above its
@@ -414,7 +419,12 @@ fn correct_node(ctx: &Ctx, fields: &mut [f32], tally: &mut ContactTally) {
             work += friction_work;
             penetration = penetration.max(pen);
         }
-        PairResult::Interface { dp, force, energy: e, fallback: fb } => {
+        PairResult::Interface {
+            dp,
+            force,
+            energy: e,
+            fallback: fb,
+        } => {
             *out = dp;
             *out_force = force;
             applied = true;
@@ -546,10 +556,7 @@ pub fn node_contact(model: &crate::model::Model, fields: &[f32]) -> Option<NodeC
     let params = &model.params;
     let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
     let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
-    let mut out = NodeContact {
-        present,
-        ..Default::default()
-    };
+    let mut out = NodeContact { present, ..Default::default() };
     for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),

@@ -138,26 +138,29 @@ impl CpuSolver {
         let fv = self.step_params.field_velocity;
         let nf = self.model.params.n_fields as usize;
         let nx = self.model.params.nodes_x as usize;
-        self.active.rows(&mut self.nodes, nx, stride * nf).flat_map_iter(|(_, row)| row.chunks_mut(stride * nf)).for_each(|fields| {
-            for (f, q) in fields.chunks_mut(stride).enumerate() {
-                let m = q[node::MASS];
-                if m == 0.0 {
-                    continue;
+        self.active
+            .rows(&mut self.nodes, nx, stride * nf)
+            .flat_map_iter(|(_, row)| row.chunks_mut(stride * nf))
+            .for_each(|fields| {
+                for (f, q) in fields.chunks_mut(stride).enumerate() {
+                    let m = q[node::MASS];
+                    if m == 0.0 {
+                        continue;
+                    }
+                    if fv[f][2] != 0.0 {
+                        // Rigid fields move as prescribed; their "mass" is volume.
+                        q[node::PX] = m * fv[f][0];
+                        q[node::PY] = m * fv[f][1];
+                        q[node::FX] = 0.0;
+                        q[node::FY] = 0.0;
+                        continue;
+                    }
+                    q[node::FX] += m * g[0];
+                    q[node::FY] += m * g[1];
+                    q[node::PX] += q[node::FX] * dt;
+                    q[node::PY] += q[node::FY] * dt;
                 }
-                if fv[f][2] != 0.0 {
-                    // Rigid fields move as prescribed; their "mass" is volume.
-                    q[node::PX] = m * fv[f][0];
-                    q[node::PY] = m * fv[f][1];
-                    q[node::FX] = 0.0;
-                    q[node::FY] = 0.0;
-                    continue;
-                }
-                q[node::FX] += m * g[0];
-                q[node::FY] += m * g[1];
-                q[node::PX] += q[node::FX] * dt;
-                q[node::PY] += q[node::FY] * dt;
-            }
-        });
+            });
     }
 
     pub fn grid_bc(&mut self) {
@@ -178,12 +181,12 @@ impl CpuSolver {
                     if fv[f][2] != 0.0 {
                         continue;
                     }
-                // Zero the held momentum and give the force that change, so the
-                // FLIP update sees the same acceleration the grid did.
-                if hx {
-                    q[node::FX] -= q[node::PX] / dt;
-                    q[node::PX] = 0.0;
-                }
+                    // Zero the held momentum and give the force that change, so the
+                    // FLIP update sees the same acceleration the grid did.
+                    if hx {
+                        q[node::FX] -= q[node::PX] / dt;
+                        q[node::PX] = 0.0;
+                    }
                     if hy {
                         q[node::FY] -= q[node::PY] / dt;
                         q[node::PY] = 0.0;

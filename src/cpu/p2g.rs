@@ -1,9 +1,9 @@
 //! Particle → grid scatters: `p2g` (mass, momentum, contact quantities, and the
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
+use super::grid::Region;
 use super::materials::jacobian;
 use super::shape::stencil;
-use super::grid::Region;
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
 use rayon::prelude::*;
@@ -18,16 +18,20 @@ impl CpuSolver {
         let n_threads = self.scratch.len();
         let chunk = self.particles.len().div_ceil(n_threads).max(1);
         let particles = &self.particles;
-        self.scratch.par_iter_mut().zip(self.dirty.par_iter_mut()).enumerate().for_each(|(t, (buf, dirty))| {
-            dirty.zero(buf, nx, len);
-            let mut region = Region::EMPTY;
-            let lo = (t * chunk).min(particles.len());
-            let hi = ((t + 1) * chunk).min(particles.len());
-            for p in &particles[lo..hi] {
-                add(p, buf, &mut region);
-            }
-            *dirty = region;
-        });
+        self.scratch
+            .par_iter_mut()
+            .zip(self.dirty.par_iter_mut())
+            .enumerate()
+            .for_each(|(t, (buf, dirty))| {
+                dirty.zero(buf, nx, len);
+                let mut region = Region::EMPTY;
+                let lo = (t * chunk).min(particles.len());
+                let hi = ((t + 1) * chunk).min(particles.len());
+                for p in &particles[lo..hi] {
+                    add(p, buf, &mut region);
+                }
+                *dirty = region;
+            });
         let touched = self.dirty.iter().fold(Region::EMPTY, |a, &b| a.union(b));
         let scratch = &self.scratch;
         touched.rows(&mut self.nodes, nx, len).for_each(|(first, out)| {

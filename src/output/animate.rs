@@ -104,11 +104,16 @@ fn frame_number(name: &str) -> Option<u64> {
 /// The snapshots of a run folder in frame order. Sorted by frame number, not
 /// by name, so that a run past frame 99999 (six digits) still plays in order.
 pub fn snapshot_frames(dir: &Path) -> Result<Vec<PathBuf>, AnimateError> {
-    let read_err = |source| AnimateError::ReadDir { dir: dir.to_path_buf(), source };
+    let read_err = |source| AnimateError::ReadDir {
+        dir: dir.to_path_buf(),
+        source,
+    };
     let mut found: Vec<(u64, String, PathBuf)> = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(read_err)? {
         let entry = entry.map_err(read_err)?;
-        let Some(name) = entry.file_name().to_str().map(str::to_owned) else { continue };
+        let Some(name) = entry.file_name().to_str().map(str::to_owned) else {
+            continue;
+        };
         let Some(n) = frame_number(&name) else { continue };
         if entry.path().is_file() {
             found.push((n, name, entry.path()));
@@ -128,10 +133,16 @@ pub fn snapshot_frames(dir: &Path) -> Result<Vec<PathBuf>, AnimateError> {
 /// stray frame from another run fails at once rather than after minutes.
 pub fn animate(frames: &[PathBuf], out: &Path, opts: &AnimateOptions) -> Result<usize, AnimateError> {
     if !(opts.fps >= MIN_FPS && opts.fps <= MAX_FPS) {
-        return Err(AnimateError::Fps { path: out.to_path_buf(), fps: opts.fps });
+        return Err(AnimateError::Fps {
+            path: out.to_path_buf(),
+            fps: opts.fps,
+        });
     }
     if opts.format == AnimationFormat::Gif && opts.fps > MAX_GIF_FPS {
-        return Err(AnimateError::GifFps { path: out.to_path_buf(), fps: opts.fps });
+        return Err(AnimateError::GifFps {
+            path: out.to_path_buf(),
+            fps: opts.fps,
+        });
     }
     let first = frames.first().ok_or_else(|| AnimateError::NoFrames { out: out.to_path_buf() })?;
     if let Ok(out_abs) = out.canonicalize() {
@@ -140,7 +151,10 @@ pub fn animate(frames: &[PathBuf], out: &Path, opts: &AnimateOptions) -> Result<
         }
     }
     let dims = |path: &Path| {
-        image::image_dimensions(path).map_err(|source| AnimateError::Decode { path: path.to_path_buf(), source })
+        image::image_dimensions(path).map_err(|source| AnimateError::Decode {
+            path: path.to_path_buf(),
+            source,
+        })
     };
     let (width, height) = dims(first)?;
     for path in &frames[1..] {
@@ -157,14 +171,21 @@ pub fn animate(frames: &[PathBuf], out: &Path, opts: &AnimateOptions) -> Result<
         }
     }
     if opts.format == AnimationFormat::Gif && (width > u16::MAX as u32 || height > u16::MAX as u32) {
-        return Err(AnimateError::GifTooLarge { path: first.clone(), width, height });
+        return Err(AnimateError::GifTooLarge {
+            path: first.clone(),
+            width,
+            height,
+        });
     }
 
     let bytes = match opts.format {
         AnimationFormat::Gif => encode_gif(frames, out, opts, (width, height))?,
         AnimationFormat::Apng => encode_apng(frames, out, opts, (width, height))?,
     };
-    super::write_atomic(out, &bytes).map_err(|source| AnimateError::Write { path: out.to_path_buf(), source })?;
+    super::write_atomic(out, &bytes).map_err(|source| AnimateError::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
     Ok(frames.len())
 }
 
@@ -172,7 +193,10 @@ pub fn animate(frames: &[PathBuf], out: &Path, opts: &AnimateOptions) -> Result<
 /// since its header was read.
 fn load_rgb(path: &Path, (width, height): (u32, u32), first: &Path) -> Result<image::RgbImage, AnimateError> {
     let img = image::open(path)
-        .map_err(|source| AnimateError::Decode { path: path.to_path_buf(), source })?
+        .map_err(|source| AnimateError::Decode {
+            path: path.to_path_buf(),
+            source,
+        })?
         .into_rgb8();
     if img.dimensions() != (width, height) {
         return Err(AnimateError::SizeMismatch {
@@ -197,7 +221,10 @@ fn gif_delays_cs(n: usize, fps: f64) -> impl Iterator<Item = u16> {
 
 fn encode_gif(frames: &[PathBuf], out: &Path, opts: &AnimateOptions, size: (u32, u32)) -> Result<Vec<u8>, AnimateError> {
     use image::codecs::gif::{GifEncoder, Repeat};
-    let enc_err = |e: image::ImageError| AnimateError::Encode { path: out.to_path_buf(), message: e.to_string() };
+    let enc_err = |e: image::ImageError| AnimateError::Encode {
+        path: out.to_path_buf(),
+        message: e.to_string(),
+    };
     let mut bytes = Vec::new();
     {
         let mut encoder = GifEncoder::new_with_speed(&mut bytes, GIF_QUANT_SPEED);
@@ -224,8 +251,12 @@ fn fraction(x: f64, max: u64) -> (u64, u64) {
     let mut r = x;
     for _ in 0..64 {
         let a = r.floor();
-        let Some(h) = (a as u64).checked_mul(h1).and_then(|v| v.checked_add(h0)) else { break };
-        let Some(k) = (a as u64).checked_mul(k1).and_then(|v| v.checked_add(k0)) else { break };
+        let Some(h) = (a as u64).checked_mul(h1).and_then(|v| v.checked_add(h0)) else {
+            break;
+        };
+        let Some(k) = (a as u64).checked_mul(k1).and_then(|v| v.checked_add(k0)) else {
+            break;
+        };
         if h > max || k > max {
             break;
         }
@@ -246,9 +277,14 @@ fn fraction(x: f64, max: u64) -> (u64, u64) {
 }
 
 fn encode_apng(frames: &[PathBuf], out: &Path, opts: &AnimateOptions, (width, height): (u32, u32)) -> Result<Vec<u8>, AnimateError> {
-    let enc_err = |e: png::EncodingError| AnimateError::Encode { path: out.to_path_buf(), message: e.to_string() };
-    let num_frames = u32::try_from(frames.len())
-        .map_err(|_| AnimateError::Encode { path: out.to_path_buf(), message: "more than 2^32 frames".into() })?;
+    let enc_err = |e: png::EncodingError| AnimateError::Encode {
+        path: out.to_path_buf(),
+        message: e.to_string(),
+    };
+    let num_frames = u32::try_from(frames.len()).map_err(|_| AnimateError::Encode {
+        path: out.to_path_buf(),
+        message: "more than 2^32 frames".into(),
+    })?;
     // One frame lasts 1/fps s = den/num for fps ≈ num/den.
     let (fps_num, fps_den) = fraction(opts.fps, u16::MAX as u64);
     let mut bytes = Vec::new();

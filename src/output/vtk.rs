@@ -68,7 +68,10 @@ impl PolyData {
             offset
         };
         let decl = |name: &str, kind: &Kind, comps: usize, offset: usize| {
-            format!("        <DataArray type=\"{}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"appended\" offset=\"{offset}\"/>\n", kind.name())
+            format!(
+                "        <DataArray type=\"{}\" Name=\"{name}\" NumberOfComponents=\"{comps}\" format=\"appended\" offset=\"{offset}\"/>\n",
+                kind.name()
+            )
         };
         xml.push_str("<?xml version=\"1.0\"?>\n");
         xml.push_str("<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <PolyData>\n");
@@ -95,7 +98,10 @@ impl PolyData {
         let conn: Vec<u8> = (0..self.n as i64).flat_map(i64::to_le_bytes).collect();
         let offs: Vec<u8> = (1..=self.n as i64).flat_map(i64::to_le_bytes).collect();
         let off = block(&conn);
-        let _ = writeln!(xml, "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\"{off}\"/>");
+        let _ = writeln!(
+            xml,
+            "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"appended\" offset=\"{off}\"/>"
+        );
         let off = block(&offs);
         let _ = writeln!(xml, "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"appended\" offset=\"{off}\"/>");
         xml.push_str("      </Verts>\n    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _");
@@ -150,7 +156,11 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(
     pd.float("volume", 1, particles.iter().map(|p| p.vol0 * crate::cpu::materials::jacobian(p.disp_grad)));
     pd.float("velocity", 3, particles.iter().flat_map(|p| [p.v[0], p.v[1], 0.0]));
     pd.float("displacement", 3, particles.iter().flat_map(|p| [p.u[0], p.u[1], 0.0]));
-    pd.float("stress", 6, particles.iter().flat_map(|p| sym6(p.stress[0], p.stress[1], p.stress[3], p.stress[2])));
+    pd.float(
+        "stress",
+        6,
+        particles.iter().flat_map(|p| sym6(p.stress[0], p.stress[1], p.stress[3], p.stress[2])),
+    );
     pd.float("strain", 6, particles.iter().flat_map(|p| green_strain(p.disp_grad)));
     if let Some(contacts) = contacts.filter(|_| model.config.contact.is_some()) {
         let mut at = vec![None; model.n_nodes()];
@@ -207,7 +217,13 @@ pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, crate::cp
         "field_mass",
         nf,
         list.iter().flat_map(|&(i, c)| {
-            (0..nf).map(move |f| if c.present[f] && !model.fields[f].rigid { nodes[(i * nf + f) * stride + node::MASS] } else { 0.0 })
+            (0..nf).map(move |f| {
+                if c.present[f] && !model.fields[f].rigid {
+                    nodes[(i * nf + f) * stride + node::MASS]
+                } else {
+                    0.0
+                }
+            })
         }),
     );
     let first = |c: &crate::cpu::NodeContact| (0..nf).find(|&f| c.present[f] && !model.fields[f].rigid);
@@ -244,7 +260,13 @@ impl Collection {
     pub fn new(path: PathBuf, model: &Model) -> Collection {
         let list = |names: Vec<String>| names.iter().enumerate().map(|(i, n)| format!("{i} = {n}")).collect::<Vec<_>>().join(", ");
         let materials = list(model.scene.materials.iter().map(|m| m.name.clone()).collect());
-        let fields = list(model.fields.iter().map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() }).collect());
+        let fields = list(
+            model
+                .fields
+                .iter()
+                .map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() })
+                .collect(),
+        );
         // "--" may not appear inside an XML comment.
         let legend = format!("material: {materials}; field: {fields}").replace("--", "- -");
         Collection { path, legend, file: None }

@@ -1034,10 +1034,17 @@ impl Validator<'_> {
                 }
                 "interface" => {
                     let mut d = [0.0; 3];
-                    for (k, (name, v)) in [("dt", r.dt), ("dn_tension", r.dn_tension), ("dn_compression", r.dn_compression)].into_iter().enumerate() {
+                    for (k, (name, v)) in [("dt", r.dt), ("dn_tension", r.dn_tension), ("dn_compression", r.dn_compression)]
+                        .into_iter()
+                        .enumerate()
+                    {
                         let v = self.required(v, &key(name), &format!("add {name} = <stiffness in Pa/m>, or -1 for perfect, 0 for free"))?;
                         if !(v.is_finite() && (v >= 0.0 || v == -1.0)) {
-                            return Err(self.err(key(name), format!("must be -1 (perfect) or ≥ 0 (Pa/m), got {v}"), "use -1 for a bonded direction, 0 for a free one, or a stiffness D > 0"));
+                            return Err(self.err(
+                                key(name),
+                                format!("must be -1 (perfect) or ≥ 0 (Pa/m), got {v}"),
+                                "use -1 for a bonded direction, 0 for a free one, or a stiffness D > 0",
+                            ));
                         }
                         d[k] = v;
                     }
@@ -1048,7 +1055,11 @@ impl Validator<'_> {
                             "remove contact_position (bodies joined by an interface start touching)",
                         ));
                     }
-                    ContactLaw::Interface { dt: d[0], dn_tension: d[1], dn_compression: d[2] }
+                    ContactLaw::Interface {
+                        dt: d[0],
+                        dn_tension: d[1],
+                        dn_compression: d[2],
+                    }
                 }
                 other => {
                     return Err(self.err(
@@ -1061,7 +1072,11 @@ impl Validator<'_> {
             if !matches!(law, ContactLaw::Interface { .. }) {
                 for (k, v) in [("dt", r.dt), ("dn_tension", r.dn_tension), ("dn_compression", r.dn_compression)] {
                     if v.is_some() {
-                        return Err(self.err(key(k), format!("the law '{law_name}' takes no {k}"), format!("remove {k}, or use law = \"interface\"")));
+                        return Err(self.err(
+                            key(k),
+                            format!("the law '{law_name}' takes no {k}"),
+                            format!("remove {k}, or use law = \"interface\""),
+                        ));
                     }
                 }
             }

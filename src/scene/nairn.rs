@@ -201,7 +201,10 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     fn unsupported(&self, n: Node, parent: &str, known: &str) -> SceneError {
         self.err(
             n,
-            format!("mmpm does not import <{}> inside <{parent}> (not modelled, or not a place NairnMPM reads it)", n.tag_name().name()),
+            format!(
+                "mmpm does not import <{}> inside <{parent}> (not modelled, or not a place NairnMPM reads it)",
+                n.tag_name().name()
+            ),
             format!("remove it, or write the scene in mmpm's TOML format (scenes/README.md); mmpm imports in <{parent}>: {known}"),
         )
     }
@@ -272,7 +275,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     /// NairnMPM, which is only right for mm-g-s; mmpm refuses the mix.
     fn no_units_attr(&self, n: Node) -> R<()> {
         if !self.units.legacy && n.attribute("units").is_some() {
-            return Err(self.err(n, "a units attribute together with <ConsistentUnits> is ambiguous", "remove the attribute and give the value in the consistent units"));
+            return Err(self.err(
+                n,
+                "a units attribute together with <ConsistentUnits> is ambiguous",
+                "remove the attribute and give the value in the consistent units",
+            ));
         }
         Ok(())
     }
@@ -308,7 +315,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     fn document(&mut self) -> R<RawScene> {
         let root = self.doc.root_element();
         if root.tag_name().name() != "JANFEAInput" {
-            return Err(self.err(root, "the root element of a NairnMPM input is <JANFEAInput>", "check that this is a NairnMPM input file"));
+            return Err(self.err(
+                root,
+                "the root element of a NairnMPM input is <JANFEAInput>",
+                "check that this is a NairnMPM input file",
+            ));
         }
         self.attrs(root, &["version"])?;
         let mut raw = RawScene::default();
@@ -357,19 +368,30 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             self.attrs(body, &["mat", "matname", "thick", "vx", "vy", "angle"])?;
             let mi = self.body_material(body, &mats)?;
             if !matches!(mats[mi].ty, Ty::Isotropic | Ty::RigidContact) {
-                return Err(self.err(body, format!("material '{}' is a contact law, not a material for particles", mats[mi].name), "give the body an isotropic or rigid material"));
+                return Err(self.err(
+                    body,
+                    format!("material '{}' is a contact law, not a material for particles", mats[mi].name),
+                    "give the body an isotropic or rigid material",
+                ));
             }
             if let Some(a) = self.attr_num(body, "angle")? {
                 if a != 0.0 {
                     // Isotropic and rigid materials have no material axes.
-                    self.note(body, format!("angle = {a}° rotates material axes; the isotropic and rigid materials mmpm imports have none, so it changes nothing"));
+                    self.note(
+                        body,
+                        format!("angle = {a}° rotates material axes; the isotropic and rigid materials mmpm imports have none, so it changes nothing"),
+                    );
                 }
             }
             let thick = self.attr_num(body, "thick")?.map(|t| t * self.units.length).unwrap_or(grid.thickness);
             match thickness {
                 None => thickness = Some((thick, body)),
                 Some((t, _)) if (t - thick).abs() > 1e-12 * t => {
-                    return Err(self.err(body, format!("thick = {thick} m differs from an earlier body's {t} m"), "mmpm has one plane-strain thickness: give every body the same thick"))
+                    return Err(self.err(
+                        body,
+                        format!("thick = {thick} m differs from an earlier body's {t} m"),
+                        "mmpm has one plane-strain thickness: give every body the same thick",
+                    ))
                 }
                 _ => {}
             }
@@ -382,7 +404,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 match rigid_velocity[mi] {
                     None => rigid_velocity[mi] = Some((v, body)),
                     Some((w, _)) if w != v => {
-                        return Err(self.err(body, "bodies of one rigid material have different velocities", "give them the same vx, vy, or one rigid material each"))
+                        return Err(self.err(
+                            body,
+                            "bodies of one rigid material have different velocities",
+                            "give them the same vx, vy, or one rigid material each",
+                        ))
                     }
                     _ => {}
                 }
@@ -439,7 +465,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             if let Some((node, f)) = default_law {
                 rows.push((node, self.resolve(node, &f, &mats)?));
             } else {
-                rows.push((head.mm_node.expect("set with multimaterial"), RawContact { law: Some("frictionless".into()), ..Default::default() }));
+                rows.push((
+                    head.mm_node.expect("set with multimaterial"),
+                    RawContact {
+                        law: Some("frictionless".into()),
+                        ..Default::default()
+                    },
+                ));
             }
             for (mi, m) in mats.iter().enumerate() {
                 for (node, other, f) in &m.pairs {
@@ -462,7 +494,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             }
         } else if mats.iter().any(|m| !m.pairs.is_empty()) {
             let n = mats.iter().find(|m| !m.pairs.is_empty()).map(|m| m.pairs[0].0).expect("found");
-            return Err(self.err(n, "a material's <Friction> only acts in multimaterial mode", "add <MultiMaterialMode> to <MPMHeader>"));
+            return Err(self.err(
+                n,
+                "a material's <Friction> only acts in multimaterial mode",
+                "add <MultiMaterialMode> to <MPMHeader>",
+            ));
         }
         if let Some(g) = gravity {
             self.gravity(g, &mut raw.run)?;
@@ -484,7 +520,10 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     .fold(0.0, f64::max);
                 match h {
                     Some(h) if c > 0.0 && cfl * h / c < dt => {
-                        self.note(node, format!("TimeStep {dt:e} s is above {cfl} × the CFL limit; NairnMPM takes the smaller, so the run uses cfl = {cfl}"));
+                        self.note(
+                            node,
+                            format!("TimeStep {dt:e} s is above {cfl} × the CFL limit; NairnMPM takes the smaller, so the run uses cfl = {cfl}"),
+                        );
                         raw.run.cfl = Some(cfl);
                     }
                     _ => {
@@ -523,21 +562,43 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         self.attrs(c, &["length", "mass", "time"])?;
         let pick = |key: &str, table: &[(&[&str], f64)]| -> R<f64> {
             let v = c.attribute(key).ok_or_else(|| {
-                self.err(c, format!("no {key} attribute: NairnMPM's user units (L, M, T) have no scale mmpm could convert"), "give length, mass and time, e.g. length=\"mm\" mass=\"g\" time=\"s\"")
+                self.err(
+                    c,
+                    format!("no {key} attribute: NairnMPM's user units (L, M, T) have no scale mmpm could convert"),
+                    "give length, mass and time, e.g. length=\"mm\" mass=\"g\" time=\"s\"",
+                )
             })?;
-            table
-                .iter()
-                .find(|(names, _)| names.contains(&v))
-                .map(|(_, f)| *f)
-                .ok_or_else(|| self.err(c, format!("{key}=\"{v}\" is not a unit NairnMPM knows"), format!("use one of {}", table.iter().flat_map(|(n, _)| n.iter()).copied().collect::<Vec<_>>().join(", "))))
+            table.iter().find(|(names, _)| names.contains(&v)).map(|(_, f)| *f).ok_or_else(|| {
+                self.err(
+                    c,
+                    format!("{key}=\"{v}\" is not a unit NairnMPM knows"),
+                    format!(
+                        "use one of {}",
+                        table.iter().flat_map(|(n, _)| n.iter()).copied().collect::<Vec<_>>().join(", ")
+                    ),
+                )
+            })
         };
         let length = pick(
             "length",
-            &[(&["km"], 1e3), (&["m"], 1.0), (&["dm"], 0.1), (&["cm"], 1e-2), (&["mm"], 1e-3), (&["um", "microns"], 1e-6), (&["nm"], 1e-9)],
+            &[
+                (&["km"], 1e3),
+                (&["m"], 1.0),
+                (&["dm"], 0.1),
+                (&["cm"], 1e-2),
+                (&["mm"], 1e-3),
+                (&["um", "microns"], 1e-6),
+                (&["nm"], 1e-9),
+            ],
         )?;
         let mass = pick("mass", &[(&["kg"], 1.0), (&["g"], 1e-3), (&["mg"], 1e-6), (&["ug"], 1e-9)])?;
         let time = pick("time", &[(&["s", "sec"], 1.0), (&["ms", "msec"], 1e-3), (&["us"], 1e-6)])?;
-        self.units = Units { length, mass, time, legacy: false };
+        self.units = Units {
+            length,
+            mass,
+            time,
+            legacy: false,
+        };
         Ok(())
     }
 
@@ -647,7 +708,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         raw.run.method = Some(match (m, skip_post) {
             ("USF", true) => {
                 let n = h.children().find(|c| c.has_tag_name("SkipPostExtrapolation")).expect("seen");
-                return Err(self.err(n, "USF has no post-extrapolation to skip", "remove <SkipPostExtrapolation/> or use MPMMethod 2 or 3"));
+                return Err(self.err(
+                    n,
+                    "USF has no post-extrapolation to skip",
+                    "remove <SkipPostExtrapolation/> or use MPMMethod 2 or 3",
+                ));
             }
             ("USF", false) => "USF".into(),
             ("USAVG", false) => "USAVG+".into(),
@@ -655,7 +720,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             ("USL", true) => "USL-".into(),
             ("USAVG", true) => {
                 let n = h.children().find(|c| c.has_tag_name("SkipPostExtrapolation")).expect("seen");
-                return Err(self.err(n, "USAVG without the second extrapolation (USAVG−) is not implemented", "remove <SkipPostExtrapolation/> (USAVG+) or use MPMMethod 3 (USL−)"));
+                return Err(self.err(
+                    n,
+                    "USAVG without the second extrapolation (USAVG−) is not implemented",
+                    "remove <SkipPostExtrapolation/> (USAVG+) or use MPMMethod 3 (USL−)",
+                ));
             }
             _ => unreachable!("methods above"),
         });
@@ -672,7 +741,10 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 self.origin("run.output_interval", gn);
                 if let Some((a, an)) = a {
                     if a >= g {
-                        raw.output = Some(RawOutput { interval: Some(a), ..Default::default() });
+                        raw.output = Some(RawOutput {
+                            interval: Some(a),
+                            ..Default::default()
+                        });
                         self.origin("output.interval", an);
                     } else {
                         self.note(an, "ArchiveTime is shorter than GlobalArchiveTime: snapshots are taken at every history output");
@@ -683,7 +755,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 raw.run.output_interval = Some(a);
                 self.origin("run.output_interval", an);
             }
-            (None, None) => return Err(self.err(h, "neither <ArchiveTime> nor <GlobalArchiveTime>", "add <GlobalArchiveTime units=\"ms\">…</GlobalArchiveTime>")),
+            (None, None) => {
+                return Err(self.err(
+                    h,
+                    "neither <ArchiveTime> nor <GlobalArchiveTime>",
+                    "add <GlobalArchiveTime units=\"ms\">…</GlobalArchiveTime>",
+                ))
+            }
         }
         Ok(head)
     }
@@ -780,12 +858,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             Fric::Law(r) => r,
         };
         let by_number = r.trim().parse::<usize>().ok().filter(|&k| k >= 1 && k <= mats.len()).map(|k| k - 1);
-        let m = mats
-            .iter()
-            .position(|m| &m.name == r)
-            .or(by_number)
-            .map(|i| &mats[i])
-            .ok_or_else(|| self.err(node, format!("no contact law named or numbered '{r}'"), "define it as a <Material Type=\"61\"> (Coulomb) or Type=\"62\" (linear interface)"))?;
+        let m = mats.iter().position(|m| &m.name == r).or(by_number).map(|i| &mats[i]).ok_or_else(|| {
+            self.err(
+                node,
+                format!("no contact law named or numbered '{r}'"),
+                "define it as a <Material Type=\"61\"> (Coulomb) or Type=\"62\" (linear interface)",
+            )
+        })?;
         m.law
             .as_ref()
             .cloned()
@@ -840,15 +919,24 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 }
                 (Ty::Isotropic, "largeRotation") => {
                     if self.int(c)? != 0 {
-                        return Err(self.err(c, "the large-rotation isotropic update is not imported", "use <largeRotation>0</largeRotation>, or kind = \"elastic\" (neo-Hookean) in TOML"));
+                        return Err(self.err(
+                            c,
+                            "the large-rotation isotropic update is not imported",
+                            "use <largeRotation>0</largeRotation>, or kind = \"elastic\" (neo-Hookean) in TOML",
+                        ));
                     }
                 }
                 (Ty::RigidContact, "SettingFunction") | (Ty::RigidContact, "SettingFunction2") => {
                     let k = usize::from(p == "SettingFunction2");
                     let text = self.leaf(c)?;
-                    let e = Expr::parse(&text).map_err(|why| self.err(c, format!("cannot read the function '{text}': {why}"), "write a constant velocity in mm/s"))?;
+                    let e = Expr::parse(&text)
+                        .map_err(|why| self.err(c, format!("cannot read the function '{text}': {why}"), "write a constant velocity in mm/s"))?;
                     let Some(v) = e.affine().filter(|a| a.1 == 0.0).map(|a| a.0) else {
-                        return Err(self.err(c, format!("the velocity function '{text}' varies in time; mmpm imports constant rigid velocities"), "give a constant in mm/s, or a velocity table in TOML"));
+                        return Err(self.err(
+                            c,
+                            format!("the velocity function '{text}' varies in time; mmpm imports constant rigid velocities"),
+                            "give a constant in mm/s, or a velocity table in TOML",
+                        ));
                     };
                     m.setting[k] = Some(v * self.units.velocity());
                 }
@@ -862,7 +950,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     m.pairs.push((c, other, law));
                 }
                 _ => {
-                    let known = if ty == Ty::Isotropic { "E, nu, G, rho, alpha, largeRotation, Friction" } else { "SettingFunction, SettingFunction2, Friction" };
+                    let known = if ty == Ty::Isotropic {
+                        "E, nu, G, rho, alpha, largeRotation, Friction"
+                    } else {
+                        "SettingFunction, SettingFunction2, Friction"
+                    };
                     return Err(self.unsupported(c, &format!("Material Type=\"{}\"", n.attribute("Type").unwrap_or("")), known));
                 }
             }
@@ -872,7 +964,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             let has = |t: &str| self.kids(n).map(|k| k.iter().any(|c| c.tag_name().name() == t)).unwrap_or(false);
             let given = ["E", "nu", "G"].iter().filter(|t| has(t)).count();
             if given < 2 {
-                return Err(self.err(n, format!("isotropic material '{}' needs two of <E>, <nu> and <G>", m.name), "add <E> and <nu> (legacy units: MPa)"));
+                return Err(self.err(
+                    n,
+                    format!("isotropic material '{}' needs two of <E>, <nu> and <G>", m.name),
+                    "add <E> and <nu> (legacy units: MPa)",
+                ));
             }
             if !has("rho") {
                 return Err(self.err(n, format!("isotropic material '{}' has no <rho>", m.name), "add <rho> (legacy units: g/cm³)"));
@@ -959,8 +1055,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         match body.attribute("mat") {
             Some(k) => {
                 let i = k.trim().parse::<usize>().ok().filter(|&i| i >= 1 && i <= mats.len());
-                i.map(|i| i - 1)
-                    .ok_or_else(|| self.err(body, format!("mat=\"{k}\" is not a material number 1–{}", mats.len()), "give the 1-based number of a <Material>, or matname"))
+                i.map(|i| i - 1).ok_or_else(|| {
+                    self.err(
+                        body,
+                        format!("mat=\"{k}\" is not a material number 1–{}", mats.len()),
+                        "give the 1-based number of a <Material>, or matname",
+                    )
+                })
             }
             None => Err(self.err(body, "the body has no material", "add matname=\"…\"")),
         }
@@ -969,19 +1070,31 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     fn mesh(&mut self, mesh: Node<'d, 'i>) -> R<GridInfo> {
         self.attrs(mesh, &["output"])?;
         if mesh.attribute("output").is_some() {
-            self.note(mesh, "output=\"file\" writes NairnMPM's mesh file; mmpm writes no mesh file (`mmpm check` prints the grid)");
+            self.note(
+                mesh,
+                "output=\"file\" writes NairnMPM's mesh file; mmpm writes no mesh file (`mmpm check` prints the grid)",
+            );
         }
         let kids = self.kids(mesh)?;
         let grid = match kids.as_slice() {
             [g] if g.tag_name().name() == "Grid" => *g,
-            [] => return Err(self.err(mesh, "<Mesh> has no <Grid>", "add <Grid xmin=… xmax=… ymin=… ymax=…> with <Horiz cellsize=…/> and <Vert cellsize=…/>")),
+            [] => {
+                return Err(self.err(
+                    mesh,
+                    "<Mesh> has no <Grid>",
+                    "add <Grid xmin=… xmax=… ymin=… ymax=…> with <Horiz cellsize=…/> and <Vert cellsize=…/>",
+                ))
+            }
             [c, ..] if c.tag_name().name() != "Grid" => return Err(self.unsupported(*c, "Mesh", "Grid (a structured grid)")),
             _ => return Err(self.err(mesh, "more than one <Grid>", "keep one")),
         };
         self.attrs(grid, &["xmin", "xmax", "ymin", "ymax", "thickness", "units"])?;
         self.origin("grid", grid);
         let u = self.length_units(grid)?;
-        let get = |k: &str| -> R<f64> { self.attr_num(grid, k)?.ok_or_else(|| self.err(grid, format!("<Grid> has no {k}"), format!("add {k}=\"…\" (mm)"))) };
+        let get = |k: &str| -> R<f64> {
+            self.attr_num(grid, k)?
+                .ok_or_else(|| self.err(grid, format!("<Grid> has no {k}"), format!("add {k}=\"…\" (mm)")))
+        };
         let (mut x0, mut x1, mut y0, mut y1) = (get("xmin")? * u, get("xmax")? * u, get("ymin")? * u, get("ymax")? * u);
         if x1 < x0 {
             std::mem::swap(&mut x0, &mut x1);
@@ -1056,7 +1169,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         let u = self.length_units(s)?;
         let name = s.tag_name().name();
         let bounds = |this: &Self| -> R<[f64; 4]> {
-            let pick = |a: &str, b: &str, axis| if s.attribute(a).is_some() { this.coord(s, a, axis, grid, u) } else { this.coord(s, b, axis, grid, u) };
+            let pick = |a: &str, b: &str, axis| {
+                if s.attribute(a).is_some() {
+                    this.coord(s, a, axis, grid, u)
+                } else {
+                    this.coord(s, b, axis, grid, u)
+                }
+            };
             Ok([pick("xmin", "x1", 0)?, pick("xmax", "x2", 0)?, pick("ymin", "y1", 1)?, pick("ymax", "y2", 1)?])
         };
         match name {
@@ -1127,7 +1246,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             } else if near(p[1], grid.max[1]) && near(p[3], grid.max[1]) && spans(p[0], p[2], grid.min[0], grid.max[0]) {
                 3
             } else {
-                return Err(self.err(line, "the line does not cover a whole edge of the grid", "mmpm sets conditions per grid edge: draw the line from corner to corner of one edge"));
+                return Err(self.err(
+                    line,
+                    "the line does not cover a whole edge of the grid",
+                    "mmpm sets conditions per grid edge: draw the line from corner to corner of one edge",
+                ));
             };
             for d in self.kids(line)? {
                 if d.tag_name().name() != "DisBC" {
@@ -1138,7 +1261,11 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 let style = self.attr_num(d, "style")?.unwrap_or(1.0);
                 let t = self.attr_num(d, "time")?.or(self.attr_num(d, "ftime")?).unwrap_or(0.0);
                 if val != 0.0 || style != 1.0 || t != 0.0 {
-                    return Err(self.err(d, "only a constant zero velocity from t = 0 is imported", "use style=\"1\" with value 0, or a rigid body for a moving wall"));
+                    return Err(self.err(
+                        d,
+                        "only a constant zero velocity from t = 0 is imported",
+                        "use style=\"1\" with value 0, or a rigid body for a moving wall",
+                    ));
                 }
                 match self.attr_num(d, "dir")? {
                     Some(1.0) => dirs[side][0] = true,
@@ -1156,7 +1283,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             let v = match (dirs[side][normal], dirs[side][1 - normal]) {
                 (true, true) => "fixed",
                 (true, false) => "slip",
-                (false, true) => return Err(self.err(line, "a tangential-only condition on an edge is not modelled", "fix the normal direction too (fixed) or only it (slip)")),
+                (false, true) => {
+                    return Err(self.err(
+                        line,
+                        "a tangential-only condition on an edge is not modelled",
+                        "fix the normal direction too (fixed) or only it (slip)",
+                    ))
+                }
                 (false, false) => continue,
             };
             self.origin(format!("grid.bc.{}", names[side]), line);
@@ -1192,7 +1325,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                 total[axis] += self.parse_num(c, "body force", &text)? * self.units.acceleration();
                 continue;
             }
-            let e = Expr::parse(&text).map_err(|why| self.err(c, format!("cannot read the function '{text}': {why}"), "write a constant or cosramp(value, t/T) in mm/s² and ms"))?;
+            let e = Expr::parse(&text).map_err(|why| {
+                self.err(
+                    c,
+                    format!("cannot read the function '{text}': {why}"),
+                    "write a constant or cosramp(value, t/T) in mm/s² and ms",
+                )
+            })?;
             let (value, t_ramp) = match e.gravity_form() {
                 Some(v) => v,
                 None => {
@@ -1207,16 +1346,26 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             if let Some(t_fn) = t_ramp {
                 let t = t_fn * self.units.function_time();
                 match ramp {
-                    Some((r, _)) if (r - t).abs() > 1e-12 * r => return Err(self.err(c, "the two components ramp over different times", "use one ramp time T for both")),
+                    Some((r, _)) if (r - t).abs() > 1e-12 * r => {
+                        return Err(self.err(c, "the two components ramp over different times", "use one ramp time T for both"))
+                    }
                     _ => ramp = Some((t, c)),
                 }
             }
         }
         if let Some((t, c)) = ramp {
             // A constant part beside a ramped one would be ramped too.
-            let constant_parts = self.kids(g)?.iter().filter(|k| k.tag_name().name().starts_with("Body")).any(|k| self.leaf(*k).ok().and_then(|s| s.parse::<f64>().ok()).is_some_and(|v| v != 0.0));
+            let constant_parts = self
+                .kids(g)?
+                .iter()
+                .filter(|k| k.tag_name().name().starts_with("Body"))
+                .any(|k| self.leaf(*k).ok().and_then(|s| s.parse::<f64>().ok()).is_some_and(|v| v != 0.0));
             if constant_parts {
-                return Err(self.err(c, "a ramped grid body force beside a constant body force", "give the whole gravity as cosramp functions, or constants only"));
+                return Err(self.err(
+                    c,
+                    "a ramped grid body force beside a constant body force",
+                    "give the whole gravity as cosramp functions, or constants only",
+                ));
             }
             run.gravity_ramp = Some(t);
             self.origin("run.gravity_ramp", c);
