@@ -126,7 +126,7 @@ fn stages_alone(c: &mut Criterion) {
                 b.iter_custom(|iters| {
                     let start = Instant::now();
                     for _ in 0..iters {
-                        cpu.run_stage(stage);
+                        cpu.run_stage(stage).expect("stage");
                     }
                     start.elapsed()
                 })
@@ -136,7 +136,7 @@ fn stages_alone(c: &mut Criterion) {
                     b.iter_custom(|iters| {
                         let start = Instant::now();
                         for _ in 0..iters {
-                            s.run_stage(stage);
+                            s.run_stage(stage).expect("stage");
                         }
                         s.finish().unwrap_or_else(|e| panic!("{e}"));
                         start.elapsed()

@@ -34,11 +34,12 @@
 //! sweep grows the empty grid around a fixed block).
 
 use crate::cpu::CpuSolver;
+use crate::error::SolverError;
 use crate::gpu::{list_adapters, AtomicsMode, BackendChoice, GpuContext, GpuError, GpuOptions, GpuSolver};
 use crate::model::Model;
 use crate::output::chart::{ChartError, LineChart, Series};
 use crate::scene::{Method, Scene, SceneError};
-use crate::solver::{Solver, SolverError};
+use crate::solver::Solver;
 use std::fmt::{self, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

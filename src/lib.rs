@@ -10,15 +10,18 @@
 
 pub mod bench;
 pub mod cpu;
+pub mod error;
 pub mod gpu;
 pub mod model;
 pub mod output;
+pub mod physics;
 pub mod scene;
 pub mod sim;
 pub mod solver;
 pub mod step;
 pub mod study;
 
+pub use error::{GpuError, SolverError};
 pub use model::Model;
 pub use scene::{Scene, SceneError};
-pub use solver::{Solver, SolverError};
+pub use solver::Solver;

@@ -243,172 +243,23 @@ pub struct Model {
 }
 
 impl Model {
+    /// Validate the scene's tables against the kernels' limits and lay out
+    /// everything a solver needs: fields, material and law tables, particles,
+    /// grid parameters and the step configuration.
     pub fn build(scene: &Scene) -> Result<Model, SceneError> {
-        let invalid = |key: String, problem: String, fix: &str| SceneError::Invalid {
-            file: scene.file.clone(),
-            key,
-            problem,
-            fix: fix.to_string(),
-        };
         if scene.materials.len() > MAX_MATERIALS {
             return Err(invalid(
-                "material".into(),
+                scene,
+                "material",
                 format!("{} materials, more than the {MAX_MATERIALS} mmpm supports", scene.materials.len()),
                 "merge materials with equal properties",
             ));
         }
-        // Fields, in order of first appearance.
-        let mut fields: Vec<Field> = Vec::new();
-        let mut material_field = Vec::new();
-        for (mi, m) in scene.materials.iter().enumerate() {
-            let fi = match fields.iter().position(|f| f.name == m.field) {
-                Some(i) => i,
-                None => {
-                    fields.push(Field {
-                        name: m.field.clone(),
-                        rigid: m.is_rigid(),
-                        rigid_material: m.is_rigid().then_some(mi),
-                    });
-                    fields.len() - 1
-                }
-            };
-            material_field.push(fi as u32);
-        }
-        if scene.multimaterial.is_none() {
-            // Classic MPM: one field for everything.
-            fields.truncate(1);
-            fields[0].name = "all".into();
-            material_field.iter_mut().for_each(|f| *f = 0);
-        }
-        if fields.len() > MAX_FIELDS {
-            return Err(invalid(
-                "material".into(),
-                format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()),
-                "put materials that never touch into one field with `field = \"...\"`",
-            ));
-        }
+        let (fields, material_field) = velocity_fields(scene)?;
         let nf = fields.len();
-
-        let materials: Vec<MaterialGpu> = scene
-            .materials
-            .iter()
-            .zip(&material_field)
-            .map(|(m, &field)| match m.kind {
-                MaterialKind::Elastic { e, nu, .. } | MaterialKind::LinearElastic { e, nu, .. } => {
-                    let (lambda, mu) = lame(e, nu);
-                    let kind = if matches!(m.kind, MaterialKind::Elastic { .. }) {
-                        KIND_NEO_HOOKEAN
-                    } else {
-                        KIND_LINEAR
-                    };
-                    MaterialGpu {
-                        lambda: lambda as f32,
-                        mu: mu as f32,
-                        kind,
-                        field,
-                    }
-                }
-                MaterialKind::Rigid { .. } => MaterialGpu {
-                    lambda: 0.0,
-                    mu: 0.0,
-                    kind: KIND_RIGID,
-                    field,
-                },
-            })
-            .collect();
-
-        // Contact law per field pair: pair rows override the default row.
-        let unset = PairLaw {
-            law: u32::MAX,
-            ..Default::default()
-        };
-        let mut laws = vec![unset; nf * nf];
-        let pair_law = |l: ContactLaw| {
-            let (law, friction, static_friction) = match l {
-                ContactLaw::Single => (LAW_SINGLE, 0.0, 0.0),
-                ContactLaw::Stick => (LAW_STICK, 0.0, 0.0),
-                ContactLaw::Frictionless => (LAW_FRICTIONLESS, 0.0, 0.0),
-                ContactLaw::Coulomb { friction, static_friction } => (LAW_COULOMB, friction as f32, static_friction as f32),
-                ContactLaw::Interface { .. } => (LAW_INTERFACE, 0.0, 0.0),
-            };
-            let (dt, dn_tension, dn_compression) = match l {
-                ContactLaw::Interface {
-                    dt,
-                    dn_tension,
-                    dn_compression,
-                } => (dt as f32, dn_tension as f32, dn_compression as f32),
-                _ => (0.0, 0.0, 0.0),
-            };
-            PairLaw {
-                law,
-                friction,
-                static_friction,
-                dt,
-                dn_tension,
-                dn_compression,
-                ..Default::default()
-            }
-        };
-        if let Some(def) = scene.contacts.iter().find(|r| r.materials.is_none()) {
-            laws.iter_mut().for_each(|l| *l = pair_law(def.law));
-        }
-        for r in &scene.contacts {
-            if let Some([a, b]) = r.materials {
-                let (fa, fb) = (material_field[a] as usize, material_field[b] as usize);
-                let mut ab = pair_law(r.law);
-                let mut ba = ab;
-                if let Some(n) = r.normal {
-                    ab.specified = 1;
-                    ab.normal = [n[0] as f32, n[1] as f32];
-                    ba.specified = 1;
-                    ba.normal = [-n[0] as f32, -n[1] as f32];
-                }
-                laws[fa * nf + fb] = ab;
-                laws[fb * nf + fa] = ba;
-            }
-        }
-        if let Some(mm) = scene.multimaterial {
-            for a in 0..nf {
-                for b in 0..nf {
-                    if a == b {
-                        continue;
-                    }
-                    if laws[a * nf + b].law == u32::MAX {
-                        return Err(invalid(
-                            "contact".into(),
-                            format!("fields '{}' and '{}' have no contact law", fields[a].name, fields[b].name),
-                            "add a default row [[contact]] law = \"...\" (without materials), or a row for this pair",
-                        ));
-                    }
-                    if mm.normals == crate::scene::Normals::Specified && laws[a * nf + b].specified == 0 {
-                        return Err(invalid(
-                            "multimaterial.normals".into(),
-                            format!(
-                                "normals = \"specified\", but fields '{}' and '{}' have no normal",
-                                fields[a].name, fields[b].name
-                            ),
-                            "give every [[contact]] pair row a normal = [nx, ny], or choose another normal method",
-                        ));
-                    }
-                }
-            }
-        }
-        for a in 0..nf {
-            laws[a * nf + a] = pair_law(ContactLaw::Single);
-        }
-
+        let materials = material_table(scene, &material_field);
+        let laws = law_table(scene, &fields, &material_field)?;
         let particles = fill_particles(scene, &material_field)?;
-
-        let g = &scene.grid;
-        let dt = scene.dt();
-        let n_steps = (scene.run.end_time / dt).ceil() as u64;
-        let rho_max = scene.materials.iter().filter_map(|m| m.density()).fold(0.0, f64::max);
-        let cell_volume = g.cell[0] * g.cell[1] * g.thickness;
-        let bc = |b: Bc| match b {
-            Bc::Free => BC_FREE,
-            Bc::Slip => BC_SLIP,
-            Bc::Fixed => BC_FIXED,
-        };
         let contact = scene.multimaterial.filter(|_| nf > 1);
         let config = StepConfig {
             method: scene.run.method,
@@ -420,33 +271,8 @@ impl Model {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),
         };
-        let mm = scene.multimaterial;
-        let params = Params {
-            origin_x: g.origin[0] as f32,
-            origin_y: g.origin[1] as f32,
-            cell_x: g.cell[0] as f32,
-            cell_y: g.cell[1] as f32,
-            nodes_x: g.cells[0] + 3,
-            nodes_y: g.cells[1] + 3,
-            cells_x: g.cells[0],
-            cells_y: g.cells[1],
-            n_particles: particles.len() as u32,
-            n_nodes: (g.cells[0] + 3) * (g.cells[1] + 3),
-            n_fields: nf as u32,
-            node_stride: config.node_stride() as u32,
-            bc_left: bc(g.bc[0]),
-            bc_right: bc(g.bc[1]),
-            bc_bottom: bc(g.bc[2]),
-            bc_top: bc(g.bc[3]),
-            thickness: g.thickness as f32,
-            flip: scene.run.flip as f32,
-            mass_floor: (1e-10 * rho_max * cell_volume) as f32,
-            vmin_volume: mm.map_or(0.0, |m| m.vmin * cell_volume) as f32,
-            rigid_bias: mm.map_or(1.0, |m| m.rigid_bias) as f32,
-            contact_position: mm.and_then(|m| m.contact_position).unwrap_or(0.0) as f32,
-            volume_floor: (1e-10 * cell_volume) as f32,
-            dcheck: mm.map_or(0, |m| m.dcheck as u32),
-        };
+        let params = grid_params(scene, &config, particles.len());
+        let dt = scene.dt();
         Ok(Model {
             scene: scene.clone(),
             particles,
@@ -456,9 +282,26 @@ impl Model {
             params,
             config,
             dt,
-            n_steps,
+            n_steps: (scene.run.end_time / dt).ceil() as u64,
             output_interval: scene.run.output_interval,
         })
+    }
+
+    /// Everything but the particles, for a solver that keeps its own particle
+    /// state (so it does not hold a second copy of them).
+    pub fn without_particles(&self) -> Model {
+        Model {
+            scene: self.scene.clone(),
+            particles: Vec::new(),
+            materials: self.materials.clone(),
+            fields: self.fields.clone(),
+            laws: self.laws.clone(),
+            params: self.params,
+            config: self.config,
+            dt: self.dt,
+            n_steps: self.n_steps,
+            output_interval: self.output_interval,
+        }
     }
 
     /// Whether the state after `step` steps is an output: the first, the last,
@@ -514,6 +357,206 @@ impl Model {
     }
     pub fn device_bytes(&self) -> usize {
         self.particles.len() * Self::bytes_per_particle() + self.n_nodes() * self.fields.len() * self.bytes_per_node_field()
+    }
+}
+
+fn invalid(scene: &Scene, key: &str, problem: String, fix: &str) -> SceneError {
+    SceneError::Invalid {
+        file: scene.file.clone(),
+        key: key.to_string(),
+        problem,
+        fix: fix.to_string(),
+    }
+}
+
+/// The velocity fields, in order of first appearance, and each material's
+/// field. Classic MPM (no `[multimaterial]`) has one field for everything.
+fn velocity_fields(scene: &Scene) -> Result<(Vec<Field>, Vec<u32>), SceneError> {
+    let mut fields: Vec<Field> = Vec::new();
+    let mut material_field = Vec::new();
+    for (mi, m) in scene.materials.iter().enumerate() {
+        let fi = match fields.iter().position(|f| f.name == m.field) {
+            Some(i) => i,
+            None => {
+                fields.push(Field {
+                    name: m.field.clone(),
+                    rigid: m.is_rigid(),
+                    rigid_material: m.is_rigid().then_some(mi),
+                });
+                fields.len() - 1
+            }
+        };
+        material_field.push(fi as u32);
+    }
+    if scene.multimaterial.is_none() {
+        fields.truncate(1);
+        fields[0].name = "all".into();
+        material_field.iter_mut().for_each(|f| *f = 0);
+    }
+    if fields.len() > MAX_FIELDS {
+        return Err(invalid(
+            scene,
+            "material",
+            format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()),
+            "put materials that never touch into one field with `field = \"...\"`",
+        ));
+    }
+    Ok((fields, material_field))
+}
+
+/// Material constants as the kernels read them.
+fn material_table(scene: &Scene, material_field: &[u32]) -> Vec<MaterialGpu> {
+    scene
+        .materials
+        .iter()
+        .zip(material_field)
+        .map(|(m, &field)| match m.kind {
+            MaterialKind::Elastic { e, nu, .. } | MaterialKind::LinearElastic { e, nu, .. } => {
+                let (lambda, mu) = lame(e, nu);
+                let kind = if matches!(m.kind, MaterialKind::Elastic { .. }) {
+                    KIND_NEO_HOOKEAN
+                } else {
+                    KIND_LINEAR
+                };
+                MaterialGpu {
+                    lambda: lambda as f32,
+                    mu: mu as f32,
+                    kind,
+                    field,
+                }
+            }
+            MaterialKind::Rigid { .. } => MaterialGpu {
+                lambda: 0.0,
+                mu: 0.0,
+                kind: KIND_RIGID,
+                field,
+            },
+        })
+        .collect()
+}
+
+/// A scene's contact law as one table entry.
+fn pair_law(l: ContactLaw) -> PairLaw {
+    let (law, friction, static_friction) = match l {
+        ContactLaw::Single => (LAW_SINGLE, 0.0, 0.0),
+        ContactLaw::Stick => (LAW_STICK, 0.0, 0.0),
+        ContactLaw::Frictionless => (LAW_FRICTIONLESS, 0.0, 0.0),
+        ContactLaw::Coulomb { friction, static_friction } => (LAW_COULOMB, friction as f32, static_friction as f32),
+        ContactLaw::Interface { .. } => (LAW_INTERFACE, 0.0, 0.0),
+    };
+    let (dt, dn_tension, dn_compression) = match l {
+        ContactLaw::Interface {
+            dt,
+            dn_tension,
+            dn_compression,
+        } => (dt as f32, dn_tension as f32, dn_compression as f32),
+        _ => (0.0, 0.0, 0.0),
+    };
+    PairLaw {
+        law,
+        friction,
+        static_friction,
+        dt,
+        dn_tension,
+        dn_compression,
+        ..Default::default()
+    }
+}
+
+/// The contact law of every ordered field pair (nf × nf): pair rows override
+/// the default row; every pair of a multimaterial scene must have one.
+fn law_table(scene: &Scene, fields: &[Field], material_field: &[u32]) -> Result<Vec<PairLaw>, SceneError> {
+    let nf = fields.len();
+    let unset = PairLaw {
+        law: u32::MAX,
+        ..Default::default()
+    };
+    let mut laws = vec![unset; nf * nf];
+    if let Some(def) = scene.contacts.iter().find(|r| r.materials.is_none()) {
+        laws.iter_mut().for_each(|l| *l = pair_law(def.law));
+    }
+    for r in &scene.contacts {
+        if let Some([a, b]) = r.materials {
+            let (fa, fb) = (material_field[a] as usize, material_field[b] as usize);
+            let mut ab = pair_law(r.law);
+            let mut ba = ab;
+            if let Some(n) = r.normal {
+                ab.specified = 1;
+                ab.normal = [n[0] as f32, n[1] as f32];
+                ba.specified = 1;
+                ba.normal = [-n[0] as f32, -n[1] as f32];
+            }
+            laws[fa * nf + fb] = ab;
+            laws[fb * nf + fa] = ba;
+        }
+    }
+    if let Some(mm) = scene.multimaterial {
+        for a in 0..nf {
+            for b in (0..nf).filter(|&b| b != a) {
+                if laws[a * nf + b].law == u32::MAX {
+                    return Err(invalid(
+                        scene,
+                        "contact",
+                        format!("fields '{}' and '{}' have no contact law", fields[a].name, fields[b].name),
+                        "add a default row [[contact]] law = \"...\" (without materials), or a row for this pair",
+                    ));
+                }
+                if mm.normals == crate::scene::Normals::Specified && laws[a * nf + b].specified == 0 {
+                    return Err(invalid(
+                        scene,
+                        "multimaterial.normals",
+                        format!(
+                            "normals = \"specified\", but fields '{}' and '{}' have no normal",
+                            fields[a].name, fields[b].name
+                        ),
+                        "give every [[contact]] pair row a normal = [nx, ny], or choose another normal method",
+                    ));
+                }
+            }
+        }
+    }
+    for a in 0..nf {
+        laws[a * nf + a] = pair_law(ContactLaw::Single);
+    }
+    Ok(laws)
+}
+
+/// Grid and run constants for every kernel.
+fn grid_params(scene: &Scene, config: &StepConfig, n_particles: usize) -> Params {
+    let g = &scene.grid;
+    let rho_max = scene.materials.iter().filter_map(|m| m.density()).fold(0.0, f64::max);
+    let cell_volume = g.cell[0] * g.cell[1] * g.thickness;
+    let bc = |b: Bc| match b {
+        Bc::Free => BC_FREE,
+        Bc::Slip => BC_SLIP,
+        Bc::Fixed => BC_FIXED,
+    };
+    let mm = scene.multimaterial;
+    Params {
+        origin_x: g.origin[0] as f32,
+        origin_y: g.origin[1] as f32,
+        cell_x: g.cell[0] as f32,
+        cell_y: g.cell[1] as f32,
+        nodes_x: g.cells[0] + 3,
+        nodes_y: g.cells[1] + 3,
+        cells_x: g.cells[0],
+        cells_y: g.cells[1],
+        n_particles: n_particles as u32,
+        n_nodes: (g.cells[0] + 3) * (g.cells[1] + 3),
+        n_fields: config.n_fields,
+        node_stride: config.node_stride() as u32,
+        bc_left: bc(g.bc[0]),
+        bc_right: bc(g.bc[1]),
+        bc_bottom: bc(g.bc[2]),
+        bc_top: bc(g.bc[3]),
+        thickness: g.thickness as f32,
+        flip: scene.run.flip as f32,
+        mass_floor: (1e-10 * rho_max * cell_volume) as f32,
+        vmin_volume: mm.map_or(0.0, |m| m.vmin * cell_volume) as f32,
+        rigid_bias: mm.map_or(1.0, |m| m.rigid_bias) as f32,
+        contact_position: mm.and_then(|m| m.contact_position).unwrap_or(0.0) as f32,
+        volume_floor: (1e-10 * cell_volume) as f32,
+        dcheck: mm.map_or(0, |m| m.dcheck as u32),
     }
 }
 

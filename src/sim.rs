@@ -1,13 +1,14 @@
 //! The run driver: steps a solver to the end time, reads back only at output
 //! times, and writes history.csv, summary.json and snapshots.
 
-use crate::cpu::ContactTally;
+use crate::error::SolverError;
 use crate::model::Model;
 use crate::output::history::{self, ContactColumns, HistoryRow};
 use crate::output::snapshot::{self, SnapshotStyle};
 use crate::output::vtk;
 use crate::output::write_atomic;
-use crate::solver::{Solver, SolverError};
+use crate::physics::ContactTally;
+use crate::solver::Solver;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 

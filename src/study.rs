@@ -20,6 +20,7 @@
 //! callback of [`run_study`].
 
 use crate::cpu::CpuSolver;
+use crate::error::SolverError;
 use crate::gpu::{GpuContext, GpuOptions, GpuSolver};
 use crate::model::Model;
 use crate::model::Particle;
@@ -27,7 +28,7 @@ use crate::output::history::HistoryRow;
 use crate::output::write_atomic;
 use crate::scene::{MaterialKind, Scene};
 use crate::sim::RunOutcome;
-use crate::solver::{Solver, SolverError};
+use crate::solver::Solver;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;

@@ -50,10 +50,11 @@
 //! wide (see `interface_bar`); measured there positions ≤ 9.3e-7, velocities
 //! ≤ 9.0e-6, stresses ≤ 1.8e-5 (lavapipe, native and CAS).
 
-use mmpm::cpu::{ContactTally, CpuSolver};
+use mmpm::cpu::CpuSolver;
 use mmpm::gpu::kernels::dispatch_size;
 use mmpm::gpu::{test_adapter_or_skip, AtomicsMode, BackendChoice, ContactDispatch, GpuContext, GpuError, GpuOptions, GpuSolver};
 use mmpm::model::{node, Particle};
+use mmpm::physics::ContactTally;
 use mmpm::scene::Method;
 use mmpm::step::{stages, Stage};
 use mmpm::{Model, Scene, Solver, SolverError};
@@ -785,8 +786,8 @@ fn p2g_diff(ctx: &Arc<GpuContext>, model: &Model, time: f64) -> Vec<f32> {
     let mut gpu = gpu_solver(ctx, model);
     for s in [&mut cpu as &mut dyn Solver, &mut gpu] {
         s.set_time(time);
-        s.run_stage(Stage::ResetGrid);
-        s.run_stage(p2g);
+        s.run_stage(Stage::ResetGrid).expect("stage");
+        s.run_stage(p2g).expect("stage");
     }
     compare_nodes(model, &cpu.nodes().unwrap(), &gpu.nodes().unwrap())
 }
@@ -1029,8 +1030,8 @@ fn compacted_contact_list_is_the_cpu_multi_field_set() {
             gpu.set_time(t);
             let mut passes = 0;
             for stage in stages(&m.config) {
-                cpu.run_stage(stage);
-                gpu.run_stage(stage);
+                cpu.run_stage(stage).expect("stage");
+                gpu.run_stage(stage).expect("stage");
                 if let Stage::ContactCorrect(pass) = stage {
                     let what = format!("{} {:?} [{}]", m.scene.file, pass, ctx.atomics.name());
                     let n = check_contact_list(&what, &m, &mut gpu, &cpu.nodes().unwrap());
@@ -1148,8 +1149,8 @@ fn contact_step_matches_cpu_stage_by_stage() {
         cpu.set_time(t);
         gpu.set_time(t);
         for stage in stages(&m.config) {
-            cpu.run_stage(stage);
-            gpu.run_stage(stage);
+            cpu.run_stage(stage).expect("stage");
+            gpu.run_stage(stage).expect("stage");
             let d = compare_nodes(&m, &cpu.nodes().unwrap(), &gpu.nodes().unwrap());
             // Forces in cells at rest are tiny sums of large terms: compare them
             // against the largest force, as every quantity.
@@ -1237,13 +1238,13 @@ shape = { rect = { min = [0.99, 0.99], max = [0.998, 0.998] } }
     let p2g = Stage::P2g { forces: false };
     // Scatter twice, then reset and scatter once: a reset that missed the far
     // end of the buffer would leave twice the mass there.
-    gpu.run_stage(p2g);
-    gpu.run_stage(p2g);
-    gpu.run_stage(Stage::ResetGrid);
-    gpu.run_stage(p2g);
+    gpu.run_stage(p2g).expect("stage");
+    gpu.run_stage(p2g).expect("stage");
+    gpu.run_stage(Stage::ResetGrid).expect("stage");
+    gpu.run_stage(p2g).expect("stage");
     let mut cpu = CpuSolver::new(&m);
-    cpu.run_stage(Stage::ResetGrid);
-    cpu.run_stage(p2g);
+    cpu.run_stage(Stage::ResetGrid).expect("stage");
+    cpu.run_stage(p2g).expect("stage");
     let (a, b) = (cpu.nodes().unwrap(), gpu.nodes().unwrap());
     let total = |v: &[f32]| v.iter().step_by(m.config.node_stride()).map(|x| *x as f64).sum::<f64>();
     let (ma, mb) = (total(&a), total(&b));
@@ -1335,8 +1336,8 @@ fn gl_backend_with_cas_matches_cpu() {
         cpu.set_time(t);
         gpu.set_time(t);
         for stage in stages(&mc.config) {
-            cpu.run_stage(stage);
-            gpu.run_stage(stage);
+            cpu.run_stage(stage).expect("stage");
+            gpu.run_stage(stage).expect("stage");
             if let Stage::ContactCorrect(pass) = stage {
                 check_contact_list(&format!("GL {} {pass:?}", mc.scene.file), &mc, &mut gpu, &cpu.nodes().unwrap());
             }

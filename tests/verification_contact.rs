@@ -245,7 +245,7 @@ fn v8_contact_momentum_by_normal_method() {
             s.set_time(k as f64 * m.dt);
             for stage in stages(&m.config) {
                 let before = total(&s.nodes().unwrap());
-                s.run_stage(stage);
+                s.run_stage(stage).expect("stage");
                 if matches!(stage, Stage::ContactCorrect(_)) {
                     let after = total(&s.nodes().unwrap());
                     worst = worst.max((after[0] - before[0]).abs().max((after[1] - before[1]).abs()));

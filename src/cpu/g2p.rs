@@ -1,8 +1,8 @@
 //! Grid → particle gather: velocities (FLIP/PIC blend) and positions.
 
-use super::shape::stencil;
 use super::CpuSolver;
 use crate::model::{node, KIND_RIGID};
+use crate::physics::shape::stencil;
 use rayon::prelude::*;
 
 impl CpuSolver {
@@ -64,7 +64,7 @@ impl CpuSolver {
 /// stops the run (the host names it and the likely cause).
 #[inline(always)]
 pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2]) -> bool {
-    let j = super::materials::jacobian(p.disp_grad);
+    let j = crate::physics::materials::jacobian(p.disp_grad);
     let x = p.position();
     (0..2).all(|k| x[k] >= lo[k] && x[k] <= hi[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
 }

@@ -93,7 +93,7 @@ impl Region {
         }
     }
     #[inline(always)]
-    pub fn add(&mut self, st: &super::shape::Stencil) {
+    pub fn add(&mut self, st: &crate::physics::shape::Stencil) {
         let (i, j) = (st.base[0] as usize, st.base[1] as usize);
         self.i0 = self.i0.min(i);
         self.i1 = self.i1.max(i + st.n);

@@ -4,17 +4,13 @@
 mod contact;
 mod g2p;
 mod grid;
-pub mod materials;
 mod p2g;
-pub mod shape;
 mod stress;
 
-pub use contact::{node_contact, ContactTally, NodeContact};
-pub use g2p::particle_ok;
-pub use grid::{bc_mask, node_velocity};
-
+use crate::error::SolverError;
 use crate::model::{Model, Particle, StepParams};
-use crate::solver::{Solver, SolverError};
+use crate::physics::ContactTally;
+use crate::solver::Solver;
 use crate::step::{stages, Stage};
 
 pub struct CpuSolver {
@@ -42,7 +38,7 @@ impl CpuSolver {
         let len = model.n_nodes() * model.fields.len() * model.config.node_stride();
         let threads = rayon::current_num_threads().max(1);
         CpuSolver {
-            model: model.clone(),
+            model: model.without_particles(),
             particles: model.particles.clone(),
             nodes: vec![0.0; len],
             scratch: (0..threads).map(|_| vec![0.0; len]).collect(),
@@ -72,7 +68,7 @@ impl Solver for CpuSolver {
         self.step_params = self.model.step_params(time);
     }
 
-    fn run_stage(&mut self, stage: Stage) {
+    fn run_stage(&mut self, stage: Stage) -> Result<(), SolverError> {
         match stage {
             Stage::ResetGrid => self.reset_grid(),
             Stage::P2g { forces } => self.p2g(forces),
@@ -83,13 +79,14 @@ impl Solver for CpuSolver {
             Stage::GridBc => self.grid_bc(),
             Stage::G2p => self.g2p(),
         }
+        Ok(())
     }
 
     fn step(&mut self) -> Result<(), SolverError> {
         self.set_time(self.step as f64 * self.model.dt);
         for i in 0..self.stages.len() {
             let start = self.timings.is_some().then(std::time::Instant::now);
-            self.run_stage(self.stages[i]);
+            self.run_stage(self.stages[i])?;
             if let (Some(t), Some(s)) = (self.timings.as_mut(), start) {
                 t[i] += s.elapsed().as_secs_f64();
             }

@@ -2,10 +2,10 @@
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
 use super::grid::Region;
-use super::materials::jacobian;
-use super::shape::stencil;
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
+use crate::physics::materials::jacobian;
+use crate::physics::shape::stencil;
 use rayon::prelude::*;
 
 impl CpuSolver {

@@ -2,10 +2,10 @@
 //! gradient ∇v = Σ v_i ⊗ G_ip, over a fraction of the step.
 
 use super::grid::node_velocity;
-use super::materials::stress;
-use super::shape::stencil;
 use super::CpuSolver;
 use crate::model::KIND_RIGID;
+use crate::physics::materials::stress;
+use crate::physics::shape::stencil;
 use rayon::prelude::*;
 
 impl CpuSolver {

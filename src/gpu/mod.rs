@@ -1,6 +1,6 @@
 //! The GPU path: wgpu (Vulkan or GL, headless) running one WGSL kernel per
 //! stage of [`crate::step::stages`], the same stages and the same f32
-//! arithmetic as [`crate::cpu::CpuSolver`].
+//! arithmetic as the CPU path.
 //!
 //! A step writes its [`crate::model::StepParams`], encodes every stage into one
 //! command encoder and submits it; it never waits. Only [`Solver::particles`],
@@ -24,9 +24,11 @@ pub mod kernels;
 
 pub use context::{format_adapters, list_adapters, AdapterSummary, AtomicsMode, BackendChoice, GpuContext, GpuOptions};
 
-use crate::cpu::ContactTally;
+pub use crate::error::GpuError;
+use crate::error::SolverError;
 use crate::model::{Model, Particle, MAX_FIELDS};
-use crate::solver::{Solver, SolverError};
+use crate::physics::ContactTally;
+use crate::solver::Solver;
 use crate::step::{stages, Stage};
 use buffers::{
     read_buffer, read_buffers, GpuBuffers, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT, STATUS_WORDS,
@@ -34,28 +36,6 @@ use buffers::{
 };
 use kernels::{compaction_kernels, dispatch_size, full_grid, stage_kernel, KernelSpec, Threads};
 use std::sync::Arc;
-
-#[derive(Debug, thiserror::Error)]
-pub enum GpuError {
-    #[error("no GPU adapter found: wanted {wanted}; available: {}", if available.is_empty() { "none (no Vulkan or GL driver answered; install a driver, or Mesa's lavapipe / llvmpipe for a software adapter)".to_string() } else { format!("\n  {}", available.join("\n  ")) })]
-    NoAdapter { wanted: String, available: Vec<String> },
-    #[error("adapter {adapter} lacks {feature}: {hint}")]
-    MissingFeature { adapter: String, feature: String, hint: String },
-    #[error("GPU device error: {0}")]
-    Device(String),
-    #[error("kernel {kernel} failed to build: {message}")]
-    Shader { kernel: String, message: String },
-    #[error("not supported on the GPU path: {0}")]
-    Unsupported(String),
-    #[error("bad GPU option: {0}")]
-    Options(String),
-}
-
-impl From<GpuError> for SolverError {
-    fn from(e: GpuError) -> SolverError {
-        SolverError::Gpu(e.to_string())
-    }
-}
 
 /// How `contact_correct` is dispatched.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -102,8 +82,6 @@ pub struct GpuSolver {
     step: u64,
     /// Steps done at the last fault check that found none.
     checked: u64,
-    /// An error from `run_stage`, which cannot return one; reported next.
-    pending: Option<GpuError>,
     timestamps: Option<Timestamps>,
     contact_dispatch: ContactDispatch,
     /// Most workgroups per row of the compacted contact dispatch.
@@ -162,13 +140,12 @@ impl GpuSolver {
         let contact_dispatch = if indirect { dispatch } else { ContactDispatch::FullGrid };
         let mut s = GpuSolver {
             ctx,
-            model: model.clone(),
+            model: model.without_particles(),
             buffers,
             plan: Vec::new(),
             n_step: 0,
             step: 0,
             checked: 0,
-            pending: None,
             timestamps: None,
             contact_dispatch,
             contact_rows: max_groups,
@@ -343,9 +320,6 @@ impl GpuSolver {
     }
 
     fn check(&mut self) -> Result<(), SolverError> {
-        if let Some(e) = self.pending.take() {
-            return Err(e.into());
-        }
         self.ctx.check().map_err(SolverError::from)
     }
 
@@ -375,7 +349,7 @@ impl GpuSolver {
         self.ctx
             .device
             .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| SolverError::Gpu(format!("waiting for the GPU: {e}")))?;
+            .map_err(|e| GpuError::Device(format!("waiting for the GPU: {e}")))?;
         self.check()
     }
 }
@@ -397,19 +371,15 @@ impl Solver for GpuSolver {
         self.buffers.write_step(&self.ctx.queue, &self.model.step_params(time));
     }
 
-    fn run_stage(&mut self, stage: Stage) {
+    fn run_stage(&mut self, stage: Stage) -> Result<(), SolverError> {
         let planned = match self.plan.iter().position(|p| p.stage == stage) {
             Some(i) => i,
-            None => match self.plan_stage(stage) {
-                Ok(Some(p)) => {
+            None => match self.plan_stage(stage)? {
+                Some(p) => {
                     self.plan.push(p);
                     self.plan.len() - 1
                 }
-                Ok(None) => return,
-                Err(e) => {
-                    self.pending.get_or_insert(e);
-                    return;
-                }
+                None => return Ok(()),
             },
         };
         let builds = self.list_builds(&[stage]);
@@ -419,6 +389,7 @@ impl Solver for GpuSolver {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(stage.name()) });
         self.encode(&mut encoder, &[&self.plan[planned]], &builds, false);
         self.ctx.queue.submit([encoder.finish()]);
+        Ok(())
     }
 
     fn step(&mut self) -> Result<(), SolverError> {

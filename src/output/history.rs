@@ -1,7 +1,7 @@
 //! `history.csv`: one row per material per output time, from the particles.
 
-use crate::cpu::materials::strain_energy_density;
 use crate::model::{Model, Particle};
+use crate::physics::materials::strain_energy_density;
 use std::fmt::Write;
 
 /// Per-material measures at one output time (f64 sums over particles).

@@ -5,8 +5,8 @@
 //! glyph filter; 2D vectors and tensors are written with z components (plane
 //! strain: zero shear out of plane) because ParaView expects 3 and 6 components.
 
-use crate::cpu::{node_contact, shape};
 use crate::model::{node, Model, Particle};
+use crate::physics::{node_contact, shape, NodeContact};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -128,7 +128,7 @@ pub fn green_strain(h: [f32; 4]) -> [f32; 6] {
 
 /// The contact diagnostics of every node that `contact_correct` looks at
 /// (node index, diagnostics), for both files of one output time.
-pub fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, crate::cpu::NodeContact)> {
+pub fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, NodeContact)> {
     let len = model.params.n_fields as usize * model.params.node_stride as usize;
     nodes
         .chunks_exact(len)
@@ -143,7 +143,7 @@ pub fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, crate::cpu::No
 /// the number of the particle's nodes at which its field meets another
 /// (`contact_nodes`) and the shape-weighted surface normal out of its field
 /// there (`contact_normal`).
-pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(usize, crate::cpu::NodeContact)]>, time: f64) -> Vec<u8> {
+pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(usize, NodeContact)]>, time: f64) -> Vec<u8> {
     let mut pd = PolyData::new(
         particles
             .iter()
@@ -153,7 +153,7 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(
     pd.int("material", particles.iter().map(|p| p.material as i32));
     pd.int("field", particles.iter().map(|p| p.field as i32));
     pd.float("mass", 1, particles.iter().map(|p| p.mass));
-    pd.float("volume", 1, particles.iter().map(|p| p.vol0 * crate::cpu::materials::jacobian(p.disp_grad)));
+    pd.float("volume", 1, particles.iter().map(|p| p.vol0 * crate::physics::materials::jacobian(p.disp_grad)));
     pd.float("velocity", 3, particles.iter().flat_map(|p| [p.v[0], p.v[1], 0.0]));
     pd.float("displacement", 3, particles.iter().flat_map(|p| [p.u[0], p.u[1], 0.0]));
     pd.float(
@@ -200,7 +200,7 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(
 /// number of fields, each field's nodal mass (rigid fields: 0, they carry no
 /// mass), and for the first deformable field its normal and, when the scene
 /// checks gaps, its gap to the partner (negative: overlap).
-pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, crate::cpu::NodeContact)], time: f64) -> Vec<u8> {
+pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, NodeContact)], time: f64) -> Vec<u8> {
     let p = &model.params;
     let nx = p.nodes_x as usize;
     let (nf, stride) = (p.n_fields as usize, p.node_stride as usize);
@@ -226,7 +226,7 @@ pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, crate::cp
             })
         }),
     );
-    let first = |c: &crate::cpu::NodeContact| (0..nf).find(|&f| c.present[f] && !model.fields[f].rigid);
+    let first = |c: &NodeContact| (0..nf).find(|&f| c.present[f] && !model.fields[f].rigid);
     pd.int("normal_field", list.iter().map(|(_, c)| first(c).map_or(-1, |f| f as i32)));
     pd.float(
         "normal",

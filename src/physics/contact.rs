@@ -1,0 +1,434 @@
+//! Contact-law arithmetic shared by the CPU path and the outputs: the pair
+//! law's momentum change, surface normals, a node's fields as contact reads
+//! them, and the tally. shaders/contact.wgsl has the same functions under the
+//! same names (docs/physics.md, contact).
+
+use crate::model::{node, Model, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
+use crate::scene::{MultimaterialSpec, Normals};
+use crate::step::ContactPass;
+
+/// What one node's correction did, summed over nodes by the caller.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactTally {
+    /// Nodes where some field's momentum was changed.
+    pub contact_nodes: u64,
+    /// Nodes skipped because a normal was zero or not finite.
+    pub no_normal_nodes: u64,
+    /// Nodes skipped by the gap check's low-mass screen.
+    pub low_mass_nodes: u64,
+    /// Largest interpenetration (−gap, m) at a node in contact after the
+    /// momentum update (pass 2); only with `dcheck`.
+    pub max_penetration: f32,
+    /// Kinetic energy removed by the tangential (friction or stick) part of the
+    /// corrections after the momentum update, J.
+    pub friction_work: f64,
+    /// Elastic energy ½ D A_c [u]² of imperfect interfaces, J, summed over the
+    /// steps (divide by the steps for the mean).
+    pub interface_energy: f64,
+    /// Nodes whose interface was too stiff for the time step and was taken as
+    /// perfect in that direction, summed over steps.
+    pub interface_fallback_nodes: u64,
+    /// Force on each rigid field from the deformable ones (pass 2 only).
+    pub reaction: [[f64; 2]; MAX_FIELDS],
+}
+
+impl ContactTally {
+    pub fn add(&mut self, o: &ContactTally) {
+        self.contact_nodes += o.contact_nodes;
+        self.no_normal_nodes += o.no_normal_nodes;
+        self.low_mass_nodes += o.low_mass_nodes;
+        self.max_penetration = self.max_penetration.max(o.max_penetration);
+        self.friction_work += o.friction_work;
+        self.interface_energy += o.interface_energy;
+        self.interface_fallback_nodes += o.interface_fallback_nodes;
+        for f in 0..MAX_FIELDS {
+            self.reaction[f][0] += o.reaction[f][0];
+            self.reaction[f][1] += o.reaction[f][1];
+        }
+    }
+}
+
+/// What a contact pass reads besides the node: the grid, the method, the
+/// pair laws and the step's constants.
+pub struct ContactCtx<'a> {
+    pub params: &'a Params,
+    pub spec: MultimaterialSpec,
+    pub laws: &'a [PairLaw],
+    pub nf: usize,
+    pub stride: usize,
+    pub pass: ContactPass,
+    pub step: &'a StepParams,
+}
+
+/// One (field, node) as the contact code reads it.
+#[derive(Clone, Copy, Default)]
+pub struct Side {
+    pub m: f32,
+    pub p: [f32; 2],
+    pub f: [f32; 2],
+    pub vol: f32,
+    pub g: [f32; 2],
+    pub c: [f32; 2],
+}
+
+impl Side {
+    pub fn read(q: &[f32]) -> Side {
+        Side {
+            m: q[node::MASS],
+            p: [q[node::PX], q[node::PY]],
+            f: [q[node::FX], q[node::FY]],
+            vol: q[node::VOL],
+            g: [q[node::GX], q[node::GY]],
+            c: [q[node::CX], q[node::CY]],
+        }
+    }
+    pub fn add(&mut self, o: &Side) {
+        self.m += o.m;
+        self.vol += o.vol;
+        for k in 0..2 {
+            self.p[k] += o.p[k];
+            self.f[k] += o.f[k];
+            self.g[k] += o.g[k];
+            self.c[k] += o.c[k];
+        }
+    }
+}
+
+#[inline(always)]
+pub fn dot(a: [f32; 2], b: [f32; 2]) -> f32 {
+    a[0] * b[0] + a[1] * b[1]
+}
+#[inline(always)]
+pub fn len(a: [f32; 2]) -> f32 {
+    dot(a, a).sqrt()
+}
+#[inline(always)]
+pub fn unit(a: [f32; 2]) -> Option<[f32; 2]> {
+    let l = len(a);
+    (l > 0.0 && l.is_finite()).then(|| [a[0] / l, a[1] / l])
+}
+#[inline(always)]
+pub fn neg(a: [f32; 2]) -> [f32; 2] {
+    [-a[0], -a[1]]
+}
+
+/// The partner's contact vector less a's, per unit mass: the jump in
+/// displacement (or position) across the interface, [u] = Δx_b − Δx_a.
+pub fn contact_jump(a: &Side, b: &Side) -> [f32; 2] {
+    [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m]
+}
+
+/// The grid spacing along the normal, h⊥.
+pub fn perp_spacing(params: &Params, n: [f32; 2]) -> f32 {
+    ((params.cell_x * n[0]).powi(2) + (params.cell_y * n[1]).powi(2)).sqrt()
+}
+
+/// The surface normal from material a into its partner b (docs/physics.md, normals).
+pub fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
+    let (ga, gb) = (a.g, b.g);
+    if b_rigid {
+        // Rigid particles do not deform: their normal wins unless a's is clearly better.
+        let rigid_n = || unit(neg(gb));
+        return match method {
+            Normals::OwnGrad | Normals::Specified => unit(ga),
+            Normals::MaxGrad => {
+                if len(ga) >= rigid_bias * len(gb) {
+                    unit(ga)
+                } else {
+                    rigid_n()
+                }
+            }
+            Normals::MaxVol => {
+                if a.vol >= rigid_bias * b.vol {
+                    unit(ga)
+                } else {
+                    rigid_n()
+                }
+            }
+            Normals::AvgGrad => {
+                let d = [ga[0] - gb[0], ga[1] - gb[1]];
+                if len(d) / (a.vol + b.vol) >= rigid_bias * len(gb) / b.vol {
+                    unit(d)
+                } else {
+                    rigid_n()
+                }
+            }
+        };
+    }
+    match method {
+        Normals::MaxGrad => {
+            if len(ga) >= len(gb) {
+                unit(ga)
+            } else {
+                unit(neg(gb))
+            }
+        }
+        Normals::MaxVol => {
+            if a.vol >= b.vol {
+                unit(ga)
+            } else {
+                unit(neg(gb))
+            }
+        }
+        Normals::AvgGrad => unit([ga[0] - gb[0], ga[1] - gb[1]]),
+        Normals::OwnGrad | Normals::Specified => unit(ga),
+    }
+}
+
+pub enum PairResult {
+    /// The momentum change of a, and the kinetic energy its tangential part removes.
+    Apply {
+        dp: [f32; 2],
+        friction_work: f32,
+        penetration: f32,
+    },
+    /// An imperfect interface: the momentum change of its perfect directions,
+    /// the traction force on a (−force on the partner) from its imperfect ones,
+    /// their elastic energy, and whether a direction too stiff for the time step
+    /// fell back to perfect.
+    Interface {
+        dp: [f32; 2],
+        force: [f32; 2],
+        energy: f32,
+        fallback: bool,
+    },
+    Separate,
+    NoNormal,
+    LowMass,
+}
+
+/// The momentum change of `a` against partner `b` (a rigid field, or the lumped
+/// rest of the deformable fields) under the pair's law.
+pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &PairLaw) -> PairResult {
+    let (dp, m_red, df, big_m) = match b_rigid {
+        Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
+        None => {
+            // (m_a/M) P − p_a written as (m_a p_b − m_b p_a)/M: the same in exact
+            // arithmetic, but without the cancellation that ruins a field with a
+            // tiny mass share when m_a/M rounds near 1 in f32.
+            let big_m = a.m + b.m;
+            (
+                [(a.m * b.p[0] - b.m * a.p[0]) / big_m, (a.m * b.p[1] - b.m * a.p[1]) / big_m],
+                a.m * b.m / big_m,
+                [(a.m * b.f[0] - b.m * a.f[0]) / big_m, (a.m * b.f[1] - b.m * a.f[1]) / big_m],
+                big_m,
+            )
+        }
+    };
+    if law.law == LAW_SINGLE {
+        return PairResult::Apply {
+            dp,
+            friction_work: 0.0,
+            penetration: 0.0,
+        };
+    }
+    let normal = if law.specified != 0 {
+        Some(law.normal)
+    } else {
+        contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some())
+    };
+    let Some(n) = normal else {
+        return PairResult::NoNormal;
+    };
+    if law.law == LAW_INTERFACE {
+        return interface_pair(ctx, a, b, dp, m_red, n, law);
+    }
+    // In contact only while approaching (and overlapping, when checked).
+    let dn = dot(dp, n);
+    if !(dn < 0.0) {
+        return PairResult::Separate;
+    }
+    let mut penetration = 0.0f32;
+    if ctx.params.dcheck != 0 {
+        if b_rigid.is_none() {
+            let frac = a.m / big_m;
+            if !(1e-5..=1.0 - 1e-5).contains(&frac) {
+                return PairResult::LowMass;
+            }
+        }
+        let mut gap = dot(contact_jump(a, b), n);
+        if ctx.params.contact_position > 0.0 {
+            gap -= ctx.params.contact_position * perp_spacing(ctx.params, n);
+        }
+        if ctx.pass == ContactPass::PostUpdate {
+            let dt = ctx.step.dt;
+            gap += dt * (dn - 0.5 * dot(df, n) * dt) / m_red;
+        }
+        if !(gap < 0.0) {
+            return PairResult::Separate;
+        }
+        penetration = -gap;
+    }
+    // Tangential part of the stick change, and the change the law allows.
+    let tan = [dp[0] - dn * n[0], dp[1] - dn * n[1]];
+    let dt_mag = len(tan);
+    let change = match law.law {
+        LAW_FRICTIONLESS => [dn * n[0], dn * n[1]],
+        LAW_COULOMB if dt_mag > law.static_friction * -dn => {
+            let s = law.friction * -dn / dt_mag;
+            [dn * n[0] + s * tan[0], dn * n[1] + s * tan[1]]
+        }
+        _ => dp,
+    };
+    // Kinetic energy the tangential part removes from the pair: (Δt·dpt − |Δt|²/2)/m_red.
+    let ct = [change[0] - dn * n[0], change[1] - dn * n[1]];
+    let friction_work = (dot(ct, tan) - 0.5 * dot(ct, ct)) / m_red;
+    PairResult::Apply {
+        dp: change,
+        friction_work,
+        penetration,
+    }
+}
+
+/// An imperfect interface (Nairn 2013; docs/physics.md, interfaces) between a and its partner:
+/// no detection (the bodies are joined). A perfect direction (D = −1) takes the
+/// stick change in that direction: the normal one in compression (approaching)
+/// when `dn_compression` is −1 and in tension (separating) when `dn_tension` is;
+/// an imperfect one (D ≥ 0) gets no momentum change but, after the momentum
+/// update, the traction D·[u]·A_c from the opening [u] = Δx_b − Δx_a, with
+/// `dn_tension` or `dn_compression` by the sign of the normal opening. Where
+/// D A_c Δt²/m_red > 1.5² the explicit traction would be unstable: that
+/// direction is taken as perfect instead, and the node is counted.
+pub fn interface_pair(ctx: &ContactCtx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f32; 2], law: &PairLaw) -> PairResult {
+    let dn = dot(dp, n);
+    let tan = [dp[0] - dn * n[0], dp[1] - dn * n[1]];
+    let normal_perfect = if dn < 0.0 { law.dn_compression == -1.0 } else { law.dn_tension == -1.0 };
+    let mut change = [0.0f32; 2];
+    let mut take_normal = normal_perfect;
+    let mut take_tangent = law.dt == -1.0;
+    let (mut force, mut energy, mut fallback) = ([0.0f32; 2], 0.0f32, false);
+    if ctx.pass == ContactPass::PostUpdate {
+        let delta = contact_jump(a, b);
+        let open_n = dot(delta, n);
+        let open_t = [delta[0] - open_n * n[0], delta[1] - open_n * n[1]];
+        let area = (2.0 * a.vol.min(b.vol) * (a.vol + b.vol)).sqrt() / perp_spacing(ctx.params, n);
+        let limit = 2.25 * m_red / (ctx.step.dt * ctx.step.dt);
+        if !normal_perfect {
+            let d = if open_n > 0.0 { law.dn_tension } else { law.dn_compression };
+            if d > 0.0 {
+                if d * area > limit {
+                    take_normal = true;
+                    fallback = true;
+                } else {
+                    let s = d * open_n * area;
+                    force = [s * n[0], s * n[1]];
+                    energy += 0.5 * d * area * open_n * open_n;
+                }
+            }
+        }
+        if law.dt > 0.0 {
+            if law.dt * area > limit {
+                take_tangent = true;
+                fallback = true;
+            } else {
+                let s = law.dt * area;
+                force = [force[0] + s * open_t[0], force[1] + s * open_t[1]];
+                energy += 0.5 * s * dot(open_t, open_t);
+            }
+        }
+    }
+    if take_normal {
+        change = [dn * n[0], dn * n[1]];
+    }
+    if take_tangent {
+        change = [change[0] + tan[0], change[1] + tan[1]];
+    }
+    PairResult::Interface {
+        dp: change,
+        force,
+        energy,
+        fallback,
+    }
+}
+
+/// One node's fields as the contact code reads them: present where above its
+/// emptiness floor (volume for rigid fields, mass otherwise), and the rigid
+/// field with the largest volume, if any.
+pub struct NodeFields {
+    pub side: [Side; MAX_FIELDS],
+    pub present: [bool; MAX_FIELDS],
+    pub rigid: Option<usize>,
+}
+
+/// `None` unless two or more fields are present and together fill Vmin.
+pub fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_rigid: impl Fn(usize) -> bool) -> Option<NodeFields> {
+    let mut n = NodeFields {
+        side: [Side::default(); MAX_FIELDS],
+        present: [false; MAX_FIELDS],
+        rigid: None,
+    };
+    let (mut count, mut total_vol) = (0, 0.0f32);
+    for f in 0..nf {
+        n.side[f] = Side::read(&fields[f * stride..(f + 1) * stride]);
+        let rigid = is_rigid(f);
+        let floor = if rigid { params.volume_floor } else { params.mass_floor };
+        n.present[f] = n.side[f].m > floor;
+        if n.present[f] {
+            count += 1;
+            total_vol += n.side[f].vol;
+            if rigid && n.rigid.is_none_or(|r| n.side[f].vol > n.side[r].vol) {
+                n.rigid = Some(f);
+            }
+        }
+    }
+    (!(count < 2 || total_vol < params.vmin_volume)).then_some(n)
+}
+
+/// The fields of `others` except `a`, lumped into one partner, and the one
+/// with the most mass (whose law with `a` applies).
+pub fn lumped_rest(side: &[Side; MAX_FIELDS], a: usize, others: impl Iterator<Item = usize>) -> (Side, usize) {
+    let mut rest = Side::default();
+    let mut main = a;
+    for b in others.filter(|&b| b != a) {
+        rest.add(&side[b]);
+        if main == a || side[b].m > side[main].m {
+            main = b;
+        }
+    }
+    (rest, main)
+}
+
+/// What the contact code sees at one node, for outputs (VTK): which fields are
+/// present, and each deformable field's surface normal and gap against its
+/// partner, computed by the same rules as `correct_node` from the node state.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NodeContact {
+    pub present: [bool; MAX_FIELDS],
+    /// Normal out of each deformable field into its partner (None: rigid, absent
+    /// or no normal).
+    pub normal: [Option<[f32; 2]>; MAX_FIELDS],
+    /// Gap along the normal (negative: overlap), when the scene checks gaps.
+    pub gap: [Option<f32>; MAX_FIELDS],
+}
+
+/// `None` unless the node holds two or more fields above the emptiness floors
+/// and the Vmin volume, i.e. unless `contact_correct` would look at it.
+pub fn node_contact(model: &Model, fields: &[f32]) -> Option<NodeContact> {
+    let spec = model.config.contact?;
+    let params = &model.params;
+    let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
+    let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
+    let mut out = NodeContact { present, ..Default::default() };
+    for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
+        let (partner, main) = match rigid {
+            Some(r) => (side[r], r),
+            // No rigid field present, so the present ones are the deformable ones.
+            None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
+        };
+        let law = &model.laws[a * nf + main];
+        let n = if law.specified != 0 {
+            Some(law.normal)
+        } else {
+            contact_normals(spec.normals, params.rigid_bias, &side[a], &partner, rigid.is_some())
+        };
+        out.normal[a] = n;
+        if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {
+            let mut gap = dot(contact_jump(&side[a], &partner), n);
+            if params.contact_position > 0.0 {
+                gap -= params.contact_position * perp_spacing(params, n);
+            }
+            out.gap[a] = Some(gap);
+        }
+    }
+    Some(out)
+}
