@@ -1,7 +1,7 @@
-//! NairnMPM XML inputs: the three files of ../shared/nairnmpm run unchanged
-//! (through `mmpm run` on the CPU path, and on the GPU path), with the block's
-//! acceleration within 3% of NairnMPM's own figures; `mmpm convert` gives the
-//! same model; unsupported or bad input names the element and its line.
+//! NairnMPM XML inputs: the three block-on-a-ramp files of tests/data/nairnmpm
+//! run unchanged (through `mmpm run` on the CPU path, and on the GPU path), with
+//! the block's acceleration within 3% of NairnMPM's own figures; `mmpm convert`
+//! gives the same model; unsupported or bad input names the element and its line.
 
 mod common;
 
@@ -9,12 +9,13 @@ use mmpm::{Model, Scene, SceneError};
 use std::path::PathBuf;
 use std::process::Command;
 
+/// Absolute (from the manifest), so the test binary may run from any directory.
 fn nairn(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nairnmpm").join(name)
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/nairnmpm").join(name)
 }
 
 /// NairnMPM 19's accelerations (m/s², slope of the block's vx for t ≥ 15 ms,
-/// ../shared/nairnmpm/README.md); μ = 0.7 sticks.
+/// tests/data/nairnmpm/README.md); μ = 0.7 sticks.
 const CASES: [(&str, Option<f64>); 3] = [
     ("slide_ramp_mu000.xml", Some(4.8945)),
     ("slide_ramp_mu030.xml", Some(2.3662)),
