@@ -1,4 +1,4 @@
-//! The ordered stages of one time step for each update method (physics.md §1).
+//! The ordered stages of one time step for each update method (docs/physics.md §1).
 //! Both paths run exactly this list; each stage has one CPU function and one WGSL
 //! kernel of the same name.
 

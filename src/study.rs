@@ -1,5 +1,5 @@
 //! `mmpm study`: accuracy against the analytic answers of the verification
-//! problems (`../shared/verification.md` V1, V2, V3 and the imperfect
+//! problems (`docs/verification.md` V1, V2, V3 and the imperfect
 //! interfaces V4, V5) over cell sizes, shape functions, normal methods,
 //! detection options and both backends, and a stability map (V1, V3) over the
 //! time-step factor. Results and their discussion: `docs/accuracy.md`.

@@ -1,4 +1,4 @@
-//! Multimaterial contact verification (../shared/verification.md V1, V2, V3, V8)
+//! Multimaterial contact verification (docs/verification.md V1, V2, V3, V8)
 //! on both paths: each test checks the analytic answer on the CPU reference path
 //! and on the GPU (lavapipe in CI), and that the two agree. Coarse grids keep CI
 //! short; the study (`mmpm study`) refines.

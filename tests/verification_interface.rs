@@ -1,4 +1,4 @@
-//! Imperfect interfaces (Nairn 2013; ../shared/verification.md V4, V5, V6) on
+//! Imperfect interfaces (Nairn 2013; docs/verification.md V4, V5, V6) on
 //! both paths: each test checks the analytic answer on the CPU and, where an
 //! adapter exists, on the GPU, and that the two agree.
 

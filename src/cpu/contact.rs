@@ -1,4 +1,4 @@
-//! `contact_correct` at nodes with several fields (physics.md §2–3): detection,
+//! `contact_correct` at nodes with several fields (docs/physics.md §2–3): detection,
 //! `contact_normals`, and the momentum change of the contact law. The WGSL twin
 //! is shaders/contact.wgsl with the same functions in the same order.
 
@@ -122,7 +122,7 @@ fn perp_spacing(params: &Params, n: [f32; 2]) -> f32 {
     ((params.cell_x * n[0]).powi(2) + (params.cell_y * n[1]).powi(2)).sqrt()
 }
 
-/// The surface normal from material a into its partner b (physics.md §2).
+/// The surface normal from material a into its partner b (docs/physics.md §2).
 fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
     let (ga, gb) = (a.g, b.g);
     if b_rigid {
@@ -279,7 +279,7 @@ fn contact_pair(ctx: &Ctx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &
     }
 }
 
-/// An imperfect interface (Nairn 2013, physics.md §4) between a and its partner:
+/// An imperfect interface (Nairn 2013, docs/physics.md §4) between a and its partner:
 /// no detection (the bodies are joined). A perfect direction (D = −1) takes the
 /// stick change in that direction: the normal one in compression (approaching)
 /// when `dn_compression` is −1 and in tension (separating) when `dn_tension` is;
