@@ -1,4 +1,4 @@
-//! `contact_correct` at nodes with several fields: detection, `contact_normals`
+//! `contact_correct` at nodes with several fields (docs/physics.md §2–3): detection, `contact_normals`
 //! and the law's momentum change (the arithmetic is in physics::contact). The
 //! WGSL twin is shaders/contact.wgsl with the same functions in the same order.
 

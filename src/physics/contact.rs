@@ -1,7 +1,7 @@
 //! Contact-law arithmetic shared by the CPU path and the outputs: the pair
 //! law's momentum change, surface normals, a node's fields as contact reads
 //! them, and the tally. shaders/contact.wgsl has the same functions under the
-//! same names (docs/physics.md, contact).
+//! same names (docs/physics.md §2–4).
 
 use crate::model::{node, Model, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
@@ -123,7 +123,7 @@ pub fn perp_spacing(params: &Params, n: [f32; 2]) -> f32 {
     ((params.cell_x * n[0]).powi(2) + (params.cell_y * n[1]).powi(2)).sqrt()
 }
 
-/// The surface normal from material a into its partner b (docs/physics.md, normals).
+/// The surface normal from material a into its partner b (docs/physics.md §2).
 pub fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
     let (ga, gb) = (a.g, b.g);
     if b_rigid {
@@ -280,7 +280,7 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
     }
 }
 
-/// An imperfect interface (Nairn 2013; docs/physics.md, interfaces) between a and its partner:
+/// An imperfect interface (Nairn 2013, docs/physics.md §4) between a and its partner:
 /// no detection (the bodies are joined). A perfect direction (D = −1) takes the
 /// stick change in that direction: the normal one in compression (approaching)
 /// when `dn_compression` is −1 and in tension (separating) when `dn_tension` is;
