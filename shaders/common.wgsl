@@ -8,79 +8,38 @@
 // functions mirror src/cpu/shape.rs and src/cpu/grid.rs operation for operation,
 // in f32, so that both paths round alike.
 
-const WG: u32 = 64u;
-const MAX_MATERIALS: u32 = 16u;
-const MAX_FIELDS: u32 = 8u;
-
-// Node quantities (model::node).
-const Q_MASS: u32 = 0u;
-const Q_PX: u32 = 1u;
-const Q_PY: u32 = 2u;
-const Q_FX: u32 = 3u;
-const Q_FY: u32 = 4u;
-const Q_VOL: u32 = 5u;
-const Q_GX: u32 = 6u;
-const Q_GY: u32 = 7u;
-const Q_CX: u32 = 8u;
-const Q_CY: u32 = 9u;
-
-const KIND_NEO_HOOKEAN: u32 = 0u;
-const KIND_LINEAR: u32 = 1u;
-const KIND_RIGID: u32 = 2u;
-
-const LAW_SINGLE: u32 = 0u;
-const LAW_STICK: u32 = 1u;
-const LAW_FRICTIONLESS: u32 = 2u;
-const LAW_COULOMB: u32 = 3u;
-const LAW_INTERFACE: u32 = 4u;
-
-const BC_FREE: u32 = 0u;
-const BC_SLIP: u32 = 1u;
-const BC_FIXED: u32 = 2u;
-
-const NORMALS_MAXGRAD: u32 = 0u;
-const NORMALS_MAXVOL: u32 = 1u;
-const NORMALS_AVGGRAD: u32 = 2u;
-const NORMALS_OWNGRAD: u32 = 3u;
-const NORMALS_SPECIFIED: u32 = 4u;
-
+// The constants shared with Rust (WORKGROUP_SIZE, MAX_FIELDS, the node
+// quantities Q_*, KIND_*, LAW_*, BC_*, the codes SHAPE_*, NORMALS_* and PASS_*
+// of the pipeline constants below, NO_FAULT, TALLY_*, FTALLY_*, LIST_*) are not
+// declared in any file here: the host generates them from the Rust ones
+// (src/gpu/prelude.rs) and puts them before this file.
+//
 // Status buffer slot 0: the lowest index of a faulty particle, or NO_FAULT.
-const NO_FAULT: u32 = 0xFFFFFFFFu;
-
+//
 // Tally buffer (u32 words, gpu::buffers::TALLY_WORDS): contact nodes,
 // no-normal nodes, low-mass nodes, the largest penetration as f32 bits (kept
 // with atomicMax on the bits, which orders like the value for f32 >= 0), the
 // rigid reaction force per field as f32 bits (x, y), then the interface
 // fallback nodes. The friction work and the interface energy are f32 sums of
 // their own (`ftally`, binding 8, in the atomics file).
-const TALLY_CONTACT: u32 = 0u;
-const TALLY_NO_NORMAL: u32 = 1u;
-const TALLY_LOW_MASS: u32 = 2u;
-const TALLY_MAX_PENETRATION: u32 = 3u;
-const TALLY_REACTION: u32 = 4u;
-const TALLY_INTERFACE_FALLBACK: u32 = 20u; // TALLY_REACTION + 2 MAX_FIELDS
-const FTALLY_FRICTION_WORK: u32 = 0u;
-const FTALLY_INTERFACE_ENERGY: u32 = 1u;
-
-// Contact node list (binding 7, gpu::buffers::LIST_*): [0] the append counter
-// of `contact_nodes`, [1] the length of the last list built, then node indices.
-const LIST_COUNTER: u32 = 0u;
-const LIST_LEN: u32 = 1u;
-const LIST_NODES: u32 = 2u;
+//
+// Contact node list (binding 7, gpu::buffers::LIST_*): [LIST_COUNTER] the
+// append counter of `contact_nodes`, [LIST_LEN] the length of the last list
+// built, then node indices from LIST_NODES.
 
 // Options fixed per pipeline (PipelineCompilationOptions::constants), so a
 // kernel is built for exactly the scene's options.
-override SHAPE: u32 = 0u;            // 0 linear, 1 uGIMP
+override SHAPE: u32 = SHAPE_LINEAR;  // SHAPE_LINEAR or SHAPE_UGIMP
 override N_FIELDS: u32 = 1u;
-override NODE_STRIDE: u32 = 5u;      // 5 single field, 10 contact mode
+override NODE_STRIDE: u32 = NODE_STRIDE_SINGLE; // or NODE_STRIDE_CONTACT
 override SCATTER_VOL: bool = false;  // p2g: scatter VOL (model::ContactScatter)
 override SCATTER_GRAD: bool = false; // p2g: scatter GX, GY
 override SCATTER_CVEC: bool = false; // p2g: scatter CX, CY
 override FORCES: bool = false;       // p2g: scatter internal forces (USL)
 override POSITION_VECTOR: bool = false; // contact vector: x (true) or x - x0
-override NORMALS: u32 = 2u;          // contact normals, Normals::index()
+override NORMALS: u32 = NORMALS_AVGGRAD; // contact normals, NORMALS_*
 override DCHECK: bool = false;       // contact gap check
-override PASS: u32 = 1u;             // contact correction 1, 2 or 3
+override PASS: u32 = PASS_POST_EXTRAPOLATION; // contact correction PASS_*
 override COMPACT: bool = false;      // contact_correct: one thread per listed node (indirect dispatch)
 override MAX_GROUPS: u32 = 65535u;   // contact_args: workgroups per dispatch dimension
 override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
@@ -141,7 +100,7 @@ struct StepParams {
     dt: f32,
     gravity_x: f32,
     gravity_y: f32,
-    field_velocity: array<vec4<f32>, 8>,  // (vx, vy, 1 if rigid, 0)
+    field_velocity: array<vec4<f32>, MAX_FIELDS>,  // (vx, vy, 1 if rigid, 0)
 }
 
 // model::PairLaw (48 bytes): the contact law of one ordered field pair (a, b).
@@ -164,8 +123,8 @@ struct PairLaw {
 // gpu::buffers::TablesGpu (3328 bytes): material table and the contact law of
 // each ordered field pair, law(a, b) = laws[a N_FIELDS + b].
 struct Tables {
-    materials: array<Material, 16>,
-    laws: array<PairLaw, 64>,
+    materials: array<Material, MAX_MATERIALS>,
+    laws: array<PairLaw, MAX_FIELDS * MAX_FIELDS>,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
@@ -178,10 +137,10 @@ struct Tables {
 @group(0) @binding(7) var<storage, read_write> contact_list: array<atomic<u32>>;
 // @group(0) @binding(8): ftally, in the atomics file.
 
-// The flat thread index of a 1D or 2D dispatch of WG-wide workgroups (the host
+// The flat thread index of a 1D or 2D dispatch of WORKGROUP_SIZE-wide workgroups (the host
 // folds dispatches over 65535 workgroups into rows).
 fn thread_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
-    return gid.x + gid.y * nwg.x * WG;
+    return gid.x + gid.y * nwg.x * WORKGROUP_SIZE;
 }
 
 // First quantity of (node, field) in the node-major buffer.
@@ -252,7 +211,7 @@ fn stencil(p: Particle) -> Stencil {
             st.ok = false;
             return st;
         }
-        if SHAPE == 0u {
+        if SHAPE == SHAPE_LINEAR {
             let i = floor(xi);
             let fr = xi - i;
             st.n = 2u;

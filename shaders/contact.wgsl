@@ -215,7 +215,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
         if params.contact_position > 0.0 {
             gap -= params.contact_position * perp_spacing(n);
         }
-        if PASS == 2u {
+        if PASS == PASS_POST_UPDATE {
             let dt = step_params.dt;
             gap += dt * (dn - 0.5 * dot2(df, n) * dt) / m_red;
         }
@@ -245,7 +245,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
 // takes the stick change in that direction: the normal one in compression
 // (approaching) when `dn_compression` is -1 and in tension (separating) when
 // `dn_tension` is; an imperfect one (D >= 0) gets no momentum change but, after
-// the momentum update (PASS 2), the traction D [u] A_c from the opening
+// the momentum update (PASS_POST_UPDATE), the traction D [u] A_c from the opening
 // [u] = dx_b - dx_a, with `dn_tension` or `dn_compression` by the sign of the
 // normal opening. Where D A_c dt^2 / m_red > 1.5^2 the explicit traction would
 // be unstable: that direction is taken as perfect instead, and the node counted.
@@ -264,7 +264,7 @@ fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl:
     var force = vec2<f32>(0.0, 0.0);
     var energy = 0.0f;
     var fallback = false;
-    if PASS == 2u {
+    if PASS == PASS_POST_UPDATE {
         let delta = contact_jump(a, b);
         let open_n = dot2(delta, n);
         let open_t = vec2<f32>(delta.x - open_n * n.x, delta.y - open_n * n.y);
@@ -434,7 +434,7 @@ fn correct_node(n: u32) {
     }
     // The tally keeps the post-update pass only, as cpu::CpuSolver::contact_correct
     // does (it adds the node tallies of pass 2 alone, penetration included).
-    if PASS == 2u {
+    if PASS == PASS_POST_UPDATE {
         if rec.no_normal {
             atomicAdd(&tally[TALLY_NO_NORMAL], 1u);
         }
@@ -445,7 +445,7 @@ fn correct_node(n: u32) {
     if !rec.applied {
         return;
     }
-    if PASS == 2u {
+    if PASS == PASS_POST_UPDATE {
         atomicAdd(&tally[TALLY_CONTACT], 1u);
         // Penetrations are >= 0 (and +0.0 has bits 0): the bits order like the values.
         if rec.penetration > 0.0 {
@@ -467,7 +467,7 @@ fn correct_node(n: u32) {
     for (var k = 0u; k < nd; k++) {
         let a = deformable[k];
         let o = node_offset(n, a);
-        if PASS == 2u {
+        if PASS == PASS_POST_UPDATE {
             // The momentum change and, for interfaces, the traction over the step.
             let d = change[a];
             let fi = force[a];
@@ -490,7 +490,7 @@ fn correct_node(n: u32) {
 
 // One thread per listed contact node (COMPACT, dispatched indirectly with the
 // arguments `contact_args` wrote), or per grid node.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn contact_correct(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
     if COMPACT {
@@ -529,7 +529,7 @@ fn is_contact_node(n: u32) -> bool {
 
 // One thread per grid node: append the contact nodes to the list (in no
 // particular order; each node is corrected independently).
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn contact_nodes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let n = thread_index(gid, nwg);
     if n >= params.n_nodes {
@@ -542,14 +542,14 @@ fn contact_nodes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
 }
 
 // One thread, after `contact_nodes`: freeze the list's length, rearm the
-// counter for the next list, and write the dispatch of WG-wide workgroups,
-// folded into rows of MAX_GROUPS as gpu::kernels::dispatch_size does.
+// counter for the next list, and write the dispatch of WORKGROUP_SIZE-wide
+// workgroups, folded into rows of MAX_GROUPS as gpu::kernels::dispatch_size does.
 @compute @workgroup_size(1)
 fn contact_args() {
     let count = atomicLoad(&contact_list[LIST_COUNTER]);
     atomicStore(&contact_list[LIST_LEN], count);
     atomicStore(&contact_list[LIST_COUNTER], 0u);
-    let groups = (count + WG - 1u) / WG;
+    let groups = (count + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
     var x = groups;
     var y = 1u;
     if groups > MAX_GROUPS {

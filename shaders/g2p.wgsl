@@ -3,7 +3,7 @@
 // particle outside the grid, non-finite or inverted goes into status[0]
 // (initialised to NO_FAULT) by atomicMin. One thread per particle.
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn g2p(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pi = thread_index(gid, nwg);
     if pi >= params.n_particles {

@@ -2,7 +2,7 @@
 // `update_momenta`, `grid_bc`.
 
 // One thread per node buffer word.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
     if i >= params.n_nodes * N_FIELDS * NODE_STRIDE {
@@ -13,7 +13,7 @@ fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
 
 // One thread per (node, field): p <- p + (f + m g) dt; rigid fields move as
 // prescribed (their "mass" is volume) and carry no force.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn update_momenta(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = thread_index(gid, nwg);
     if k >= params.n_nodes * N_FIELDS {
@@ -45,7 +45,7 @@ fn update_momenta(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
 // One thread per node: zero the held momentum components of every deformable
 // field and give the force that change, so the FLIP update sees the same
 // acceleration the grid did.
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn grid_bc(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let n = thread_index(gid, nwg);
     if n >= params.n_nodes {

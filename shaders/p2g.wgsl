@@ -4,7 +4,7 @@
 // One thread per particle; sums meet in `add_node` (atomics), so their order,
 // and the last bits of each sum, differ from the CPU's.
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pi = thread_index(gid, nwg);
     if pi >= params.n_particles {
@@ -62,7 +62,7 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     }
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pi = thread_index(gid, nwg);
     if pi >= params.n_particles {

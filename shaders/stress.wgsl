@@ -92,7 +92,7 @@ fn stress(m: Material, h: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(0.0, 0.0, 0.0, 0.0);
 }
 
-@compute @workgroup_size(64)
+@compute @workgroup_size(WORKGROUP_SIZE)
 fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pi = thread_index(gid, nwg);
     if pi >= params.n_particles {

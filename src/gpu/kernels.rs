@@ -3,12 +3,15 @@
 //! device), and dispatch sizes.
 
 use super::context::AtomicsMode;
+use super::prelude::wgsl_prelude;
 use super::GpuError;
 use crate::model::StepConfig;
 use crate::scene::ShapeFunction;
-use crate::step::{ContactPass, Stage};
+use crate::step::Stage;
 use std::collections::HashMap;
 
+/// Threads per workgroup of every kernel but `contact_args` (WORKGROUP_SIZE in
+/// the WGSL prelude), and the unit of the dispatch sizes.
 pub const WORKGROUP_SIZE: u32 = 64;
 
 pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
@@ -60,14 +63,15 @@ impl ShaderFile {
     }
 }
 
-/// The module the device compiles: common + atomics variant + stage file.
-/// `Auto` is not a module; it is resolved per adapter before this is called.
+/// The module the device compiles: the generated prelude (gpu::prelude) +
+/// common + atomics variant + stage file. `Auto` is not a module; it is
+/// resolved per adapter before this is called.
 pub fn module_source(file: ShaderFile, atomics: AtomicsMode) -> String {
     let atomics_src = match atomics {
         AtomicsMode::Native => ATOMICS_NATIVE_WGSL,
         AtomicsMode::Cas | AtomicsMode::Auto => ATOMICS_CAS_WGSL,
     };
-    format!("{COMMON_WGSL}\n{atomics_src}\n{}", file.source())
+    format!("{}\n{COMMON_WGSL}\n{atomics_src}\n{}", wgsl_prelude(), file.source())
 }
 
 /// What a stage's kernel loops over, one thread each.
@@ -116,13 +120,18 @@ fn b(v: bool) -> f64 {
     }
 }
 
+/// The value of the SHAPE pipeline constant (SHAPE_* in the WGSL prelude).
+pub fn shape_code(shape: ShapeFunction) -> u32 {
+    match shape {
+        ShapeFunction::Linear => 0,
+        ShapeFunction::Ugimp => 1,
+    }
+}
+
 /// The kernel of one stage for a step configuration; `None` for a stage that
 /// does nothing in it (contact correction without contact).
 pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
-    let shape = match config.shape {
-        ShapeFunction::Linear => 0.0,
-        ShapeFunction::Ugimp => 1.0,
-    };
+    let shape = shape_code(config.shape) as f64;
     let grid = vec![("N_FIELDS", config.n_fields as f64), ("NODE_STRIDE", config.node_stride() as f64)];
     let with = |extra: &[(&'static str, f64)]| {
         let mut c = grid.clone();
@@ -161,11 +170,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
         Stage::GridForces => spec(ShaderFile::P2g, "grid_forces", with(&[("SHAPE", shape)]), Threads::Particles),
         Stage::ContactCorrect(pass) => {
             let c = config.contact?;
-            let pass = match pass {
-                ContactPass::PostExtrapolation => 1.0,
-                ContactPass::PostUpdate => 2.0,
-                ContactPass::Reextrapolation => 3.0,
-            };
+            let pass = pass as u32 as f64;
             spec(
                 ShaderFile::Contact,
                 "contact_correct",

@@ -21,6 +21,7 @@
 pub mod buffers;
 pub mod context;
 pub mod kernels;
+pub mod prelude;
 
 pub use context::{format_adapters, list_adapters, AdapterSummary, AtomicsMode, BackendChoice, GpuContext, GpuOptions};
 

@@ -1,0 +1,106 @@
+//! The WGSL prelude: every constant the kernels share with Rust, written out
+//! from the Rust definitions. Each module the device compiles is this prelude
+//! followed by its sources (gpu::kernels::module_source), so no shader file
+//! spells such a value itself and the two sides cannot differ.
+
+use super::buffers as buf;
+use super::kernels::{shape_code, WORKGROUP_SIZE};
+use crate::model::{self, node};
+use crate::scene::{Normals, ShapeFunction};
+use crate::step::ContactPass;
+
+/// A constant's value with its WGSL type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WgslValue {
+    U32(u32),
+    F32(f32),
+}
+
+impl WgslValue {
+    /// The WGSL declaration `const NAME: type = literal;`.
+    pub fn declare(self, name: &str) -> String {
+        match self {
+            WgslValue::U32(v) => format!("const {name}: u32 = {v}u;"),
+            // Rust's shortest round-trip digits with the `f` suffix, which naga
+            // parses straight to f32 (no detour through an abstract float that
+            // could round twice): the WGSL value is the Rust one bit for bit.
+            WgslValue::F32(v) => {
+                assert!(v.is_finite(), "WGSL has no literal for {v} ({name})");
+                format!("const {name}: f32 = {v:?}f;")
+            }
+        }
+    }
+}
+
+/// An index or count as a WGSL u32.
+fn index(i: usize) -> WgslValue {
+    WgslValue::U32(u32::try_from(i).expect("a WGSL constant fits in u32"))
+}
+
+/// Every generated constant: its WGSL name and the Rust value it comes from.
+pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
+    use WgslValue::U32;
+    vec![
+        ("WORKGROUP_SIZE", U32(WORKGROUP_SIZE)),
+        ("MAX_MATERIALS", index(model::MAX_MATERIALS)),
+        ("MAX_FIELDS", index(model::MAX_FIELDS)),
+        // Node quantities of one (node, field) (model::node).
+        ("Q_MASS", index(node::MASS)),
+        ("Q_PX", index(node::PX)),
+        ("Q_PY", index(node::PY)),
+        ("Q_FX", index(node::FX)),
+        ("Q_FY", index(node::FY)),
+        ("Q_VOL", index(node::VOL)),
+        ("Q_GX", index(node::GX)),
+        ("Q_GY", index(node::GY)),
+        ("Q_CX", index(node::CX)),
+        ("Q_CY", index(node::CY)),
+        ("NODE_STRIDE_SINGLE", index(node::STRIDE_SINGLE)),
+        ("NODE_STRIDE_CONTACT", index(node::STRIDE_CONTACT)),
+        ("KIND_NEO_HOOKEAN", U32(model::KIND_NEO_HOOKEAN)),
+        ("KIND_LINEAR", U32(model::KIND_LINEAR)),
+        ("KIND_RIGID", U32(model::KIND_RIGID)),
+        ("LAW_SINGLE", U32(model::LAW_SINGLE)),
+        ("LAW_STICK", U32(model::LAW_STICK)),
+        ("LAW_FRICTIONLESS", U32(model::LAW_FRICTIONLESS)),
+        ("LAW_COULOMB", U32(model::LAW_COULOMB)),
+        ("LAW_INTERFACE", U32(model::LAW_INTERFACE)),
+        ("BC_FREE", U32(model::BC_FREE)),
+        ("BC_SLIP", U32(model::BC_SLIP)),
+        ("BC_FIXED", U32(model::BC_FIXED)),
+        // Values of the pipeline constants SHAPE, NORMALS and PASS.
+        ("SHAPE_LINEAR", U32(shape_code(ShapeFunction::Linear))),
+        ("SHAPE_UGIMP", U32(shape_code(ShapeFunction::Ugimp))),
+        ("NORMALS_MAXGRAD", U32(Normals::MaxGrad.index())),
+        ("NORMALS_MAXVOL", U32(Normals::MaxVol.index())),
+        ("NORMALS_AVGGRAD", U32(Normals::AvgGrad.index())),
+        ("NORMALS_OWNGRAD", U32(Normals::OwnGrad.index())),
+        ("NORMALS_SPECIFIED", U32(Normals::Specified.index())),
+        ("PASS_POST_EXTRAPOLATION", U32(ContactPass::PostExtrapolation as u32)),
+        ("PASS_POST_UPDATE", U32(ContactPass::PostUpdate as u32)),
+        ("PASS_REEXTRAPOLATION", U32(ContactPass::Reextrapolation as u32)),
+        // Words of the status, tally and contact-list buffers (gpu::buffers).
+        ("NO_FAULT", U32(buf::NO_FAULT)),
+        ("TALLY_CONTACT", index(buf::TALLY_CONTACT)),
+        ("TALLY_NO_NORMAL", index(buf::TALLY_NO_NORMAL)),
+        ("TALLY_LOW_MASS", index(buf::TALLY_LOW_MASS)),
+        ("TALLY_MAX_PENETRATION", index(buf::TALLY_MAX_PENETRATION)),
+        ("TALLY_REACTION", index(buf::TALLY_REACTION)),
+        ("TALLY_INTERFACE_FALLBACK", index(buf::TALLY_INTERFACE_FALLBACK)),
+        ("FTALLY_FRICTION_WORK", index(buf::FTALLY_FRICTION_WORK)),
+        ("FTALLY_INTERFACE_ENERGY", index(buf::FTALLY_INTERFACE_ENERGY)),
+        ("LIST_COUNTER", index(buf::LIST_COUNTER)),
+        ("LIST_LEN", index(buf::LIST_LEN)),
+        ("LIST_NODES", index(buf::LIST_NODES)),
+    ]
+}
+
+/// The constants as WGSL declarations, one a line, for the top of every module.
+pub fn wgsl_prelude() -> String {
+    let mut s = String::from("// Generated from the Rust constants (src/gpu/prelude.rs); not a file under shaders/.\n");
+    for (name, value) in wgsl_constants() {
+        s += &value.declare(name);
+        s.push('\n');
+    }
+    s
+}
