@@ -38,6 +38,21 @@ pub enum Stage {
 }
 
 impl Stage {
+    /// One stage of each kind (the parameters are arbitrary), for what is per
+    /// kind: the kernels (gpu::kernels::ShaderFile::entry_points).
+    pub const EACH: [Stage; 8] = [
+        Stage::ResetGrid,
+        Stage::P2g { forces: false },
+        Stage::ContactCorrect(ContactPass::PostExtrapolation),
+        Stage::UpdateStress { fraction: 1.0 },
+        Stage::GridForces,
+        Stage::UpdateMomenta,
+        Stage::GridBc,
+        Stage::G2p,
+    ];
+
+    /// The stage's CPU function and its WGSL kernel's entry point: the only
+    /// place a kernel's name is written.
     pub fn name(&self) -> &'static str {
         match self {
             Stage::ResetGrid => "reset_grid",

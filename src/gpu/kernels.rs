@@ -51,17 +51,32 @@ impl ShaderFile {
         }
     }
 
-    /// The entry points the file defines.
-    pub fn entry_points(self) -> &'static [&'static str] {
-        match self {
-            ShaderFile::Grid => &["reset_grid", "update_momenta", "grid_bc"],
-            ShaderFile::P2g => &["p2g", "grid_forces"],
-            ShaderFile::Contact => &["contact_correct", "contact_nodes", "contact_args"],
-            ShaderFile::Stress => &["update_stress"],
-            ShaderFile::G2p => &["g2p"],
+    /// The file holding a stage's kernel; the kernel's entry point is `stage.name()`.
+    pub fn of_stage(stage: Stage) -> ShaderFile {
+        match stage {
+            Stage::ResetGrid | Stage::UpdateMomenta | Stage::GridBc => ShaderFile::Grid,
+            Stage::P2g { .. } | Stage::GridForces => ShaderFile::P2g,
+            Stage::ContactCorrect(_) => ShaderFile::Contact,
+            Stage::UpdateStress { .. } => ShaderFile::Stress,
+            Stage::G2p => ShaderFile::G2p,
         }
     }
+
+    /// The entry points the file defines: its stages' kernels, and the contact
+    /// list builders in contact.wgsl.
+    pub fn entry_points(self) -> Vec<&'static str> {
+        let mut names: Vec<&'static str> = Stage::EACH.iter().filter(|s| ShaderFile::of_stage(**s) == self).map(|s| s.name()).collect();
+        if self == ShaderFile::Contact {
+            names.extend([CONTACT_NODES, CONTACT_ARGS]);
+        }
+        names
+    }
 }
+
+/// The two kernels of no stage of their own that build the contact list (see
+/// `compaction_kernels`).
+pub const CONTACT_NODES: &str = "contact_nodes";
+pub const CONTACT_ARGS: &str = "contact_args";
 
 /// The module the device compiles: the generated prelude (gpu::prelude) +
 /// common + atomics variant + stage file. `Auto` is not a module; it is
@@ -138,54 +153,43 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
         c.extend_from_slice(extra);
         c
     };
-    let spec = |file, entry, constants, threads| {
-        Some(KernelSpec {
-            file,
-            entry,
-            constants,
-            threads,
-            dispatch_args: false,
-        })
-    };
-    match stage {
-        Stage::ResetGrid => spec(ShaderFile::Grid, "reset_grid", grid.clone(), Threads::NodeWords),
-        Stage::UpdateMomenta => spec(ShaderFile::Grid, "update_momenta", grid.clone(), Threads::NodeFields),
-        Stage::GridBc => spec(ShaderFile::Grid, "grid_bc", grid.clone(), Threads::Nodes),
+    let (constants, threads) = match stage {
+        Stage::ResetGrid => (grid.clone(), Threads::NodeWords),
+        Stage::UpdateMomenta => (grid.clone(), Threads::NodeFields),
+        Stage::GridBc => (grid.clone(), Threads::Nodes),
         Stage::P2g { forces } => {
             let position = config.contact.is_some_and(|c| c.contact_position.is_some());
-            spec(
-                ShaderFile::P2g,
-                "p2g",
-                with(&[
-                    ("SHAPE", shape),
-                    ("SCATTER_VOL", b(config.scatter.volume)),
-                    ("SCATTER_GRAD", b(config.scatter.gradient)),
-                    ("SCATTER_CVEC", b(config.scatter.vector)),
-                    ("FORCES", b(forces)),
-                    ("POSITION_VECTOR", b(position)),
-                ]),
-                Threads::Particles,
-            )
+            let scatter = [
+                ("SHAPE", shape),
+                ("SCATTER_VOL", b(config.scatter.volume)),
+                ("SCATTER_GRAD", b(config.scatter.gradient)),
+                ("SCATTER_CVEC", b(config.scatter.vector)),
+                ("FORCES", b(forces)),
+                ("POSITION_VECTOR", b(position)),
+            ];
+            (with(&scatter), Threads::Particles)
         }
-        Stage::GridForces => spec(ShaderFile::P2g, "grid_forces", with(&[("SHAPE", shape)]), Threads::Particles),
+        Stage::GridForces => (with(&[("SHAPE", shape)]), Threads::Particles),
         Stage::ContactCorrect(pass) => {
             let c = config.contact?;
-            let pass = pass as u32 as f64;
-            spec(
-                ShaderFile::Contact,
-                "contact_correct",
-                with(&[("NORMALS", c.normals.index() as f64), ("DCHECK", b(c.dcheck)), ("PASS", pass), ("COMPACT", 1.0)]),
-                Threads::ContactList,
-            )
+            let options = [
+                ("NORMALS", c.normals.index() as f64),
+                ("DCHECK", b(c.dcheck)),
+                ("PASS", pass as u32 as f64),
+                ("COMPACT", 1.0),
+            ];
+            (with(&options), Threads::ContactList)
         }
-        Stage::UpdateStress { fraction } => spec(
-            ShaderFile::Stress,
-            "update_stress",
-            with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]),
-            Threads::Particles,
-        ),
-        Stage::G2p => spec(ShaderFile::G2p, "g2p", with(&[("SHAPE", shape)]), Threads::Particles),
-    }
+        Stage::UpdateStress { fraction } => (with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]), Threads::Particles),
+        Stage::G2p => (with(&[("SHAPE", shape)]), Threads::Particles),
+    };
+    Some(KernelSpec {
+        file: ShaderFile::of_stage(stage),
+        entry: stage.name(),
+        constants,
+        threads,
+        dispatch_args: false,
+    })
 }
 
 /// `contact_correct` over the whole grid instead of the contact list (the
@@ -212,14 +216,14 @@ pub fn compaction_kernels(config: &StepConfig, max_groups: u32) -> Option<[Kerne
     Some([
         KernelSpec {
             file: ShaderFile::Contact,
-            entry: "contact_nodes",
+            entry: CONTACT_NODES,
             constants: grid,
             threads: Threads::Nodes,
             dispatch_args: false,
         },
         KernelSpec {
             file: ShaderFile::Contact,
-            entry: "contact_args",
+            entry: CONTACT_ARGS,
             constants: vec![("MAX_GROUPS", max_groups as f64)],
             threads: Threads::One,
             dispatch_args: true,
