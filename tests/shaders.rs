@@ -1,15 +1,22 @@
-//! Every WGSL module the GPU path builds (common + atomics variant + stage
-//! file) parses and validates with naga, for every kernel and pipeline-constant
-//! combination the step lists use; the WGSL structs match the Rust layouts; and
+//! Every WGSL module the GPU path builds (generated prelude + common + atomics
+//! variant + stage file) parses and validates with naga, for every kernel and
+//! pipeline-constant combination the step lists use; each file's compute entry
+//! points are exactly its kernels; the WGSL structs match the Rust layouts; and
 //! the CAS variant translates to GLSL ES 3.10 (the GL backend's path). No
 //! adapter needed.
+//!
+//! The constants shared with Rust are not checked against a mirror: they are
+//! generated from the Rust ones (mmpm::gpu::prelude) and cannot differ. What is
+//! checked is that no shader file declares one of them itself, and that naga
+//! reads each generated declaration back as the Rust value.
 
 use mmpm::gpu::buffers::TablesGpu;
 use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, stage_kernel, KernelSpec, ShaderFile};
+use mmpm::gpu::prelude::{wgsl_constants, wgsl_prelude, WgslValue};
 use mmpm::gpu::AtomicsMode;
 use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, StepConfig, StepParams};
 use mmpm::scene::{Method, MultimaterialSpec, Normals, ShapeFunction};
-use mmpm::step::stages;
+use mmpm::step::{stages, Stage};
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::mem::{offset_of, size_of};
 
@@ -34,19 +41,48 @@ fn validate(file: ShaderFile, mode: AtomicsMode, module: &naga::Module, caps: Ca
         .map_err(|e| e.emit_to_string(&src))
 }
 
+fn compute_entry_points(module: &naga::Module) -> Vec<&str> {
+    module
+        .entry_points
+        .iter()
+        .filter(|ep| ep.stage == naga::ShaderStage::Compute)
+        .map(|ep| ep.name.as_str())
+        .collect()
+}
+
 #[test]
 fn every_module_parses_and_validates() {
     for file in ShaderFile::ALL {
         for mode in MODES {
             let module = parse(file, mode);
             validate(file, mode, &module, caps(mode)).unwrap_or_else(|e| panic!("{} ({}): {e}", file.file_name(), mode.name()));
-            for entry in file.entry_points() {
-                assert!(
-                    module.entry_points.iter().any(|ep| ep.name == *entry && ep.stage == naga::ShaderStage::Compute),
-                    "{} lacks compute entry point {entry}",
-                    file.file_name()
-                );
-            }
+        }
+    }
+}
+
+/// Each stage's kernel, named `Stage::name`, is a compute entry point of the
+/// file it is dispatched from; and each file defines no compute entry point
+/// that no kernel uses (`ShaderFile::entry_points`: the stages' kernels and the
+/// contact list builders).
+#[test]
+fn entry_points_are_exactly_the_kernels() {
+    for stage in Stage::EACH {
+        let file = ShaderFile::of_stage(stage);
+        let module = parse(file, AtomicsMode::Cas);
+        assert!(
+            compute_entry_points(&module).contains(&stage.name()),
+            "{} lacks compute entry point {} of stage {stage:?}",
+            file.file_name(),
+            stage.name()
+        );
+    }
+    for file in ShaderFile::ALL {
+        for mode in MODES {
+            let mut defined = compute_entry_points(&parse(file, mode)).into_iter().map(String::from).collect::<Vec<_>>();
+            let mut kernels = file.entry_points().into_iter().map(String::from).collect::<Vec<_>>();
+            defined.sort();
+            kernels.sort();
+            assert_eq!(defined, kernels, "{} ({}): compute entry points vs kernels", file.file_name(), mode.name());
         }
     }
 }
@@ -247,31 +283,88 @@ fn wgsl_structs_mirror_the_rust_layouts() {
     assert_eq!(size_of::<PairLaw>(), 48);
 }
 
-/// The WGSL constants that index shared buffers or name laws have the Rust values.
+/// The prelude is the only declaration of its constants: no file under
+/// shaders/ declares one of them (at module scope naga would reject the second
+/// declaration; inside a function it would silently shadow the generated one).
 #[test]
-fn wgsl_constants_mirror_the_rust_ones() {
-    use mmpm::gpu::buffers as b;
-    use mmpm::model as m;
-    let src = module_source(ShaderFile::Contact, AtomicsMode::Cas);
-    let consts: [(&str, usize); 14] = [
-        ("LAW_SINGLE", m::LAW_SINGLE as usize),
-        ("LAW_STICK", m::LAW_STICK as usize),
-        ("LAW_FRICTIONLESS", m::LAW_FRICTIONLESS as usize),
-        ("LAW_COULOMB", m::LAW_COULOMB as usize),
-        ("LAW_INTERFACE", m::LAW_INTERFACE as usize),
-        ("TALLY_CONTACT", b::TALLY_CONTACT),
-        ("TALLY_NO_NORMAL", b::TALLY_NO_NORMAL),
-        ("TALLY_LOW_MASS", b::TALLY_LOW_MASS),
-        ("TALLY_MAX_PENETRATION", b::TALLY_MAX_PENETRATION),
-        ("TALLY_REACTION", b::TALLY_REACTION),
-        ("TALLY_INTERFACE_FALLBACK", b::TALLY_INTERFACE_FALLBACK),
-        ("FTALLY_FRICTION_WORK", b::FTALLY_FRICTION_WORK),
-        ("FTALLY_INTERFACE_ENERGY", b::FTALLY_INTERFACE_ENERGY),
-        ("MAX_FIELDS", m::MAX_FIELDS),
-    ];
-    for (name, v) in consts {
-        let decl = format!("const {name}: u32 = {v}u;");
-        assert!(src.contains(&decl), "WGSL lacks `{decl}`");
+fn no_shader_redeclares_a_generated_constant() {
+    let generated: Vec<&str> = wgsl_constants().iter().map(|(n, _)| *n).collect();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut files = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "wgsl") {
+            continue;
+        }
+        files += 1;
+        let src = std::fs::read_to_string(&path).unwrap();
+        for (i, line) in src.lines().enumerate() {
+            let code = line.split("//").next().unwrap();
+            let words: Vec<&str> = code
+                .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+                .filter(|w| !w.is_empty())
+                .collect();
+            for pair in words.windows(2) {
+                if matches!(pair[0], "const" | "override" | "let" | "var") {
+                    assert!(
+                        !generated.contains(&pair[1]),
+                        "{}:{}: declares {}, which the generated prelude defines (src/gpu/prelude.rs)",
+                        path.display(),
+                        i + 1,
+                        pair[1]
+                    );
+                }
+            }
+        }
     }
+    assert!(files >= 7, "only {files} .wgsl files in {}", dir.display());
+}
+
+/// What naga reads from a `const` declaration of the prelude.
+fn literal(module: &naga::Module, name: &str) -> naga::Literal {
+    let (_, c) = module
+        .constants
+        .iter()
+        .find(|(_, c)| c.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no WGSL const {name}"));
+    match module.global_expressions[c.init] {
+        naga::Expression::Literal(l) => l,
+        ref other => panic!("{name} = {other:?}"),
+    }
+}
+
+/// The generator writes each constant so that naga reads back the Rust value
+/// bit for bit, f32 included (none is f32 today: the probes check the format).
+#[test]
+fn the_prelude_reads_back_as_the_rust_values() {
+    let probes = [
+        ("PROBE_TENTH", WgslValue::F32(0.1)),
+        ("PROBE_TINY", WgslValue::F32(1e-5)),
+        ("PROBE_SUBNORMAL", WgslValue::F32(f32::from_bits(1))),
+        ("PROBE_MAX", WgslValue::F32(f32::MAX)),
+        ("PROBE_NEG", WgslValue::F32(-1.0 / 3.0)),
+        ("PROBE_WIDE", WgslValue::U32(u32::MAX)),
+    ];
+    let mut src = wgsl_prelude();
+    for (name, v) in probes {
+        src += &v.declare(name);
+        src.push('\n');
+    }
+    let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}", e.emit_to_string(&src)));
+    Validator::new(ValidationFlags::all(), Capabilities::empty()).validate(&module).unwrap();
+    let consts = wgsl_constants();
+    assert_eq!(module.constants.len(), consts.len() + probes.len(), "declarations in the prelude");
+    for (name, v) in consts.into_iter().chain(probes) {
+        let got = match (v, literal(&module, name)) {
+            (WgslValue::U32(_), naga::Literal::U32(x)) => WgslValue::U32(x),
+            (WgslValue::F32(_), naga::Literal::F32(x)) => WgslValue::F32(x),
+            (_, other) => panic!("{name} = {other:?}, of the wrong type"),
+        };
+        match (v, got) {
+            (WgslValue::F32(a), WgslValue::F32(b)) => assert_eq!(a.to_bits(), b.to_bits(), "{name}"),
+            _ => assert_eq!(v, got, "{name}"),
+        }
+    }
+    use mmpm::gpu::buffers as b;
     assert!(b::TALLY_INTERFACE_FALLBACK < b::TALLY_WORDS && b::FTALLY_INTERFACE_ENERGY < b::FTALLY_WORDS);
 }
