@@ -365,6 +365,10 @@ fn the_prelude_reads_back_as_the_rust_values() {
             _ => assert_eq!(v, got, "{name}"),
         }
     }
+}
+
+// The last tally words the kernels write lie inside the buffers the host makes.
+const _: () = {
     use mmpm::gpu::buffers as b;
     assert!(b::TALLY_INTERFACE_FALLBACK < b::TALLY_WORDS && b::FTALLY_INTERFACE_ENERGY < b::FTALLY_WORDS);
-}
+};
