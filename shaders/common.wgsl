@@ -1,6 +1,6 @@
 // common.wgsl: what every kernel shares. The host builds each module as
-//   common.wgsl + atomics_native.wgsl | atomics_cas.wgsl + <stage>.wgsl
-// so the node buffer (binding 4) and its accessors `add_node`, `load_node`,
+//   prelude + common.wgsl + atomics_native.wgsl | atomics_cas.wgsl + <stage>.wgsl
+// (gpu::kernels::module_source) so the node buffer (binding 4) and its accessors `add_node`, `load_node`,
 // `store_node` come from the atomics file.
 //
 // Every struct below mirrors one `#[repr(C)]` Rust struct in src/model.rs
