@@ -40,7 +40,7 @@ impl TablesGpu {
 
 /// Words in the tally buffer: contact nodes, no-normal nodes, low-mass nodes,
 /// the largest penetration as f32 bits, the reaction (x, y) per field as f32
-/// bits, then the interface fallback nodes. (`TALLY_*` in shaders/common.wgsl.)
+/// bits, then the interface fallback nodes. (`TALLY_*` in the WGSL prelude, gpu::prelude.)
 pub const TALLY_WORDS: usize = 5 + 2 * MAX_FIELDS;
 pub const TALLY_CONTACT: usize = 0;
 pub const TALLY_NO_NORMAL: usize = 1;
@@ -49,7 +49,7 @@ pub const TALLY_MAX_PENETRATION: usize = 3;
 pub const TALLY_REACTION: usize = 4;
 pub const TALLY_INTERFACE_FALLBACK: usize = TALLY_REACTION + 2 * MAX_FIELDS;
 /// Words in the f32 tally buffer: [0] the friction work, [1] the interface
-/// energy (`FTALLY_*` in shaders/common.wgsl).
+/// energy (`FTALLY_*` in the WGSL prelude).
 pub const FTALLY_WORDS: usize = 4;
 pub const FTALLY_FRICTION_WORK: usize = 0;
 pub const FTALLY_INTERFACE_ENERGY: usize = 1;
