@@ -11,7 +11,7 @@
 // node. Without COMPACT (adapters without indirect dispatch) it runs over the
 // whole grid, as the CPU does.
 
-// One (field, node) as the contact code reads it (cpu::contact::Side).
+// One (field, node) as the contact code reads it (physics::contact::Side).
 struct Side {
     m: f32,
     p: vec2<f32>,
@@ -138,7 +138,7 @@ const PAIR_NO_NORMAL: u32 = 2u;
 const PAIR_LOW_MASS: u32 = 3u;
 const PAIR_INTERFACE: u32 = 4u;
 
-// cpu::contact::PairResult: for PAIR_APPLY the momentum change of a, the
+// physics::contact::PairResult: for PAIR_APPLY the momentum change of a, the
 // kinetic energy its tangential part removes, and the penetration (-gap); for
 // PAIR_INTERFACE the momentum change of the perfect directions, the traction
 // force on a (-force on the partner) of the imperfect ones, their elastic
@@ -207,7 +207,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
     if DCHECK {
         if !b_rigid {
             let frac = a.m / big_m;
-            if !(frac >= 1e-5f && frac <= 1.0f - 1e-5f) {
+            if !(frac >= LOW_MASS_FRACTION && frac <= 1.0f - LOW_MASS_FRACTION) {
                 return pair_result(PAIR_LOW_MASS);
             }
         }

@@ -79,6 +79,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("PASS_POST_EXTRAPOLATION", U32(ContactPass::PostExtrapolation as u32)),
         ("PASS_POST_UPDATE", U32(ContactPass::PostUpdate as u32)),
         ("PASS_REEXTRAPOLATION", U32(ContactPass::Reextrapolation as u32)),
+        ("LOW_MASS_FRACTION", WgslValue::F32(crate::physics::contact::LOW_MASS_FRACTION)),
         // Words of the status, tally and contact-list buffers (gpu::buffers).
         ("NO_FAULT", U32(buf::NO_FAULT)),
         ("TALLY_CONTACT", index(buf::TALLY_CONTACT)),

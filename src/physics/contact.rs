@@ -7,6 +7,10 @@ use crate::model::{node, Model, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FR
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
 
+/// The gap check skips a node where one side holds less than this share of
+/// the pair's mass: its contact vector per unit mass is noise there.
+pub const LOW_MASS_FRACTION: f32 = 1e-5;
+
 /// What one node's correction did, summed over nodes by the caller.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ContactTally {
@@ -242,7 +246,7 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
     if ctx.params.dcheck != 0 {
         if b_rigid.is_none() {
             let frac = a.m / big_m;
-            if !(1e-5..=1.0 - 1e-5).contains(&frac) {
+            if !(LOW_MASS_FRACTION..=1.0 - LOW_MASS_FRACTION).contains(&frac) {
                 return PairResult::LowMass;
             }
         }
