@@ -437,7 +437,6 @@ impl LineChart {
                 pen.fill(left, y.round() as i64, l, 1, AXIS);
             }
         }
-        drop(pen);
         // Tick labels.
         for (v, l) in &x_major {
             if let Some(x) = px(*v) {
