@@ -295,14 +295,16 @@ fn node_velocity(m: f32, px: f32, py: f32, node_index: u32) -> vec2<f32> {
     return vec2<f32>(select(px / m, 0.0, h.x), select(py / m, 0.0, h.y));
 }
 
-// cpu::g2p::particle_ok: inside the grid, finite, not inverted.
-fn particle_ok(p: Particle, lo: vec2<f32>, hi: vec2<f32>) -> bool {
+// cpu::g2p::particle_ok: inside the grid, finite, not inverted, and moving at
+// most a cell (`reach`) per step of `dt` in each direction.
+fn particle_ok(p: Particle, lo: vec2<f32>, hi: vec2<f32>, dt: f32, reach: vec2<f32>) -> bool {
     let j = jacobian(p.disp_grad);
     let x = position(p);
     let inside = x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y;
+    let slow = abs(p.v.x * dt) <= reach.x && abs(p.v.y * dt) <= reach.y;
     let finite = is_finite_f32(p.v.x) && is_finite_f32(p.v.y) && is_finite_f32(p.stress.x) && is_finite_f32(p.stress.y)
         && is_finite_f32(p.stress.z) && is_finite_f32(p.stress.w);
-    return inside && finite && j > 0.0;
+    return inside && slow && finite && j > 0.0;
 }
 
 // J - 1 = det(I + H) - 1, exact in the small terms (src/cpu/materials.rs).

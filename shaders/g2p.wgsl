@@ -1,6 +1,7 @@
 // g2p.wgsl: grid -> particle gather, mirroring src/cpu/g2p.rs: velocities
 // (FLIP/PIC blend) and positions, then the fault check: the lowest index of a
-// particle outside the grid, non-finite or inverted goes into status[0]
+// particle outside the grid, non-finite, inverted or moving more than a cell
+// per step goes into status[0]
 // (initialised to NO_FAULT) by atomicMin. One thread per particle.
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -49,7 +50,7 @@ fn g2p(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
             particles[pi].u = p.u;
         }
     }
-    if !particle_ok(p, lo, hi) {
+    if !particle_ok(p, lo, hi, dt, vec2<f32>(params.cell_x, params.cell_y)) {
         atomicMin(&status[0], pi);
     }
 }

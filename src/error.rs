@@ -34,6 +34,21 @@ impl SolverError {
                 format!("is inverted (det F = {j:e})"),
                 "an excessive deformation in one step: lower run.cfl or refine the grid".to_string(),
             )
+        } else if let Some(k) = (0..2).find(|&k| (p.v[k] as f64 * model.dt).abs() > model.scene.grid.cell[k]) {
+            (
+                format!(
+                    "moves {:.3e} m per step in {} (velocity ({}, {}), dt = {:.3e} s), more than a cell ({:.3e} m)",
+                    (p.v[k] as f64 * model.dt).abs(),
+                    ["x", "y"][k],
+                    p.v[0],
+                    p.v[1],
+                    model.dt,
+                    model.scene.grid.cell[k]
+                ),
+                "a body or an impact faster than the grid resolves (|v|·dt > h: particles skip nodes and contact goes unseen): \
+                 lower the body's velocity, or lower run.cfl (or run.dt) until |v|·dt < h"
+                    .to_string(),
+            )
         } else {
             (
                 format!("left the grid at ({}, {}) with velocity ({}, {})", x[0], x[1], p.v[0], p.v[1]),

@@ -18,6 +18,7 @@ impl CpuSolver {
         let materials = &self.model.materials;
         let lo = [params.origin_x, params.origin_y];
         let hi = [lo[0] + params.cell_x * params.cells_x as f32, lo[1] + params.cell_y * params.cells_y as f32];
+        let reach = [params.cell_x, params.cell_y];
         let outside = self
             .particles
             .par_iter_mut()
@@ -46,7 +47,7 @@ impl CpuSolver {
                         p.u[k] += dt * vn[k];
                     }
                 }
-                if particle_ok(p, lo, hi) {
+                if particle_ok(p, lo, hi, dt, reach) {
                     usize::MAX
                 } else {
                     pi
@@ -60,11 +61,13 @@ impl CpuSolver {
     }
 }
 
-/// Inside the grid, finite, and not inverted; the first particle that fails
+/// Inside the grid, finite, not inverted, and not moving more than a cell
+/// (`reach`) per step of `dt` in either direction (faster, a body skips nodes
+/// and its contact goes unseen: a fast impact); the first particle that fails
 /// stops the run (the host names it and the likely cause).
 #[inline(always)]
-pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2]) -> bool {
+pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2], dt: f32, reach: [f32; 2]) -> bool {
     let j = crate::physics::materials::jacobian(p.disp_grad);
     let x = p.position();
-    (0..2).all(|k| x[k] >= lo[k] && x[k] <= hi[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
+    (0..2).all(|k| x[k] >= lo[k] && x[k] <= hi[k] && (p.v[k] * dt).abs() <= reach[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
 }
