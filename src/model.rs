@@ -644,6 +644,81 @@ fn lattice_points(b: &BodySpec, g: &crate::scene::GridSpec, n: f64) -> (Vec<[f64
     }
 }
 
+/// A body thinner than the particle spacing across its thinnest part holds one
+/// row of full-spacing particles (or none), so its mass and stiffness would be
+/// those of a body one spacing thick: refused, naming the body and the fix. A
+/// rect on its own lattice (spacing fitted to it) and a polar disk (ring areas
+/// that sum to the disk's) are exact and exempt.
+fn thin_body_check(scene: &Scene, bi: usize, d: [f64; 2], count: usize) -> Result<(), SceneError> {
+    use crate::scene::Shape;
+    let b = &scene.bodies[bi];
+    if b.lattice == Lattice::Polar || (b.lattice == Lattice::Body && matches!(b.shape, Shape::Rect { .. })) {
+        return Ok(());
+    }
+    // The thinnest width, its direction (unit normal) in the scene frame, and the area.
+    let (width, normal, area) = match &b.shape {
+        Shape::Rect { half, angle, .. } | Shape::Ellipse { radii: half, angle, .. } => {
+            let k = if half[0] <= half[1] { 0 } else { 1 };
+            let (s, c) = angle.sin_cos();
+            let n = if k == 0 { [c, s] } else { [-s, c] };
+            let area = if matches!(b.shape, Shape::Rect { .. }) {
+                4.0 * half[0] * half[1]
+            } else {
+                std::f64::consts::PI * half[0] * half[1]
+            };
+            (2.0 * half[k], n, area)
+        }
+        // Every direction is the thinnest: take the coarser lattice direction.
+        Shape::Disk { radius, .. } => (
+            2.0 * radius,
+            if d[0] >= d[1] { [1.0, 0.0] } else { [0.0, 1.0] },
+            std::f64::consts::PI * radius * radius,
+        ),
+        Shape::Polygon(v) => {
+            // Width across each edge: the farthest vertex from the edge's line.
+            let mut best = (f64::INFINITY, [1.0, 0.0]);
+            for i in 0..v.len() {
+                let (p, q) = (v[i], v[(i + 1) % v.len()]);
+                let e = [q[0] - p[0], q[1] - p[1]];
+                let len = (e[0] * e[0] + e[1] * e[1]).sqrt();
+                if len == 0.0 {
+                    continue;
+                }
+                let n = [-e[1] / len, e[0] / len];
+                let w = v.iter().map(|r| ((r[0] - p[0]) * n[0] + (r[1] - p[1]) * n[1]).abs()).fold(0.0, f64::max);
+                if w < best.0 {
+                    best = (w, n);
+                }
+            }
+            let twice: f64 = (0..v.len())
+                .map(|i| v[i][0] * v[(i + 1) % v.len()][1] - v[(i + 1) % v.len()][0] * v[i][1])
+                .sum();
+            (best.0, best.1, twice.abs() / 2.0)
+        }
+    };
+    // The lattice's row spacing across that direction, in the lattice's frame.
+    let lattice_angle = if b.lattice == Lattice::Body { b.shape.frame().1 } else { 0.0 };
+    let (s, c) = lattice_angle.sin_cos();
+    let local = [c * normal[0] + s * normal[1], -s * normal[0] + c * normal[1]];
+    let spacing = (local[0].abs() * d[0]).max(local[1].abs() * d[1]);
+    if width < spacing {
+        let ratio = count as f64 * d[0] * d[1] / area;
+        return Err(SceneError::Invalid {
+            file: scene.file.clone(),
+            key: format!("body[{bi}].shape"),
+            problem: format!(
+                "is {width:.3e} m across its thinnest part, thinner than the particle spacing {spacing:.3e} m there, \
+                 so its {count} particles would carry {ratio:.2}× its mass (one row of full-spacing particles)"
+            ),
+            fix: format!(
+                "refine grid.cell or raise body[{bi}].particles_per_cell until the spacing (cell / particles_per_cell) is below {width:.3e} m \
+                 (two particles across is better), or for a rect use lattice = \"body\" (its spacing fits the thickness)"
+            ),
+        });
+    }
+    Ok(())
+}
+
 fn fill_particles(scene: &Scene, material_field: &[u32]) -> Result<Vec<Particle>, SceneError> {
     let g = &scene.grid;
     let mut out = Vec::new();
@@ -695,6 +770,7 @@ fn fill_particles(scene: &Scene, material_field: &[u32]) -> Result<Vec<Particle>
                 fix: "enlarge the body, refine grid.cell, or raise particles_per_cell".into(),
             });
         }
+        thin_body_check(scene, bi, d, out.len() - start)?;
     }
     Ok(out)
 }
