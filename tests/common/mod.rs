@@ -105,3 +105,15 @@ pub fn zero_crossings(t: &[f64], y: &[f64]) -> Vec<f64> {
     }
     out
 }
+
+/// A solver for `path`; `None` when the GPU test is skipped (as in `run_on`).
+/// For tests that expect the run to fail and look at `RunOutcome::failure`.
+pub fn solver_on(path: Path, model: &Model) -> Option<Box<dyn mmpm::Solver>> {
+    Some(match path {
+        Path::Cpu => Box::new(CpuSolver::new(model)),
+        Path::Gpu => {
+            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
+            Box::new(mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}")))
+        }
+    })
+}
