@@ -1,13 +1,13 @@
 //! PNG snapshots: layout, palette colours, solid bodies, colour bars,
-//! determinism, atomic writes and speed. Set MMPM_SNAPSHOT_OUT=dir to keep
-//! the pictures for a look.
+//! determinism, atomic writes and a million particles (their render time is
+//! measured in `benches/snapshot.rs`, not asserted here). Set
+//! MMPM_SNAPSHOT_OUT=dir to keep the pictures for a look.
 
 use mmpm::model::Particle;
 use mmpm::output::snapshot::{self, Layout, SnapshotStyle};
 use mmpm::scene::SnapshotColor;
 use mmpm::{Model, Scene};
 use std::path::Path;
-use std::time::Instant;
 
 const SCENE: &str = r#"
 [run]
@@ -314,28 +314,18 @@ fn lattice(n: usize) -> (Model, Vec<Particle>) {
 }
 
 #[test]
-fn renders_a_million_particles_quickly() {
+fn renders_a_million_particles() {
+    // No timing here (a loaded machine would fail it): `cargo bench --bench snapshot`.
     for n in [316usize, 1000] {
         let (model, parts) = lattice(n);
         for mode in [SnapshotColor::Material, SnapshotColor::Stress] {
             let st = style(mode);
-            let _warm = snapshot::render(&model, &parts, 0.0, &st);
-            let t = Instant::now();
             let img = snapshot::render(&model, &parts, 0.0, &st);
-            let secs = t.elapsed().as_secs_f64();
-            eprintln!(
-                "render {} particles ({mode:?}, {}x{} px, {} threads): {:.1} ms",
-                parts.len(),
-                img.width(),
-                img.height(),
-                rayon::current_num_threads(),
-                secs * 1e3
-            );
-            assert!(secs < 2.0, "{} particles took {secs:.2} s", parts.len());
+            let lay = Layout::new(&model, &st);
+            assert_eq!((img.width(), img.height()), (lay.width, lay.height), "{n} {mode:?}");
             if n == 1000 {
                 keep(&format!("lattice_{mode:?}.png"), &img);
                 // A full lattice leaves no white pixel in the domain box.
-                let lay = Layout::new(&model, &st);
                 for j in lay.plot_y..lay.plot_y + lay.plot_h {
                     for i in lay.plot_x..lay.plot_x + lay.plot_w {
                         assert_ne!(img.get_pixel(i, j).0, WHITE, "({i}, {j})");
@@ -378,8 +368,21 @@ fn odd_sizes_and_shapes_render() {
             let lay = Layout::new(&model, &st);
             let img = snapshot::render(&model, &parts, 2.5e-2, &st);
             assert_eq!((img.width(), img.height()), (width, lay.height), "{size} {width} {mode:?}");
-            let ratio = (lay.plot_w as f64 / lay.plot_h as f64) / (lay.scale[0] / lay.scale[1]).max(1e-9);
-            assert!(ratio > 0.0);
+            // The domain keeps its aspect: pixels per metre along x and y agree to
+            // within the half pixel that rounding the derived side leaves over the
+            // domain, and the plot box lies inside the picture.
+            let g = &model.scene.grid;
+            let (lx, ly) = (g.max()[0] - g.origin[0], g.max()[1] - g.origin[1]);
+            let px = (lay.scale[0] - lay.scale[1]).abs() * lx.min(ly);
+            assert!(
+                px <= 0.5 + 1e-9,
+                "{size} {width} {mode:?}: scales {:?} differ by {px} px over the domain",
+                lay.scale
+            );
+            assert!(
+                lay.plot_x + lay.plot_w <= img.width() && lay.plot_y + lay.plot_h <= img.height(),
+                "{size} {width} {mode:?}"
+            );
             if width == 800 {
                 keep(&format!("odd_{}_{mode:?}.png", size.replace([',', ' ', '[', ']', '.'], "")), &img);
             }
