@@ -2,7 +2,7 @@
 //! key and the fix; nothing past this module sees the raw text.
 
 mod nairn;
-mod raw;
+pub mod raw;
 mod shapes;
 
 pub use shapes::Shape;
@@ -362,7 +362,12 @@ impl Scene {
         if is_xml(text) {
             return Scene::from_nairn_xml(text, file);
         }
-        let raw: RawScene = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
+        Scene::from_raw(RawScene::parse(text, file)?, file)
+    }
+
+    /// A scene written in code (a generated case, a study's variant of a
+    /// bundled file), validated as the text of a file is.
+    pub fn from_raw(raw: RawScene, file: &str) -> Result<Scene, SceneError> {
         Validator { file }.scene(raw)
     }
 

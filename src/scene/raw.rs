@@ -3,7 +3,14 @@
 
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+impl RawScene {
+    /// The TOML text of a scene, read but not validated (see [`super::Scene::from_raw`]).
+    pub fn parse(text: &str, file: &str) -> Result<RawScene, super::SceneError> {
+        toml::from_str(text).map_err(|e| super::syntax_error(text, file, &e))
+    }
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawScene {
     pub run: RawRun,
@@ -20,7 +27,7 @@ pub struct RawScene {
     pub output: Option<RawOutput>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawRun {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -43,14 +50,14 @@ pub struct RawRun {
     pub gravity_ramp: Option<f64>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum ScalarOrPair {
     Scalar(f64),
     Pair([f64; 2]),
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawGrid {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -67,7 +74,7 @@ pub struct RawGrid {
     pub bc: Option<RawBc>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawBc {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -80,14 +87,14 @@ pub struct RawBc {
     pub top: Option<String>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum RawVelocity {
     Constant([f64; 2]),
     Table { table: Vec<[f64; 3]> },
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMaterial {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -107,7 +114,7 @@ pub struct RawMaterial {
     pub field: Option<String>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawBody {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -124,7 +131,7 @@ pub struct RawBody {
     pub lattice: Option<String>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSine {
     pub amplitude: [f64; 2],
@@ -134,7 +141,7 @@ pub struct RawSine {
     pub phase: Option<f64>,
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
 pub enum RawShape {
     Rect { min: [f64; 2], max: [f64; 2], angle: Option<f64> },
@@ -143,14 +150,14 @@ pub enum RawShape {
     Polygon(Vec<[f64; 2]>),
 }
 
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum NormalsValue {
     Name(String),
     Number(i64),
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawMultimaterial {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -165,7 +172,7 @@ pub struct RawMultimaterial {
     pub contact_position: Option<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawContact {
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -186,7 +193,7 @@ pub struct RawContact {
     pub dn_compression: Option<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawOutput {
     #[serde(skip_serializing_if = "Option::is_none")]
