@@ -8,6 +8,7 @@
 // non-finite value is treated as "not in contact" / "empty" rather than passing.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod backend;
 pub mod bench;
 pub mod cpu;
 pub mod gpu;
@@ -19,6 +20,7 @@ pub mod solver;
 pub mod step;
 pub mod study;
 
+pub use backend::{open_solver, Backend, BackendOptions, Device};
 pub use model::Model;
 pub use scene::{Scene, SceneError};
 pub use solver::{Solver, SolverError};
