@@ -1,80 +1,12 @@
 //! NairnMPM XML inputs: the three files of ../shared/nairnmpm run unchanged
-//! (through `mmpm run` on the CPU path, and on the GPU path), with the block's
-//! acceleration within 3% of NairnMPM's own figures; `mmpm convert` gives the
-//! same model; unsupported or bad input names the element and its line.
+//! (on the GPU path here, through `mmpm run` on the CPU path in cli/tests/nairnmpm.rs), with the block's
+//! acceleration within 3% of NairnMPM's own figures (`mmpm convert`: cli/tests);
+//! unsupported or bad input names the element and its line.
 
 mod common;
 
+use common::nairn::{check, edit, nairn, CASES};
 use mmpm::{Model, Scene, SceneError};
-use std::path::PathBuf;
-use std::process::Command;
-
-fn nairn(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/nairnmpm").join(name)
-}
-
-/// NairnMPM 19's accelerations (m/s², slope of the block's vx for t ≥ 15 ms,
-/// ../shared/nairnmpm/README.md); μ = 0.7 sticks.
-const CASES: [(&str, Option<f64>); 3] = [
-    ("slide_ramp_mu000.xml", Some(4.8945)),
-    ("slide_ramp_mu030.xml", Some(2.3662)),
-    ("slide_ramp_mu070.xml", None),
-];
-
-/// Least-squares slope of vx over t ≥ 15 ms, and the largest |vx| there.
-fn slope(rows: &[(f64, f64)]) -> (f64, f64) {
-    let pts: Vec<_> = rows.iter().filter(|(t, _)| *t >= 0.015 - 1e-9).collect();
-    let n = pts.len() as f64;
-    let (mt, mv) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let a = pts.iter().map(|p| (p.0 - mt) * (p.1 - mv)).sum::<f64>() / pts.iter().map(|p| (p.0 - mt).powi(2)).sum::<f64>();
-    (a, pts.iter().map(|p| p.1.abs()).fold(0.0, f64::max))
-}
-
-fn check(name: &str, nairn_a: Option<f64>, rows: &[(f64, f64)], path: &str) {
-    let (a, vmax) = slope(rows);
-    match nairn_a {
-        Some(na) => {
-            let err = (a - na) / na;
-            eprintln!("{name} ({path}): a = {a:.5} m/s², NairnMPM {na}, {:+.2}%", 100.0 * err);
-            assert!(err.abs() < 0.03, "{name} on {path}: a = {a} vs NairnMPM {na} ({:+.2}%)", 100.0 * err);
-        }
-        None => {
-            // NairnMPM: |v| < 0.003 mm/s. Free sliding would reach 4.9 m/s² × 85 ms.
-            eprintln!("{name} ({path}): a = {a:.3e} m/s², |vx| ≤ {vmax:.3e} m/s for t ≥ 15 ms");
-            assert!(vmax < 1e-5, "{name} on {path}: the block should stick, |vx| reaches {vmax} m/s");
-        }
-    }
-}
-
-#[test]
-fn nairnmpm_inputs_through_mmpm_run_on_the_cpu() {
-    let dir = tempfile::tempdir().unwrap();
-    for (name, nairn_a) in CASES {
-        let out = dir.path().join(name);
-        let o = Command::new(env!("CARGO_BIN_EXE_mmpm"))
-            .args(["run", "--backend", "cpu", "--no-snapshots", "--out"])
-            .arg(&out)
-            .arg(nairn(name))
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(o.status.success(), "{name}: {err}");
-        // What the importer could not carry over is said, with the line.
-        assert!(err.contains(&format!("{name}:27: <ArchiveRoot>")), "{err}");
-        assert!(err.contains("logistic-regression"), "{err}");
-        let hist = std::fs::read_to_string(out.join("history.csv")).unwrap();
-        let rows: Vec<(f64, f64)> = hist
-            .lines()
-            .skip(1)
-            .map(|l| l.split(',').collect::<Vec<_>>())
-            .filter(|c| c[2] == "Block")
-            .map(|c| (c[1].parse().unwrap(), c[6].parse().unwrap()))
-            .collect();
-        // GlobalArchiveTime 1 ms over MaxTime 100 ms.
-        assert_eq!(rows.len(), 101, "{name}");
-        check(name, nairn_a, &rows, "cpu");
-    }
-}
 
 #[test]
 fn nairnmpm_inputs_on_the_gpu() {
@@ -117,48 +49,6 @@ fn what_the_import_reads() {
         }
     );
     assert_eq!(scene.multimaterial.unwrap().normals, mmpm::scene::Normals::MaxGrad);
-}
-
-#[test]
-fn convert_writes_a_toml_scene_with_the_same_model() {
-    let dir = tempfile::tempdir().unwrap();
-    let toml = dir.path().join("slide.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_mmpm"))
-        .arg("convert")
-        .arg(nairn("slide_ramp_mu070.xml"))
-        .arg("-o")
-        .arg(&toml)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let text = std::fs::read_to_string(&toml).unwrap();
-    assert!(text.starts_with("# Converted by `mmpm convert`"), "{text}");
-    assert!(text.contains("friction = 0.7"), "{text}");
-    let from_xml = Model::build(&Scene::load(&nairn("slide_ramp_mu070.xml")).unwrap()).unwrap();
-    let from_toml = Model::build(&Scene::load(&toml).unwrap()).unwrap();
-    assert_eq!(from_xml.particles, from_toml.particles);
-    assert_eq!((from_xml.dt, from_xml.n_steps), (from_toml.dt, from_toml.n_steps));
-    assert_eq!(from_xml.laws, from_toml.laws);
-    assert_eq!(from_xml.params, from_toml.params);
-    // A bad input leaves no file behind.
-    let bad = dir.path().join("bad.xml");
-    std::fs::write(&bad, edit("slide_ramp_mu030.xml", "<nu>0.3</nu>", "<nu>0.5</nu>")).unwrap();
-    let out = dir.path().join("bad.toml");
-    let o = Command::new(env!("CARGO_BIN_EXE_mmpm"))
-        .arg("convert")
-        .arg(&bad)
-        .arg("-o")
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(!o.status.success());
-    assert!(!out.exists() && !dir.path().join("bad.toml.partial").exists());
-}
-
-fn edit(name: &str, from: &str, to: &str) -> String {
-    let text = std::fs::read_to_string(nairn(name)).unwrap();
-    assert!(text.contains(from), "{name} has no '{from}'");
-    text.replacen(from, to, 1)
 }
 
 fn line_of(text: &str, needle: &str) -> usize {

@@ -1,6 +1,8 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+pub mod nairn;
+
 use mmpm::cpu::CpuSolver;
 use mmpm::sim::{run, NoProgress, RunOptions, RunOutcome};
 use mmpm::{Model, Scene};

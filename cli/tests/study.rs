@@ -3,7 +3,8 @@
 //! the stability map tells a failed time step from a stable one on V3.
 //! (No timing assertions: wall times are recorded, not checked.)
 
-use mmpm::study::*;
+use mmpm_cli::common::Backends;
+use mmpm_cli::study::*;
 
 /// Split one CSV line, honouring double-quoted fields.
 fn fields(line: &str) -> Vec<String> {
@@ -45,7 +46,7 @@ fn quick_study_writes_csv_charts_and_orders() {
     let dir = tempfile::tempdir().unwrap();
     let opts = StudyOptions {
         quick: true,
-        backend: StudyBackend::Cpu,
+        backends: Backends::Cpu,
         gpu: Default::default(),
         out_dir: dir.path().to_path_buf(),
         command: "mmpm study --quick --backend cpu (tests/study.rs)".into(),

@@ -8,7 +8,7 @@ fn mmpm() -> Command {
 }
 
 fn scene(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name).display().to_string()
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../scenes")).join(name).display().to_string()
 }
 
 #[test]

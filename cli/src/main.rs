@@ -1,108 +1,15 @@
 //! The `mmpm` command line: parse arguments, call the library, report errors.
 
+mod cli;
+
 use anyhow::{bail, Context, Result};
-use clap::{Parser, Subcommand, ValueEnum};
-use mmpm::cpu::CpuSolver;
-use mmpm::gpu::{AtomicsMode, GpuOptions, GpuSolver};
+use cli::{BenchArgs, Command, GpuArgs, StudyArgs};
+use mmpm::gpu::{AtomicsMode, BackendChoice, GpuOptions};
 use mmpm::sim::{self, Progress, RunOptions};
-use mmpm::{Model, Scene, Solver};
+use mmpm::{Model, Scene};
+use mmpm_cli::{bench, study};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-
-#[derive(Parser)]
-#[command(name = "mmpm", version, about = "Multimaterial MPM on the GPU (wgpu/WGSL) with a CPU reference path")]
-struct Cli {
-    #[command(subcommand)]
-    command: Command,
-}
-
-#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
-enum Backend {
-    /// A hardware GPU, else a software adapter, else the CPU path.
-    Auto,
-    Gpu,
-    Cpu,
-}
-
-#[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
-enum Atomics {
-    /// Native float atomics where the adapter has them, else the fallback.
-    Auto,
-    /// Native `atomic<f32>` adds (needs SHADER_FLOAT32_ATOMIC).
-    Native,
-    /// Portable compare-exchange loop on 32-bit integers.
-    Cas,
-}
-
-#[derive(clap::Args)]
-struct GpuArgs {
-    /// Which backend runs the scene.
-    #[arg(long, value_enum, default_value = "auto")]
-    backend: Backend,
-    /// Take the adapter whose name contains this text (see `mmpm adapters`).
-    #[arg(long)]
-    adapter: Option<String>,
-    /// How the GPU path adds into node buffers.
-    #[arg(long, value_enum, default_value = "auto")]
-    atomics: Atomics,
-}
-
-#[derive(Subcommand)]
-enum Command {
-    /// Run a scene and write history.csv, summary.json and snapshots.
-    Run {
-        scene: PathBuf,
-        #[command(flatten)]
-        gpu: GpuArgs,
-        /// Output folder (default: out/<scene name>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Skip the PNG snapshots.
-        #[arg(long)]
-        no_snapshots: bool,
-        /// Also write ParaView files: vtk/*.vtp per output time and particles.pvd
-        /// (+ contact_nodes.pvd in multimaterial scenes); same as [output] vtk = true.
-        #[arg(long)]
-        vtk: bool,
-        /// Also turn the snapshots into <out>/animation.gif (see `mmpm animate`).
-        #[arg(long, conflicts_with = "no_snapshots")]
-        gif: bool,
-    },
-    /// Turn a run's snapshots (snap_NNNNN.png, each labelled with its time) into
-    /// an animated GIF or a lossless APNG.
-    Animate {
-        /// The run's output folder.
-        dir: PathBuf,
-        /// The animation to write: .gif, or .png/.apng for APNG (default <dir>/animation.gif).
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// Frames per second (GIF at most 50).
-        #[arg(long, default_value_t = 20.0)]
-        fps: f64,
-        /// Play once instead of looping.
-        #[arg(long)]
-        once: bool,
-    },
-    /// Validate a scene (TOML, or a NairnMPM XML input) and print its size,
-    /// time step and memory estimate.
-    Check { scene: PathBuf },
-    /// Convert a NairnMPM XML input into an mmpm TOML scene (SI units).
-    Convert {
-        input: PathBuf,
-        /// The TOML file to write.
-        #[arg(short, long)]
-        output: PathBuf,
-    },
-    /// List the GPU adapters with the features that matter to mmpm.
-    Adapters,
-    /// Time a generated case (or --scene) on the CPU path and each GPU adapter;
-    /// --scaling sweeps the particle count and the grid and writes CSV + PNG.
-    Bench(mmpm::bench::BenchArgs),
-    /// Accuracy study: verification scenes over cell sizes, methods and backends
-    /// (error against wall time and cell size, fitted orders) and the stability
-    /// map over the time-step factor; writes CSV + PNG.
-    Study(mmpm::study::StudyArgs),
-}
 
 fn main() {
     if let Err(e) = real_main() {
@@ -112,7 +19,7 @@ fn main() {
 }
 
 fn real_main() -> Result<()> {
-    match Cli::parse().command {
+    match cli::parse() {
         Command::Run {
             scene,
             gpu,
@@ -129,20 +36,60 @@ fn real_main() -> Result<()> {
         Command::Convert { input, output } => convert(&input, &output),
         Command::Adapters => adapters(),
         Command::Bench(args) => {
-            let report = mmpm::bench::run(&args, &mut |line: &str| eprintln!("mmpm bench: {line}"))?;
+            let report = bench::run(&bench_config(args)?, &mut |line: &str| eprintln!("mmpm bench: {line}"))?;
             print!("{report}");
             Ok(())
         }
         Command::Study(args) => {
-            let command = std::iter::once("mmpm".to_string())
-                .chain(std::env::args().skip(1))
-                .collect::<Vec<_>>()
-                .join(" ");
-            let opts = mmpm::study::StudyOptions::from_args(&args, command);
-            let report = mmpm::study::run_study(&opts, &mut |line: &str| eprintln!("mmpm study: {line}"))?;
+            let report = study::run_study(&study_options(args), &mut |line: &str| eprintln!("mmpm study: {line}"))?;
             print!("{report}");
             Ok(())
         }
+    }
+}
+
+/// The command line as typed ("mmpm bench --scaling ..."), for figure labels.
+fn command_line() -> String {
+    std::iter::once("mmpm".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn bench_config(args: BenchArgs) -> Result<bench::BenchConfig> {
+    let method = bench::parse_method(&args.method)?;
+    let atomics: AtomicsMode = args.atomics.parse().map_err(anyhow::Error::msg)?;
+    let gpu_api: BackendChoice = args.gpu_api.parse().map_err(anyhow::Error::msg)?;
+    Ok(bench::BenchConfig {
+        cases: args.case.cases(),
+        scene: args.scene,
+        particles: args.particles,
+        steps: args.steps,
+        warmup: args.warmup,
+        repeat: args.repeat,
+        method,
+        backends: args.backend.into(),
+        adapter: args.adapter,
+        gpu_api,
+        atomics,
+        scaling: args.scaling,
+        sizes: args.sizes,
+        grid_scales: args.grid_scales,
+        out: args.out,
+        command: command_line(),
+    })
+}
+
+fn study_options(args: StudyArgs) -> study::StudyOptions {
+    study::StudyOptions {
+        quick: args.quick,
+        backends: args.backend.into(),
+        gpu: GpuOptions {
+            adapter: args.adapter,
+            ..Default::default()
+        },
+        out_dir: args.out.unwrap_or_else(|| PathBuf::from("out").join("study")),
+        command: command_line(),
     }
 }
 
@@ -215,47 +162,6 @@ fn adapters() -> Result<()> {
     Ok(())
 }
 
-fn gpu_options(args: &GpuArgs) -> GpuOptions {
-    let atomics = match args.atomics {
-        Atomics::Auto => AtomicsMode::Auto,
-        Atomics::Native => AtomicsMode::Native,
-        Atomics::Cas => AtomicsMode::Cas,
-    };
-    GpuOptions {
-        adapter: args.adapter.clone(),
-        atomics,
-        ..Default::default()
-    }
-}
-
-/// The solver the arguments ask for. `auto` prefers a hardware GPU, then a
-/// software adapter, then the CPU path, and says which it took and why.
-fn make_solver(model: &Model, args: &GpuArgs) -> Result<Box<dyn Solver>> {
-    match args.backend {
-        Backend::Cpu => Ok(Box::new(CpuSolver::new(model))),
-        Backend::Gpu => {
-            let s = GpuSolver::new(model, &gpu_options(args)).context("--backend gpu")?;
-            Ok(Box::new(s))
-        }
-        Backend::Auto => match GpuSolver::new(model, &gpu_options(args)) {
-            Ok(s) => {
-                let kind = if s.context().is_software() {
-                    "software adapter (no hardware GPU found)"
-                } else {
-                    "hardware GPU"
-                };
-                eprintln!("mmpm: backend auto: took the {kind} {}", s.context().describe());
-                Ok(Box::new(s))
-            }
-            Err(e) if args.adapter.is_some() || args.atomics != Atomics::Auto => Err(e).context("--backend auto with --adapter/--atomics"),
-            Err(e) => {
-                eprintln!("mmpm: backend auto: no usable GPU adapter ({e}); taking the CPU path");
-                Ok(Box::new(CpuSolver::new(model)))
-            }
-        },
-    }
-}
-
 struct Bar(Option<indicatif::ProgressBar>);
 
 impl Progress for Bar {
@@ -266,7 +172,7 @@ impl Progress for Bar {
     }
     fn advance(&self, done: u64) {
         if let Some(b) = &self.0 {
-            if done % 16 == 0 {
+            if done.is_multiple_of(16) {
                 b.set_position(done);
             }
         }
@@ -290,7 +196,10 @@ fn animate(dir: &Path, out: &Path, fps: f64, loop_forever: bool) -> Result<()> {
 fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool, vtk: bool, gif: bool) -> Result<()> {
     // Everything that can fail on input fails before the output folder exists.
     let model = load(path)?;
-    let mut solver = make_solver(&model, gpu)?;
+    let (mut solver, opened) = mmpm::open_solver(&model, &gpu.backend_options())?;
+    if let Some(note) = opened.note {
+        eprintln!("mmpm: {note}");
+    }
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(path.file_stem().unwrap_or_default()));
     std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create the output folder", out.display()))?;
     eprintln!(

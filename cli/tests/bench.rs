@@ -2,9 +2,9 @@
 //! path, and the GPU where an adapter exists), the scaling CSV and charts, and
 //! the CLI. No timing assertions: only that the numbers are there and sane.
 
-use mmpm::bench::{self, Backend, BenchOptions, Case, CaseSpec, StageSource, SweepPoint};
 use mmpm::gpu::{test_adapter_or_skip, GpuOptions};
 use mmpm::output::chart::{LineChart, Series, COLORS};
+use mmpm_cli::bench::{self, BenchOptions, Case, CaseSpec, StageSource, SweepPoint, Target};
 use std::process::Command;
 
 const OPTS: BenchOptions = BenchOptions {
@@ -50,7 +50,7 @@ fn check(r: &bench::BenchResult, m: &mmpm::Model, case: Case) {
 fn cpu_table_fields() {
     for case in [Case::Single, Case::Contact] {
         let m = model(case, 1000);
-        let r = bench::bench(&m, &Backend::Cpu, case.name(), &OPTS).unwrap_or_else(|e| panic!("{e}"));
+        let r = bench::bench(&m, &Target::Cpu, case.name(), &OPTS).unwrap_or_else(|e| panic!("{e}"));
         check(&r, &m, case);
         assert!(r.adapter.is_none() && r.backend.starts_with("cpu"));
         assert_eq!(r.stage_source, StageSource::CpuTimers);
@@ -71,7 +71,7 @@ fn gpu_table_fields() {
         return;
     };
     let has_timestamps = ctx.timestamps;
-    let backend = Backend::gpu(ctx);
+    let backend = Target::gpu(ctx);
     for case in [Case::Single, Case::Contact] {
         let m = model(case, 1000);
         let r = bench::bench(&m, &backend, case.name(), &OPTS).unwrap_or_else(|e| panic!("{e}"));
@@ -93,8 +93,8 @@ fn cpu_and_gpu_count_the_same_active_nodes() {
         return;
     };
     let m = model(Case::Contact, 1000);
-    let a = bench::bench(&m, &Backend::Cpu, "contact", &OPTS).unwrap();
-    let b = bench::bench(&m, &Backend::gpu(ctx), "contact", &OPTS).unwrap();
+    let a = bench::bench(&m, &Target::Cpu, "contact", &OPTS).unwrap();
+    let b = bench::bench(&m, &Target::gpu(ctx), "contact", &OPTS).unwrap();
     // The same steps (warm-up, rounds, no profile steps on the CPU): allow a few
     // nodes at the edge of the support where f32 sums differ.
     assert!(
@@ -119,7 +119,7 @@ fn scaling_csv_and_charts() {
         profile_steps: 1,
     };
     let mut lines = Vec::new();
-    let pts: Vec<SweepPoint> = bench::scaling(&[Case::Single], mmpm::scene::Method::UslMinus, &[Backend::Cpu], &opts, &mut |l| {
+    let pts: Vec<SweepPoint> = bench::scaling(&[Case::Single], mmpm::scene::Method::UslMinus, &[Target::Cpu], &opts, &mut |l| {
         lines.push(l.to_string())
     })
     .unwrap();
@@ -148,7 +148,7 @@ fn scaling_csv_and_charts() {
 
 #[test]
 fn date_label() {
-    let d = bench::today_utc();
+    let d = mmpm_cli::common::today_utc();
     assert_eq!(d.len(), 10, "{d}");
     assert!(d.starts_with("20") && d.as_bytes()[4] == b'-' && d.as_bytes()[7] == b'-', "{d}");
 }

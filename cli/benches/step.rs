@@ -1,6 +1,6 @@
 //! Criterion benchmarks: whole steps per backend at three sizes, and the main
 //! stages alone, on the generated `single` and `contact` cases of
-//! `mmpm::bench` (USL−, uGIMP, 2 × 2 particles per cell).
+//! `mmpm_cli::bench` (USL−, uGIMP, 2 × 2 particles per cell).
 //!
 //! ```sh
 //! cargo bench --bench step                 # everything (a few minutes)
@@ -18,11 +18,11 @@
 //! is none.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput};
-use mmpm::bench::{case_model, Case, CaseSpec};
 use mmpm::cpu::CpuSolver;
 use mmpm::gpu::{GpuContext, GpuOptions, GpuSolver};
 use mmpm::step::{stages, Stage};
 use mmpm::{Model, Solver};
+use mmpm_cli::bench::{case_model, Case, CaseSpec};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
