@@ -119,6 +119,10 @@ fn the_solver_library_has_no_cli_types() {
             continue;
         }
         let text = code(&std::fs::read_to_string(&f).expect("read source"));
-        assert!(!text.contains("clap::") && !text.contains("use clap"), "{} uses clap: CLI types belong in the binary", f.display());
+        assert!(
+            !text.contains("clap::") && !text.contains("use clap"),
+            "{} uses clap: CLI types belong in the binary",
+            f.display()
+        );
     }
 }
