@@ -50,14 +50,18 @@
 //! wide (see `interface_bar`); measured there positions ≤ 9.3e-7, velocities
 //! ≤ 9.0e-6, stresses ≤ 1.8e-5 (lavapipe, native and CAS).
 
+#[path = "common/skip.rs"]
+mod skip;
+
 use mmpm::cpu::CpuSolver;
 use mmpm::gpu::kernels::dispatch_size;
-use mmpm::gpu::{test_adapter_or_skip, AtomicsMode, BackendChoice, ContactDispatch, GpuContext, GpuError, GpuOptions, GpuSolver};
+use mmpm::gpu::{AtomicsMode, BackendChoice, ContactDispatch, GpuContext, GpuError, GpuOptions, GpuSolver};
 use mmpm::model::{node, Particle};
 use mmpm::physics::ContactTally;
 use mmpm::scene::Method;
 use mmpm::step::{stages, Stage};
 use mmpm::{Model, Scene, Solver, SolverError};
+use skip::gpu_or_skip;
 use std::sync::{Arc, OnceLock};
 
 const NODE_TOL: f32 = 1e-5;
@@ -76,7 +80,7 @@ fn context(atomics: AtomicsMode) -> Option<Arc<GpuContext>> {
         _ => &AUTO,
     };
     cell.get_or_init(|| {
-        let c = test_adapter_or_skip(&GpuOptions { atomics, ..Default::default() });
+        let c = gpu_or_skip(&GpuOptions { atomics, ..Default::default() });
         if let Some(c) = &c {
             eprintln!("GPU context ({}): {}", atomics.name(), c.describe());
         }
@@ -1277,17 +1281,12 @@ fn adapter_errors_are_clear() {
 /// float atomics) with the CAS fallback, against the CPU.
 #[test]
 fn gl_backend_with_cas_matches_cpu() {
-    // An image without EGL/Mesa GL can opt out explicitly; otherwise CI needs GL.
-    if std::env::var_os("MMPM_SKIP_GL").is_some() {
-        eprintln!("*** SKIPPING the GL backend test: MMPM_SKIP_GL is set");
-        return;
-    }
     let gl = GpuOptions {
         backend: BackendChoice::Gl,
         atomics: AtomicsMode::Cas,
         ..Default::default()
     };
-    let Some(ctx) = test_adapter_or_skip(&gl) else {
+    let Some(ctx) = gpu_or_skip(&gl) else {
         return;
     };
     eprintln!("GL context: {}", ctx.describe());
@@ -1365,7 +1364,7 @@ fn stage_timings_cover_the_step() {
         timestamps: true,
         ..Default::default()
     };
-    let Some(ctx) = test_adapter_or_skip(&opts) else {
+    let Some(ctx) = gpu_or_skip(&opts) else {
         return;
     };
     let m = two_disks(Method::UsavgPlus, "uGIMP");
@@ -1401,7 +1400,7 @@ fn stage_timings_cover_the_step() {
 /// and a second solver on the device builds none.
 #[test]
 fn one_pipeline_per_distinct_kernel() {
-    let Some(ctx) = test_adapter_or_skip(&GpuOptions::default()) else {
+    let Some(ctx) = gpu_or_skip(&GpuOptions::default()) else {
         return;
     };
     let m = two_disks(Method::UsavgPlus, "uGIMP");

@@ -19,10 +19,8 @@ fn read_series(pvds: &[&Path]) -> Option<Value> {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/vtk/read_series.py");
     let out = Command::new("python3").arg(&script).args(pvds).output();
     let missing = |why: String| {
-        if std::env::var_os("CI").is_some() {
-            panic!("CI is set, so the independent VTK reader is required (python3 -m pip install vtk), but: {why}");
-        }
-        eprintln!("\n*** SKIPPING VTK READ-BACK: {why}\n*** (python3 -m pip install vtk; CI=1 makes this a failure)\n");
+        let last = why.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string();
+        common::skip::skip(&format!("no independent VTK reader (python3 -m pip install vtk): {last}"));
         None
     };
     match out {
@@ -45,7 +43,7 @@ fn check_series(path: SolverPath) {
     let mut solver: Box<dyn Solver> = match path {
         SolverPath::Cpu => Box::new(CpuSolver::new(&model)),
         SolverPath::Gpu => {
-            let Some(ctx) = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options")) else {
+            let Some(ctx) = common::skip::gpu_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options")) else {
                 return;
             };
             Box::new(mmpm::gpu::GpuSolver::with_context(ctx, &model).unwrap())

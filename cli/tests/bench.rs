@@ -2,9 +2,13 @@
 //! path, and the GPU where an adapter exists), the scaling CSV and charts, and
 //! the CLI. No timing assertions: only that the numbers are there and sane.
 
-use mmpm::gpu::{test_adapter_or_skip, GpuOptions};
+#[path = "../../tests/common/skip.rs"]
+mod skip;
+
+use mmpm::gpu::GpuOptions;
 use mmpm::output::chart::{LineChart, Series, COLORS};
 use mmpm_cli::bench::{self, BenchOptions, Case, CaseSpec, StageSource, SweepPoint, Target};
+use skip::gpu_or_skip;
 use std::process::Command;
 
 const OPTS: BenchOptions = BenchOptions {
@@ -64,7 +68,7 @@ fn cpu_table_fields() {
 
 #[test]
 fn gpu_table_fields() {
-    let Some(ctx) = test_adapter_or_skip(&GpuOptions {
+    let Some(ctx) = gpu_or_skip(&GpuOptions {
         timestamps: true,
         ..GpuOptions::from_env().expect("MMPM_* options")
     }) else {
@@ -89,7 +93,7 @@ fn gpu_table_fields() {
 
 #[test]
 fn cpu_and_gpu_count_the_same_active_nodes() {
-    let Some(ctx) = test_adapter_or_skip(&GpuOptions::from_env().expect("MMPM_* options")) else {
+    let Some(ctx) = gpu_or_skip(&GpuOptions::from_env().expect("MMPM_* options")) else {
         return;
     };
     let m = model(Case::Contact, 1000);

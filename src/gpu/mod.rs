@@ -494,19 +494,3 @@ const _: fn() = || {
     send::<GpuSolver>();
     send::<Arc<GpuContext>>();
 };
-
-/// For tests: a device context, or `None` to skip. In CI (`CI` set) a missing
-/// adapter or an adapter that cannot do what `opts` asks is an error that fails
-/// the test; on a developer machine without one the test skips, loudly.
-pub fn test_adapter_or_skip(opts: &GpuOptions) -> Option<Arc<GpuContext>> {
-    match GpuContext::new(opts) {
-        Ok(c) => Some(Arc::new(c)),
-        Err(e) => {
-            if std::env::var_os("CI").is_some() {
-                panic!("CI is set, so a GPU adapter is required (lavapipe: apt-get install mesa-vulkan-drivers), but: {e}");
-            }
-            eprintln!("\n*** SKIPPING GPU TEST: {e}\n*** (set CI=1 to make this a failure)\n");
-            None
-        }
-    }
-}

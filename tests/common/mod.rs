@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod nairn;
+pub mod skip;
 
 use mmpm::cpu::CpuSolver;
 use mmpm::sim::{run, NoProgress, RunOptions, RunOutcome};
@@ -58,7 +59,7 @@ pub enum Path {
 }
 
 /// Run to the end time on one path; `None` when the GPU test is skipped (no
-/// adapter on a developer machine; in CI a missing adapter fails instead).
+/// adapter on a developer machine, said by `skip::skip`; in CI it fails instead).
 pub fn run_on(path: Path, model: &Model) -> Option<RunOutcome> {
     run_on_full(path, model).map(|(out, _)| out)
 }
@@ -79,7 +80,7 @@ fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOut
     let mut solver: Box<dyn mmpm::Solver> = match path {
         Path::Cpu => Box::new(CpuSolver::new(model)),
         Path::Gpu => {
-            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
+            let ctx = skip::gpu_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
             Box::new(mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}")))
         }
     };

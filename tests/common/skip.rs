@@ -71,7 +71,9 @@ pub fn gpu_or_skip(opts: &mmpm::gpu::GpuOptions) -> Option<std::sync::Arc<mmpm::
     match mmpm::gpu::GpuContext::new(opts) {
         Ok(c) => Some(std::sync::Arc::new(c)),
         Err(e) => {
-            skip(&format!("GPU adapter unavailable: {e}; install one, e.g. lavapipe: apt-get install mesa-vulkan-drivers libvulkan1"));
+            skip(&format!(
+                "GPU adapter unavailable: {e}; install one, e.g. lavapipe: apt-get install mesa-vulkan-drivers libvulkan1"
+            ));
             None
         }
     }
