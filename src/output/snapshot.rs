@@ -577,7 +577,19 @@ impl Colouring {
 pub fn render(model: &Model, particles: &[Particle], time: f64, style: &SnapshotStyle) -> RgbImage {
     let lay = Layout::new(model, style);
     let (w, h) = (lay.width, lay.height);
-    let k = lay.text_scale;
+    let col = colouring(model, particles, style);
+    let mut buf = vec![255u8; w as usize * h as usize * 3];
+    draw_grid(&mut Canvas { buf: &mut buf, w, h }, model, &lay);
+    draw_particles(&mut buf, particles, &col, &lay);
+    let mut cv = Canvas { buf: &mut buf, w, h };
+    draw_colorbar(&mut cv, &col, style, &lay);
+    draw_labels(&mut cv, model, style, time, &lay);
+    RgbImage::from_raw(w, h, buf).expect("buffer matches the image size")
+}
+
+/// How particles are coloured, with the value range of a colour bar (fixed by
+/// the style, else the particles' own range).
+fn colouring(model: &Model, particles: &[Particle], style: &SnapshotStyle) -> Colouring {
     let mats = &model.scene.materials;
     let mut col = Colouring {
         mode: style.color,
@@ -607,11 +619,14 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
             }
         };
     }
+    col
+}
 
-    let mut buf = vec![255u8; w as usize * h as usize * 3];
-    let mut cv = Canvas { buf: &mut buf, w, h };
+/// Cell lines (where cells are large enough to see), then the frame just
+/// outside the domain.
+fn draw_grid(cv: &mut Canvas, model: &Model, lay: &Layout) {
+    let k = lay.text_scale;
     let (px, py, pw, ph) = (lay.plot_x as i64, lay.plot_y as i64, lay.plot_w as i64, lay.plot_h as i64);
-    // Cell lines, then the frame just outside the domain.
     let g = &model.scene.grid;
     let cell_px = [g.cell[0] * lay.scale[0], g.cell[1] * lay.scale[1]];
     if cell_px[0] >= 8.0 && cell_px[1] >= 8.0 {
@@ -626,12 +641,16 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
     }
     let t = (k as i64 / 2).max(1);
     cv.outline(px - t, py - t, pw + 2 * t, ph + 2 * t, t, FRAME_COLOR);
+}
 
-    // Particles: bin by band of rows (in index order), rasterise bands in parallel.
+/// Particles: binned by band of rows (in index order), bands rasterised in
+/// parallel and blended over the background by coverage.
+fn draw_particles(buf: &mut [u8], particles: &[Particle], col: &Colouring, lay: &Layout) {
+    let w = lay.width;
     let nb = (lay.plot_h as usize).div_ceil(BAND);
     let spans: Vec<[u32; 2]> = particles
         .par_iter()
-        .map(|p| match geometry(p, &lay) {
+        .map(|p| match geometry(p, lay) {
             Some(g) => [(g.bbox[2] - lay.plot_y) / BAND as u32, (g.bbox[3] - 1 - lay.plot_y) / BAND as u32 + 1],
             None => [0, 0],
         })
@@ -662,8 +681,8 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
         let mut acc = vec![[0f32; 4]; nrows as usize * lay.plot_w as usize];
         for &i in &index[start[b]..start[b + 1]] {
             let p = &particles[i as usize];
-            if let Some(g) = geometry(p, &lay) {
-                rasterise(&g, col.color(p), &lay, &mut acc, y0, nrows);
+            if let Some(g) = geometry(p, lay) {
+                rasterise(&g, col.color(p), lay, &mut acc, y0, nrows);
             }
         }
         for r in 0..nrows as usize {
@@ -685,10 +704,12 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
             }
         }
     });
+}
 
-    // Colour bar.
-    let mut cv = Canvas { buf: &mut buf, w, h };
-    let lh = 12 * k as i64;
+/// The colour bar with its unit and end values, when the style has one.
+fn draw_colorbar(cv: &mut Canvas, col: &Colouring, style: &SnapshotStyle, lay: &Layout) {
+    let k = lay.text_scale;
+    let py = lay.plot_y as i64;
     let ch = 7 * k as i64;
     if let Some([bx, by, bw, bh]) = lay.colorbar {
         let (bx, by, bw, bh) = (bx as i64, by as i64, bw as i64, bh as i64);
@@ -707,8 +728,13 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
         cv.fill(bx + bw, by, k as i64, 1, OUTLINE_COLOR);
         cv.fill(bx + bw, by + bh - 1, k as i64, 1, OUTLINE_COLOR);
     }
+}
 
-    // Label strip: legend rows and the time in the right corner.
+/// The label strip: legend rows, and the time in the right corner.
+fn draw_labels(cv: &mut Canvas, model: &Model, style: &SnapshotStyle, time: f64, lay: &Layout) {
+    let (k, w) = (lay.text_scale, lay.width);
+    let lh = 12 * k as i64;
+    let ch = 7 * k as i64;
     let m = 4 * k;
     let items = legend_items(model, style);
     let row_w = w - 2 * m;
@@ -729,8 +755,6 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
     let tlabel = format!("t = {time:.3e} s");
     let tx = (w - m) as i64 - text_width(&tlabel, k) as i64;
     cv.text(tx, lay.strip_y as i64, &tlabel, k, TEXT_COLOR);
-
-    RgbImage::from_raw(w, h, buf).expect("buffer matches the image size")
 }
 
 /// Encodes the image as PNG next to `path` and renames it into place, so a
