@@ -1,6 +1,6 @@
 //! PNG snapshots: layout, palette colours, solid bodies, colour bars,
 //! determinism, atomic writes and a million particles (their render time is
-//! measured in `benches/snapshot.rs`, not asserted here). Set
+//! measured in `cli/benches/snapshot.rs`, not asserted here). Set
 //! MMPM_SNAPSHOT_OUT=dir to keep the pictures for a look.
 
 use mmpm::model::Particle;
@@ -315,7 +315,7 @@ fn lattice(n: usize) -> (Model, Vec<Particle>) {
 
 #[test]
 fn renders_a_million_particles() {
-    // No timing here (a loaded machine would fail it): `cargo bench --bench snapshot`.
+    // No timing here (a loaded machine would fail it): `cargo bench -p mmpm-cli --bench snapshot`.
     for n in [316usize, 1000] {
         let (model, parts) = lattice(n);
         for mode in [SnapshotColor::Material, SnapshotColor::Stress] {

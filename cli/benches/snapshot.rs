@@ -4,7 +4,7 @@
 //! loaded machine could fail; it is measured here instead.
 //!
 //! ```sh
-//! cargo bench --bench snapshot
+//! cargo bench -p mmpm-cli --bench snapshot
 //! ```
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
