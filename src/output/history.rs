@@ -105,6 +105,16 @@ pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reac
         .collect()
 }
 
+/// A CSV field as RFC 4180 writes it: quoted, with quotes doubled, when it
+/// holds a comma, a quote or a line break; as it is otherwise.
+pub fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\"")).into()
+    } else {
+        s.into()
+    }
+}
+
 pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
     let mut s = String::with_capacity(64 + rows.len() * 200);
     s.push_str(HEADER);
@@ -115,7 +125,7 @@ pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
             "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e},{:.9e},{:.3}",
             r.step,
             r.time,
-            model.scene.materials[r.material].name,
+            csv_field(&model.scene.materials[r.material].name),
             r.mass,
             r.x[0],
             r.x[1],
