@@ -182,3 +182,225 @@ fn history_csv_quotes_material_names() {
 }
 
 // ---- XML entities ------------------------------------------------------------
+
+#[test]
+fn values_that_overflow_f32_are_refused() {
+    check(&edit("E = 1.0e6", "E = 1e308"), "material[0].E", &["32-bit", "1e308"]);
+    check(&edit("E = 1.0e6", "E = 1e39"), "material[0].E", &["32-bit"]);
+    check(&edit("rho = 1000.0", "rho = 1e-50"), "material[0].rho", &["rounds to 0"]);
+}
+
+#[test]
+fn values_that_overflow_f32_elsewhere() {
+    // λ + 2μ overflows although E fits.
+    check(
+        &edit("E = 1.0e6", "E = 1e30").replace("nu = 0.3", "nu = 0.4999999999"),
+        "material[0].nu",
+        &["P-wave modulus", "32-bit"],
+    );
+    check(&edit("end_time = 0.01", "end_time = 0.01\ngravity = [0.0, -1e39]"), "run.gravity", &["32-bit"]);
+    check(&format!("{GOOD}velocity = [1e40, 0.0]\n"), "body[0].velocity", &["32-bit"]);
+    check(&edit("cell = 0.05", "cell = 0.05\nthickness = 1e-60"), "grid.thickness", &["rounds to 0"]);
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"coulomb\"\nfriction = 1e39\n"),
+        "contact[0].friction",
+        &["32-bit"],
+    );
+    check(
+        &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"interface\"\ndt = 1e-60\ndn_tension = -1.0\ndn_compression = -1.0\n"),
+        "contact[0].dt",
+        &["rounds to 0"],
+    );
+    check(&with_rigid("[1e39, 0.0]"), "material[1].velocity", &["32-bit"]);
+}
+
+#[test]
+fn absurd_step_counts_are_refused() {
+    // 1e6 s at dt = 1e-9 s: 1e15 steps.
+    let msg = check(
+        &edit("end_time = 0.01\noutput_interval = 0.001", "end_time = 1e6\noutput_interval = 1e3\ndt = 1e-9"),
+        "run.end_time",
+        &["1.0000e15 steps", "run.max_steps = 1000000000", "run.max_steps = 1000000000000000"],
+    );
+    assert!(msg.contains("fix:"));
+    // 2⁶⁴ and beyond.
+    check(&edit("end_time = 0.01", "end_time = 1e300"), "run.end_time", &["steps", "run.max_steps"]);
+    // run.max_steps raises the limit: the scene is accepted (and not run here).
+    let s = Scene::parse(
+        &edit(
+            "end_time = 0.01\noutput_interval = 0.001",
+            "end_time = 2.0\noutput_interval = 1.0\ndt = 1e-9\nmax_steps = 3000000000",
+        ),
+        "ok.toml",
+    )
+    .unwrap();
+    assert_eq!(s.run.max_steps, 3_000_000_000);
+    // Lowering it is allowed too; an absurd value is not.
+    check(
+        &edit("end_time = 0.01", "end_time = 0.01\nmax_steps = 10"),
+        "run.end_time",
+        &["more than run.max_steps = 10"],
+    );
+    check(&edit("end_time = 0.01", "end_time = 0.01\nmax_steps = 0"), "run.max_steps", &["at least 1"]);
+}
+
+#[test]
+fn vectors_need_exactly_two_elements() {
+    let cases = [
+        ("origin = [0.0, 0.0]", "origin = [0.0, 0.0, 0.0]", "`origin`"),
+        ("size = [1.0, 0.5]", "size = [1.0, 0.5, 0.5]", "`size`"),
+        ("end_time = 0.01", "end_time = 0.01\ngravity = [0.0, -9.8, 1.0]", "`gravity`"),
+        ("min = [0.1, 0.1]", "min = [0.1, 0.1, 0.1]", "`min`"),
+        ("max = [0.4, 0.3]", "max = [0.4, 0.3, 9.0]", "`max`"),
+        ("cell = 0.05", "cells = [20, 10, 5]", "`cells`"),
+    ];
+    for (from, to, key) in cases {
+        check_syntax(&edit(from, to), to.lines().last().unwrap(), &[key, "3", "exactly 2"]);
+    }
+    let body = |line: &str| format!("{GOOD}{line}\n");
+    check_syntax(&body("velocity = [1.0, 0.0, 5.0]"), "velocity = [1.0", &["`velocity`", "exactly 2"]);
+    check_syntax(
+        &body("velocity_sine = { amplitude = [1.0, 0.0, 0.0], direction = [1.0, 0.0], wavelength = 1.0 }"),
+        "velocity_sine",
+        &["`amplitude`", "exactly 2"],
+    );
+    let disk = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ disk = { center = [0.3, 0.2, 7.0], radius = 0.1 } }",
+    );
+    check_syntax(&disk, "disk", &["`center`", "exactly 2"]);
+    let ellipse = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ ellipse = { center = [0.3, 0.2], radii = [0.1, 0.05, 0.01] } }",
+    );
+    check_syntax(&ellipse, "ellipse", &["`radii`", "exactly 2"]);
+    let polygon = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ polygon = [[0.1, 0.1], [0.4, 0.1, 0.0], [0.4, 0.3]] }",
+    );
+    check_syntax(&polygon, "polygon", &["polygon vertex 1 has 3 values", "exactly 2"]);
+    let contact = format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\nnormal = [0.0, 1.0, 0.0]\n");
+    check_syntax(&contact, "normal =", &["`normal`", "exactly 2"]);
+    let materials = format!("{GOOD}\n[multimaterial]\n[[contact]]\nmaterials = [\"steel\", \"steel\", \"x\"]\nlaw = \"stick\"\n");
+    check_syntax(&materials, "materials =", &["`materials`", "exactly 2"]);
+    // The rigid velocity and its table rows: checked in validation with the key.
+    check(&with_rigid("[1.0, 0.0, 0.0]"), "material[1].velocity", &["3 numbers, not 2"]);
+    check(
+        &with_rigid("{ table = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0, 4.0]] }"),
+        "material[1].velocity.table[1]",
+        &["row 1 has 4 numbers, not 3"],
+    );
+    // Two elements still read as before.
+    common::model(&common::parse(&with_rigid("{ table = [[0.0, 1.0, 0.0], [1.0, 1.0, 0.0]] }")));
+}
+
+#[test]
+fn self_intersecting_polygons_are_refused() {
+    let bowtie = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ polygon = [[0.1, 0.1], [0.4, 0.3], [0.4, 0.1], [0.1, 0.3]] }",
+    );
+    check(&bowtie, "body[0].shape.polygon", &["self-intersecting", "edge 0", "edge 2"]);
+    // A spike that folds back along itself.
+    let spike = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ polygon = [[0.1, 0.1], [0.4, 0.1], [0.4, 0.3], [0.4, 0.2], [0.1, 0.3]] }",
+    );
+    check(&spike, "body[0].shape.polygon", &["self-intersecting"]);
+    // A closing vertex equal to the first is still a simple polygon.
+    let closed = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ polygon = [[0.1, 0.1], [0.4, 0.1], [0.4, 0.3], [0.1, 0.3], [0.1, 0.1]] }",
+    );
+    assert_eq!(common::model(&common::parse(&closed)).particles.len(), 6 * 4 * 4);
+    // Concave but simple (an L): accepted.
+    let l = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ polygon = [[0.1, 0.1], [0.4, 0.1], [0.4, 0.2], [0.2, 0.2], [0.2, 0.3], [0.1, 0.3]] }",
+    );
+    common::model(&common::parse(&l));
+}
+
+#[test]
+fn nan_disk_centre_names_the_centre() {
+    let text = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ disk = { center = [nan, 0.2], radius = 0.1 } }",
+    );
+    let msg = check(&text, "body[0].shape.disk.center", &["finite"]);
+    assert!(!msg.contains("radius"), "{msg}");
+}
+
+#[test]
+fn nan_angle_names_the_angle() {
+    let text = edit("max = [0.4, 0.3] }", "max = [0.4, 0.3], angle = nan }");
+    let msg = check(&text, "body[0].shape.rect.angle", &["finite angle", "NaN"]);
+    assert!(!msg.contains("smaller than the particle spacing"), "{msg}");
+    let text = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ ellipse = { center = [0.3, 0.2], radii = [0.1, 0.05], angle = inf } }",
+    );
+    check(&text, "body[0].shape.ellipse.angle", &["finite angle"]);
+}
+
+#[test]
+fn nan_polygon_vertex_names_the_vertex() {
+    let text = edit(
+        "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
+        "{ polygon = [[0.1, 0.1], [0.4, nan], [0.4, 0.3]] }",
+    );
+    let msg = check(&text, "body[0].shape.polygon", &["vertex 1", "NaN", "finite"]);
+    assert!(!msg.contains("got 3"), "{msg}");
+}
+
+#[test]
+fn short_table_row_names_the_row() {
+    let msg = check(
+        &with_rigid("{ table = [[0.0, 1.0, 0.0], [1.0, 2.0]] }"),
+        "material[1].velocity.table[1]",
+        &["row 1 has 2 numbers, not 3", "[t, vx, vy]"],
+    );
+    assert!(!msg.contains("untagged"), "{msg}");
+    // A velocity of the wrong type says what it must be.
+    let msg = check_syntax(&with_rigid("\"fast\""), "velocity = \"fast\"", &["`velocity` must be [vx, vy]"]);
+    assert!(!msg.contains("untagged"), "{msg}");
+}
+
+#[test]
+fn empty_xml_file_is_not_read_as_toml() {
+    for (text, file) in [("", "empty.xml"), ("\n  \n", "empty.xml"), ("", "empty.toml")] {
+        let msg = Scene::parse(text, file).expect_err("refused").to_string();
+        eprintln!("{msg}");
+        assert!(msg.starts_with(file) && msg.contains("empty"), "{msg}");
+        assert!(!msg.contains("run"), "{msg}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("x.xml");
+    std::fs::write(&p, "").unwrap();
+    let msg = Scene::load(&p).expect_err("refused").to_string();
+    assert!(msg.contains("NairnMPM") && msg.contains("empty"), "{msg}");
+    // A file named .xml that holds TOML is read as XML, and says so.
+    let msg = Scene::parse(GOOD, "scene.xml").expect_err("refused").to_string();
+    assert!(msg.starts_with("scene.xml:"), "{msg}");
+}
+
+#[test]
+fn too_soft_material_fix_is_possible() {
+    // c ≈ 1.2e-3 m/s: the CFL step (≈ 21 s) is longer than the whole run (0.01 s).
+    let msg = check(
+        &edit("E = 1.0e6", "E = 1.0e-3"),
+        "run.output_interval",
+        &["longer than the whole run", "run.dt = "],
+    );
+    assert!(!msg.contains("make the interval at least one time step"), "{msg}");
+    // The suggested fixed step is accepted.
+    let dt = msg
+        .split("run.dt = ")
+        .nth(1)
+        .unwrap()
+        .split(|c: char| c.is_whitespace() || c == ',' || c == ')')
+        .next()
+        .unwrap();
+    let fixed = edit("E = 1.0e6", "E = 1.0e-3").replace("output_interval = 0.001", &format!("output_interval = 0.001\ndt = {dt}"));
+    common::model(&common::parse(&fixed));
+}

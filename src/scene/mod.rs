@@ -107,6 +107,50 @@ pub struct RunSpec {
     pub gravity: [f64; 2],
     /// Gravity rises as (1 − cos(π t/T))/2 over T; zero means applied at once.
     pub gravity_ramp: f64,
+    /// Most time steps a run may take (`run.max_steps`, default [`DEFAULT_MAX_STEPS`]).
+    pub max_steps: u64,
+}
+
+/// Most steps a run takes unless `run.max_steps` says more: at a microsecond a
+/// step (a small scene) that is a quarter of an hour, and end_time/dt above it
+/// is nearly always a unit slip or a far too fine grid.
+pub const DEFAULT_MAX_STEPS: u64 = 1_000_000_000;
+
+/// Refuse a run of more than `run.max_steps` steps (end_time / dt), with the count.
+pub fn check_step_count(scene: &Scene) -> Result<(), SceneError> {
+    let dt = scene.dt();
+    let steps = (scene.run.end_time / dt).ceil();
+    if steps <= scene.run.max_steps as f64 {
+        return Ok(());
+    }
+    let how = match scene.run.time_step {
+        TimeStep::Cfl(c) => format!(
+            "run.cfl = {c} × h/c with h = {:e} m, c = {:.4e} m/s",
+            scene.grid.cell[0].min(scene.grid.cell[1]),
+            scene.max_wave_speed()
+        ),
+        TimeStep::Fixed(_) => "run.dt".to_string(),
+    };
+    Err(SceneError::Invalid {
+        file: scene.file.clone(),
+        key: "run.end_time".into(),
+        problem: format!(
+            "end_time / dt = {:e} s / {dt:e} s is {steps:.4e} steps (dt from {how}), more than run.max_steps = {}",
+            scene.run.end_time, scene.run.max_steps
+        ),
+        fix: format!(
+            "check the units of end_time and the material constants, shorten end_time or coarsen grid.cell; if the run is meant to be that long, set run.max_steps = {:.0} (or more) in [run]",
+            steps.min(9.2e18)
+        ),
+    })
+}
+
+/// Largest magnitude the solver's 32-bit floats hold.
+const F32_MAX: f64 = f32::MAX as f64;
+
+/// Whether `v` is a finite number the kernels' f32 can hold (|v| < 3.4e38).
+fn fits_f32(v: f64) -> bool {
+    v.is_finite() && v.abs() < F32_MAX
 }
 
 #[derive(Debug, Clone)]
@@ -359,7 +403,14 @@ impl Scene {
     }
 
     pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
-        if is_xml(text) {
+        let xml_name = file.to_ascii_lowercase().ends_with(".xml");
+        if text.trim_start_matches('\u{feff}').trim().is_empty() {
+            return Err(SceneError::Io {
+                file: file.to_string(),
+                message: format!("the file is empty (a {} holds nothing)", if xml_name { "NairnMPM XML input" } else { "scene" }),
+            });
+        }
+        if is_xml(text) || xml_name {
             return Scene::from_nairn_xml(text, file);
         }
         let raw: RawScene = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
@@ -438,8 +489,28 @@ fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SceneError {
         }
         None => (0, 0),
     };
-    let message = e.message().trim().to_string();
-    let fix = if message.contains("unknown field") {
+    let mut message = e.message().trim().to_string();
+    // serde's untagged enums say only "did not match any variant of untagged enum X".
+    for (ty, what) in [
+        ("RawVelocity", "`velocity` must be [vx, vy] (m/s) or { table = [[t, vx, vy], ...] }"),
+        ("ScalarOrPair", "`cell` must be a number or a pair [dx, dy] (m)"),
+        ("NormalsValue", "`normals` must be a name (\"maxgrad\", ...) or a number 0–3"),
+    ] {
+        if message.contains(&format!("untagged enum {ty}")) {
+            message = what.to_string();
+        }
+    }
+    // A value's error names the key it belongs to, where the line shows it.
+    if let (Some(span), false) = (e.span(), message.starts_with('`')) {
+        let start = span.start.min(text.len());
+        let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        if let Some(k) = key_before(&text[line_start..start]) {
+            message = format!("`{k}`: {message}");
+        }
+    }
+    let fix = if message.contains("invalid length") || message.contains("expected exactly") {
+        "give exactly the elements the message asks for: mmpm scenes are 2D, so a vector or point is [x, y]".to_string()
+    } else if message.contains("unknown field") {
         "remove the key or correct its spelling; scenes/README.md lists every key".to_string()
     } else if message.contains("unknown variant") {
         "use one of the shapes listed in the message: { rect = {...} }, { disk = {...} }, { ellipse = {...} } or { polygon = [...] }".to_string()
@@ -457,6 +528,17 @@ fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SceneError {
         message,
         fix,
     }
+}
+
+/// The key whose value starts where `prefix` (the line up to the value) ends: `min` in
+/// `shape = { rect = { min = `. `None` when the value does not follow `key =` there.
+fn key_before(prefix: &str) -> Option<&str> {
+    let p = prefix.trim_end().strip_suffix('=')?.trim_end();
+    let k = p
+        .rsplit(|c: char| !(c.is_alphanumeric() || c == '_' || c == '-' || c == '.' || c == '"'))
+        .next()?;
+    let k = k.trim_matches('"');
+    (!k.is_empty()).then_some(k)
 }
 
 struct Validator<'a> {
@@ -486,11 +568,40 @@ impl Validator<'_> {
     }
 
     fn finite_pair(&self, v: [f64; 2], key: &str) -> Result<[f64; 2], SceneError> {
-        if v.iter().all(|x| x.is_finite()) {
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(self.err(key, format!("must be finite numbers, got {v:?}"), "give two finite numbers"));
+        }
+        for x in v {
+            self.f32_range(x, key)?;
+        }
+        Ok(v)
+    }
+
+    /// A value the kernels hold as f32: it must not overflow there (|x| < 3.4e38).
+    fn f32_range(&self, v: f64, key: &str) -> Result<f64, SceneError> {
+        if fits_f32(v) {
             Ok(v)
         } else {
-            Err(self.err(key, "must be finite numbers", "give two finite numbers"))
+            Err(self.err(
+                key,
+                format!("{v:e} does not fit the solver's 32-bit floats (|x| < {F32_MAX:.3e})"),
+                "check the value and its units (SI: m, s, kg, Pa)",
+            ))
         }
+    }
+
+    /// A positive quantity the kernels hold as f32: it must neither overflow
+    /// nor round to zero there.
+    fn f32_positive(&self, v: f64, key: &str) -> Result<f64, SceneError> {
+        self.f32_range(v, key)?;
+        if v > 0.0 && v as f32 == 0.0 {
+            return Err(self.err(
+                key,
+                format!("{v:e} rounds to 0 in the solver's 32-bit floats (smallest {:.3e})", f32::from_bits(1)),
+                "check the value and its units (SI: m, s, kg, Pa)",
+            ));
+        }
+        Ok(v)
     }
 
     fn scene(&self, raw: RawScene) -> Result<Scene, SceneError> {
@@ -604,17 +715,65 @@ impl Validator<'_> {
                 ));
             }
         }
-        if scene.run.output_interval < scene.dt() {
+        let dt = scene.dt();
+        if scene.run.output_interval < dt {
+            let (oi, end) = (scene.run.output_interval, scene.run.end_time);
+            let soft = match scene.run.time_step {
+                TimeStep::Cfl(_) => format!(
+                    " (the step follows the fastest wave speed, {:.4e} m/s: check E and rho of the materials)",
+                    scene.max_wave_speed()
+                ),
+                TimeStep::Fixed(_) => String::new(),
+            };
+            let fix = if dt <= end {
+                format!(
+                    "make run.output_interval at least {dt:e} s (one step, and at most end_time = {end:e} s), or set a smaller fixed step, e.g. run.dt = {:e}",
+                    oi / 10.0
+                )
+            } else {
+                format!(
+                    "the step is longer than the whole run (end_time = {end:e} s), so no output interval can fit: set a fixed step below the interval, e.g. run.dt = {:e} (remove run.cfl), or give the materials their real E and rho",
+                    oi / 10.0
+                )
+            };
             return Err(self.err(
                 "run.output_interval",
-                format!(
-                    "output_interval = {:e} s is shorter than the time step {:e} s",
-                    scene.run.output_interval,
-                    scene.dt()
-                ),
-                "make the interval at least one time step",
+                format!("output_interval = {oi:e} s is shorter than the time step {dt:e} s{soft}"),
+                fix,
             ));
         }
+        if !(dt as f32 > 0.0) {
+            return Err(self.err(
+                if matches!(scene.run.time_step, TimeStep::Fixed(_)) {
+                    "run.dt"
+                } else {
+                    "grid.cell"
+                },
+                format!("the time step {dt:e} s rounds to 0 in the solver's 32-bit floats"),
+                "check the units of the cell size and the material constants",
+            ));
+        }
+        // Each particle's volume and mass as the kernels hold them.
+        for (i, b) in scene.bodies.iter().enumerate() {
+            let n = b.particles_per_cell as f64;
+            let vol = scene.grid.cell[0] * scene.grid.cell[1] * scene.grid.thickness / (n * n);
+            let mass = vol * scene.materials[b.material].density().unwrap_or(1.0);
+            for (what, v) in [("volume", vol), ("mass", mass)] {
+                if !(fits_f32(v) && v as f32 > 0.0) {
+                    return Err(self.err(
+                        format!("body[{i}]"),
+                        format!(
+                            "a particle's {what} ({v:e}, from grid.cell, grid.thickness, particles_per_cell and rho) does not fit the solver's 32-bit floats"
+                        ),
+                        "check the units of grid.cell, grid.thickness and rho (SI: m, kg/m³)",
+                    ));
+                }
+            }
+        }
+        check_step_count(&scene).map_err(|e| match e {
+            SceneError::Invalid { key, problem, fix, .. } => self.err(key, problem, fix),
+            e => e,
+        })?;
         Ok(scene)
     }
 
@@ -680,6 +839,17 @@ impl Validator<'_> {
                 "give the ramp time in seconds, or 0 for a sudden load",
             ));
         }
+        let max_steps = match r.max_steps {
+            None => DEFAULT_MAX_STEPS,
+            Some(n) if n >= 1 => n as u64,
+            Some(n) => {
+                return Err(self.err(
+                    "run.max_steps",
+                    format!("must be at least 1, got {n}"),
+                    format!("give the most steps the run may take, or remove the key for the default {DEFAULT_MAX_STEPS}"),
+                ))
+            }
+        };
         Ok(RunSpec {
             end_time,
             output_interval,
@@ -689,6 +859,7 @@ impl Validator<'_> {
             flip,
             gravity,
             gravity_ramp,
+            max_steps,
         })
     }
 
@@ -697,6 +868,8 @@ impl Validator<'_> {
         let size = self.required(g.size, "grid.size", "add size = [width, height] to [grid]")?;
         for (k, v) in size.iter().enumerate() {
             self.positive(*v, &format!("grid.size[{k}]"), "give the grid's width and height")?;
+            self.f32_positive(*v, &format!("grid.size[{k}]"))?;
+            self.f32_range(origin[k] + v, &format!("grid.size[{k}]"))?;
         }
         let (cell, cells) = match (g.cell, g.cells) {
             (Some(_), Some(_)) => return Err(self.err("grid.cells", "both cell and cells are given", "keep one of grid.cell and grid.cells")),
@@ -706,8 +879,9 @@ impl Validator<'_> {
                     ScalarOrPair::Scalar(s) => [s, s],
                     ScalarOrPair::Pair(p) => p,
                 };
-                for k in 0..2 {
-                    self.positive(c[k], "grid.cell", "give the cell size")?;
+                for v in c {
+                    self.positive(v, "grid.cell", "give the cell size")?;
+                    self.f32_positive(v, "grid.cell")?;
                 }
                 let n = [(size[0] / c[0]).round(), (size[1] / c[1]).round()];
                 for k in 0..2 {
@@ -725,7 +899,11 @@ impl Validator<'_> {
                 if n[0] < 1 || n[1] < 1 {
                     return Err(self.err("grid.cells", "must be at least 1 in each direction", "give the number of cells along x and y"));
                 }
-                ([size[0] / n[0] as f64, size[1] / n[1] as f64], n)
+                let c = [size[0] / n[0] as f64, size[1] / n[1] as f64];
+                for v in c {
+                    self.f32_positive(v, "grid.cells")?;
+                }
+                (c, n)
             }
         };
         // Node indices must fit u32 with the ghost layer, and the grid must be usable.
@@ -737,6 +915,7 @@ impl Validator<'_> {
             ));
         }
         let thickness = self.positive(g.thickness.unwrap_or(1.0), "grid.thickness", "give the plane-strain thickness (default 1)")?;
+        self.f32_positive(thickness, "grid.thickness")?;
         let mut bc = [Bc::Free; 4];
         if let Some(b) = g.bc {
             for (k, (name, v)) in [("left", b.left), ("right", b.right), ("bottom", b.bottom), ("top", b.top)]
@@ -800,6 +979,19 @@ impl Validator<'_> {
                 if !(rho.is_finite() && rho > 0.0) {
                     return Err(self.err(key("rho"), format!("density must be positive, got {rho}"), "give rho > 0 in kg/m³"));
                 }
+                self.f32_positive(e, &key("E"))?;
+                self.f32_positive(rho, &key("rho"))?;
+                // The kernels hold λ and μ; the stress scales with the P-wave modulus λ + 2μ.
+                let m = e * (1.0 - nu) / ((1.0 + nu) * (1.0 - 2.0 * nu));
+                if !fits_f32(m) {
+                    return Err(self.err(
+                        key("nu"),
+                        format!(
+                            "with E = {e:e} Pa and nu = {nu}, the P-wave modulus E(1 − ν)/((1 + ν)(1 − 2ν)) = {m:e} Pa does not fit the solver's 32-bit floats"
+                        ),
+                        "lower E, or take nu further from 0.5",
+                    ));
+                }
                 if kind == "elastic" {
                     MaterialKind::Elastic { e, nu, rho }
                 } else {
@@ -814,11 +1006,35 @@ impl Validator<'_> {
                 }
                 let velocity = match m.velocity {
                     None => RigidVelocity::Constant([0.0, 0.0]),
-                    Some(RawVelocity::Constant(v)) => RigidVelocity::Constant(self.finite_pair(v, &key("velocity"))?),
+                    Some(RawVelocity::Constant(v)) => {
+                        let Ok(v) = <[f64; 2]>::try_from(v.as_slice()) else {
+                            return Err(self.err(
+                                key("velocity"),
+                                format!("has {} numbers, not 2", v.len()),
+                                "give velocity = [vx, vy] (m/s), or velocity = { table = [[t, vx, vy], ...] }",
+                            ));
+                        };
+                        RigidVelocity::Constant(self.finite_pair(v, &key("velocity"))?)
+                    }
                     Some(RawVelocity::Table { table }) => {
                         if table.is_empty() {
                             return Err(self.err(key("velocity.table"), "is empty", "give rows [t, vx, vy] with increasing t"));
                         }
+                        let mut rows = Vec::with_capacity(table.len());
+                        for (k, row) in table.iter().enumerate() {
+                            let Ok(r) = <[f64; 3]>::try_from(row.as_slice()) else {
+                                return Err(self.err(
+                                    format!("{}[{k}]", key("velocity.table")),
+                                    format!("row {k} has {} numbers, not 3", row.len()),
+                                    "give every row as [t, vx, vy] (s, m/s)",
+                                ));
+                            };
+                            for x in &r[1..] {
+                                self.f32_range(*x, &format!("{}[{k}]", key("velocity.table")))?;
+                            }
+                            rows.push(r);
+                        }
+                        let table = rows;
                         if table.iter().flatten().any(|x| !x.is_finite()) || table.windows(2).any(|w| w[1][0] <= w[0][0]) {
                             return Err(self.err(
                                 key("velocity.table"),
@@ -1022,6 +1238,7 @@ impl Validator<'_> {
                             "give the dynamic friction coefficient, e.g. 0.3",
                         ));
                     }
+                    self.f32_range(friction, &key("friction"))?;
                     let static_friction = r.static_friction.unwrap_or(friction);
                     if !(static_friction.is_finite() && static_friction >= friction) {
                         return Err(self.err(
@@ -1030,6 +1247,7 @@ impl Validator<'_> {
                             "give μ_s ≥ μ_d, or remove static_friction to use friction for both",
                         ));
                     }
+                    self.f32_range(static_friction, &key("static_friction"))?;
                     ContactLaw::Coulomb { friction, static_friction }
                 }
                 "interface" => {
@@ -1046,6 +1264,7 @@ impl Validator<'_> {
                                 "use -1 for a bonded direction, 0 for a free one, or a stiffness D > 0",
                             ));
                         }
+                        self.f32_positive(v.abs(), &key(name))?;
                         d[k] = v;
                     }
                     if multi.is_some_and(|m| m.contact_position.is_some()) {

@@ -454,7 +454,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             if m.ty == Ty::RigidContact {
                 let v = rigid_velocity[mi].map(|(v, _)| v).unwrap_or([0.0; 2]);
                 let v = [m.setting[0].unwrap_or(v[0]), m.setting[1].unwrap_or(v[1])];
-                row.velocity = Some(RawVelocity::Constant(v));
+                row.velocity = Some(RawVelocity::Constant(v.to_vec()));
             }
             raw.material.push(row);
         }

@@ -3,6 +3,47 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Arrays of an exact length. serde's `[T; N]` takes the first N elements of
+/// a longer TOML array and drops the rest, so `gravity = [0, -9.8, 1]` would
+/// lose its third element without a word; these refuse any other length.
+mod exact {
+    use serde::{de::Error, Deserialize, Deserializer};
+    use std::fmt;
+
+    struct Len(usize);
+    impl serde::de::Expected for Len {
+        fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(f, "an array of exactly {} elements (mmpm scenes are 2D: a vector is [x, y])", self.0)
+        }
+    }
+
+    pub fn array<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<[T; N], D::Error> {
+        let v: Vec<T> = Vec::deserialize(d)?;
+        let n = v.len();
+        v.try_into().map_err(|_| D::Error::invalid_length(n, &Len(N)))
+    }
+
+    pub fn option<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<Option<[T; N]>, D::Error> {
+        array(d).map(Some)
+    }
+
+    /// Polygon vertices (the only list of points).
+    pub fn rows<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(d: D) -> Result<Vec<[T; N]>, D::Error> {
+        let v: Vec<Vec<T>> = Vec::deserialize(d)?;
+        v.into_iter()
+            .enumerate()
+            .map(|(k, row)| {
+                let n = row.len();
+                row.try_into().map_err(|_| {
+                    D::Error::custom(format!(
+                        "polygon vertex {k} has {n} values, expected exactly {N} (mmpm scenes are 2D: a point is [x, y])"
+                    ))
+                })
+            })
+            .collect()
+    }
+}
+
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawScene {
@@ -37,10 +78,12 @@ pub struct RawRun {
     pub shape: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub flip: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub gravity: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gravity_ramp: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<i64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -53,13 +96,13 @@ pub enum ScalarOrPair {
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawGrid {
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub origin: Option<[f64; 2]>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub size: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cell: Option<ScalarOrPair>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub cells: Option<[i64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub thickness: Option<f64>,
@@ -83,8 +126,11 @@ pub struct RawBc {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(untagged)]
 pub enum RawVelocity {
-    Constant([f64; 2]),
-    Table { table: Vec<[f64; 3]> },
+    /// Lengths are checked in validation, so a short row names its key.
+    Constant(Vec<f64>),
+    Table {
+        table: Vec<Vec<f64>>,
+    },
 }
 
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
@@ -114,7 +160,7 @@ pub struct RawBody {
     pub material: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shape: Option<RawShape>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub velocity: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity_sine: Option<RawSine>,
@@ -127,7 +173,9 @@ pub struct RawBody {
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSine {
+    #[serde(deserialize_with = "exact::array")]
     pub amplitude: [f64; 2],
+    #[serde(deserialize_with = "exact::array")]
     pub direction: [f64; 2],
     pub wavelength: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -137,10 +185,26 @@ pub struct RawSine {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, rename_all = "lowercase")]
 pub enum RawShape {
-    Rect { min: [f64; 2], max: [f64; 2], angle: Option<f64> },
-    Disk { center: [f64; 2], radius: f64 },
-    Ellipse { center: [f64; 2], radii: [f64; 2], angle: Option<f64> },
-    Polygon(Vec<[f64; 2]>),
+    Rect {
+        #[serde(deserialize_with = "exact::array")]
+        min: [f64; 2],
+        #[serde(deserialize_with = "exact::array")]
+        max: [f64; 2],
+        angle: Option<f64>,
+    },
+    Disk {
+        #[serde(deserialize_with = "exact::array")]
+        center: [f64; 2],
+        radius: f64,
+    },
+    Ellipse {
+        #[serde(deserialize_with = "exact::array")]
+        center: [f64; 2],
+        #[serde(deserialize_with = "exact::array")]
+        radii: [f64; 2],
+        angle: Option<f64>,
+    },
+    Polygon(#[serde(deserialize_with = "exact::rows")] Vec<[f64; 2]>),
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -168,7 +232,7 @@ pub struct RawMultimaterial {
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawContact {
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub materials: Option<[String; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub law: Option<String>,
@@ -176,7 +240,7 @@ pub struct RawContact {
     pub friction: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub static_friction: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
     pub normal: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
