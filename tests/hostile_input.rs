@@ -1,7 +1,6 @@
 //! Hostile and meaningless input (issue 11, items 5, 7 and 8): every case is
 //! refused with an error naming the file, the key (or XML element) and a fix,
 //! or read the way it is written; nothing is silently changed.
-#![allow(dead_code)] // helpers for the cases of the next commits
 
 mod common;
 
@@ -184,6 +183,47 @@ fn history_csv_quotes_material_names() {
 // ---- XML entities ------------------------------------------------------------
 
 #[test]
+fn one_large_entity_used_many_times_is_refused_before_expansion() {
+    // 1 MiB used 10,000 times: 10 GiB if expanded.
+    let big = "x".repeat(1 << 20);
+    let text = xml_edit(
+        "<!ENTITY root \"Slide_ramp_mu030/slide.\">",
+        &format!("<!ENTITY root \"Slide_ramp_mu030/slide.\">\n <!ENTITY big \"{big}\">"),
+    )
+    .replacen("<Description>", &format!("<Description>{}", "&big;".repeat(10_000)), 1);
+    let start = std::time::Instant::now();
+    let e = Scene::parse(&text, "bomb.xml").expect_err("refused");
+    let msg = e.to_string();
+    eprintln!("{}", &msg[..msg.len().min(600)]);
+    assert!(start.elapsed().as_secs_f64() < 5.0, "took {:?}", start.elapsed());
+    assert!(msg.starts_with("bomb.xml:"), "{msg}");
+    for w in ["&big;", "10000 times", "16 MiB", "fix:"] {
+        assert!(msg.contains(w), "'{w}' missing from {msg}");
+    }
+    // Nested entities count their expansion: 64 KiB × 16 × 20 uses = 20 MiB.
+    let nested = xml_edit(
+        "<!ENTITY root \"Slide_ramp_mu030/slide.\">",
+        &format!(
+            "<!ENTITY root \"Slide_ramp_mu030/slide.\">\n <!ENTITY a \"{}\">\n <!ENTITY b \"{}\">",
+            "y".repeat(1 << 16),
+            "&a;".repeat(16)
+        ),
+    )
+    .replacen("<Description>", &format!("<Description>{}", "&b;".repeat(20)), 1);
+    let msg = Scene::parse(&nested, "nested.xml").expect_err("refused").to_string();
+    assert!(msg.contains("&b;") && msg.contains("16 MiB"), "{msg}");
+    // Ordinary entities are unaffected, also a moderate one used a few times (1 MiB in all).
+    let fine = xml_edit(
+        "<!ENTITY root \"Slide_ramp_mu030/slide.\">",
+        &format!("<!ENTITY root \"Slide_ramp_mu030/slide.\">\n <!ENTITY c \"{}\">", "z".repeat(1 << 18)),
+    )
+    .replacen("<Description>", "<Description>&c;&c;&c;&c;", 1);
+    Scene::parse(&fine, "fine.xml").unwrap();
+}
+
+// ---- meaningless input (item 7) ----------------------------------------------
+
+#[test]
 fn values_that_overflow_f32_are_refused() {
     check(&edit("E = 1.0e6", "E = 1e308"), "material[0].E", &["32-bit", "1e308"]);
     check(&edit("E = 1.0e6", "E = 1e39"), "material[0].E", &["32-bit"]);
@@ -322,6 +362,57 @@ fn self_intersecting_polygons_are_refused() {
 }
 
 #[test]
+fn xml_value_split_by_a_comment_is_read_whole() {
+    let text = xml_edit("<nu>0.3</nu>", "<nu>0.<!-- c -->3</nu>");
+    let (scene, _) = xml_result(&text).unwrap();
+    let block = &scene.materials[scene.material_index("Block").unwrap()];
+    assert_eq!(block.kind, mmpm::scene::MaterialKind::LinearElastic { e: 1e6, nu: 0.3, rho: 1000.0 });
+    // And a processing instruction, for the same reason.
+    let text = xml_edit("<rho>1.0</rho>", "<rho>1.<?pi x?>0</rho>");
+    xml_result(&text).unwrap();
+}
+
+#[test]
+fn inverted_xml_boxes_are_refused() {
+    check_xml(
+        &xml_edit("<Rect xmin=\"10\" xmax=\"50\"", "<Rect xmin=\"50\" xmax=\"10\""),
+        "xmin=\"50\"",
+        "Rect",
+        &["xmax=\"10\" is below xmin=\"50\"", "does not swap"],
+    );
+    check_xml(
+        &xml_edit(
+            "<Grid xmin=\"-4\" xmax=\"104\" ymin=\"-4\" ymax=\"20\">",
+            "<Grid xmin=\"-4\" xmax=\"104\" ymin=\"20\" ymax=\"-4\">",
+        ),
+        "<Grid",
+        "Grid",
+        &["ymax=\"-4\" is not above ymin=\"20\"", "does not swap"],
+    );
+}
+
+#[test]
+fn xml_interface_code_without_stiffnesses_is_refused() {
+    check_xml(
+        &xml_edit("<Friction>&mu;</Friction>", "<Friction>11</Friction>"),
+        "<Friction>11",
+        "Friction",
+        &["imperfect interface", "Dn", "Dt", "bonded"],
+    );
+    // With a stiffness it is an interface; the missing direction is noted.
+    let text = xml_edit("<Friction>&mu;</Friction>", "<Friction Dn=\"1e3\">11</Friction>");
+    let (scene, _) = xml_result(&text).unwrap();
+    assert!(matches!(scene.contacts[0].law, mmpm::scene::ContactLaw::Interface { dt, .. } if dt == -1.0));
+    assert!(
+        scene.notices.iter().any(|n| n.contains("<Friction>") && n.contains("no Dt")),
+        "{:?}",
+        scene.notices
+    );
+}
+
+// ---- messages that mislead (item 8) ------------------------------------------
+
+#[test]
 fn nan_disk_centre_names_the_centre() {
     let text = edit(
         "{ rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }",
@@ -351,6 +442,23 @@ fn nan_polygon_vertex_names_the_vertex() {
     );
     let msg = check(&text, "body[0].shape.polygon", &["vertex 1", "NaN", "finite"]);
     assert!(!msg.contains("got 3"), "{msg}");
+}
+
+#[test]
+fn xml_negative_thickness_says_so() {
+    let text = nairn("slide_ramp_mu030.xml").replace("thick=\"1\"", "thick=\"-1\"");
+    let msg = check_xml(&text, "matname=\"Floor\" thick", "Body", &["thick=\"-1\" must be positive"]);
+    assert!(!msg.contains("differs"), "{msg}");
+}
+
+#[test]
+fn xml_missing_ymax_names_ymax() {
+    let text = xml_edit(
+        "<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\" ymax=\"12\"/>",
+        "<Rect xmin=\"10\" xmax=\"50\" ymin=\"2\"/>",
+    );
+    let msg = check_xml(&text, "<Rect xmin=\"10\"", "Rect", &["no ymax"]);
+    assert!(!msg.contains("no y2"), "{msg}");
 }
 
 #[test]

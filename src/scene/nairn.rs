@@ -131,7 +131,189 @@ struct Mat<'a, 'i> {
     law: Option<RawContact>,
 }
 
+/// Most text the internal entities of one file may expand to, in bytes. A
+/// NairnMPM input uses entities for short parameters (a friction coefficient,
+/// an archive root), so its expansions total a few hundred bytes; 16 MiB is far
+/// above any real input and far below what would exhaust memory. roxmltree
+/// refuses nested bombs (depth and fan-out), but not one large entity used many
+/// times, which this budget catches before anything is expanded.
+pub const ENTITY_BUDGET: u64 = 16 << 20;
+
+/// An internal general entity: name, replacement text, offset of its declaration.
+type Entity<'t> = (&'t str, &'t str, usize);
+
+/// The internal subset's general entities, and the offset where the document
+/// after the DOCTYPE starts; `None` without a DOCTYPE.
+fn internal_entities(text: &str) -> Option<(Vec<Entity<'_>>, usize)> {
+    let start = text.find("<!DOCTYPE")?;
+    let b = text.as_bytes();
+    let mut i = start + "<!DOCTYPE".len();
+    // Up to the internal subset's '[' (or the end of a DOCTYPE without one).
+    let mut quote = None;
+    while i < b.len() {
+        match (quote, b[i]) {
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, c @ (b'"' | b'\'')) => quote = Some(c),
+            (None, b'[') => break,
+            (None, b'>') => return Some((Vec::new(), i + 1)),
+            _ => {}
+        }
+        i += 1;
+    }
+    let mut out = Vec::new();
+    i += 1;
+    while i < b.len() {
+        let rest = &text[i..];
+        if rest.starts_with("<!--") {
+            i += rest.find("-->").map_or(rest.len(), |k| k + 3);
+        } else if rest.starts_with("<?") {
+            i += rest.find("?>").map_or(rest.len(), |k| k + 2);
+        } else if let Some(decl) = rest.strip_prefix("<!ENTITY") {
+            let decl_at = i;
+            let d = decl.trim_start();
+            let mut end = rest.len();
+            if !d.starts_with('%') {
+                let name_len = d.find(|c: char| c.is_whitespace()).unwrap_or(d.len());
+                let (name, after) = d.split_at(name_len);
+                let after = after.trim_start();
+                if let Some(q) = after.chars().next().filter(|c| *c == '"' || *c == '\'') {
+                    if let Some(k) = after[1..].find(q) {
+                        out.push((name, &after[1..1 + k], decl_at));
+                    }
+                }
+            }
+            // Past the declaration's '>' (outside quotes).
+            let mut quote = None;
+            for (k, c) in rest.char_indices().skip("<!ENTITY".len()) {
+                match (quote, c) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, '"' | '\'') => quote = Some(c),
+                    (None, '>') => {
+                        end = k + 1;
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            i += end;
+        } else if rest.starts_with(']') {
+            return Some((out, i + rest.find('>').map_or(rest.len(), |k| k + 1)));
+        } else if rest.starts_with('"') || rest.starts_with('\'') {
+            let q = &rest[..1];
+            i += 1 + rest[1..].find(q).map_or(rest.len() - 1, |k| k + 1);
+        } else {
+            i += rest.chars().next().map_or(1, |c| c.len_utf8());
+        }
+    }
+    Some((out, b.len()))
+}
+
+/// Every `&name;` reference in `s` (not `&#…;` character references), skipping
+/// comments and CDATA sections, where nothing is expanded.
+fn entity_refs(s: &str) -> impl Iterator<Item = &str> + '_ {
+    let mut i = 0;
+    std::iter::from_fn(move || loop {
+        let rest = &s[i..];
+        let k = rest.find(['&', '<'])?;
+        let rest = &rest[k..];
+        if rest.starts_with("<!--") {
+            i += k + rest.find("-->").map_or(rest.len(), |e| e + 3);
+        } else if rest.starts_with("<![CDATA[") {
+            i += k + rest.find("]]>").map_or(rest.len(), |e| e + 3);
+        } else if rest.starts_with('&') {
+            i += k + 1;
+            if let Some(e) = rest.find(';') {
+                let name = &rest[1..e];
+                if !name.is_empty() && !name.starts_with('#') && !name.contains(|c: char| c.is_whitespace() || c == '&' || c == '<') {
+                    i += e;
+                    return Some(name);
+                }
+            }
+        } else {
+            i += k + 1;
+        }
+    })
+}
+
+/// Refuse a file whose entity references would expand to more than [`ENTITY_BUDGET`].
+fn check_entity_budget(text: &str, file: &str) -> Result<(), SceneError> {
+    let Some((entities, body)) = internal_entities(text) else {
+        return Ok(());
+    };
+    if entities.is_empty() {
+        return Ok(());
+    }
+    // Expanded length of each entity (references inside it expanded too); a
+    // cycle counts as empty here and is refused by the parser.
+    type Index<'t> = std::collections::HashMap<&'t str, usize>;
+    fn expanded(k: usize, ents: &[Entity], index: &Index, memo: &mut [Option<u64>], busy: &mut [bool]) -> u64 {
+        if let Some(v) = memo[k] {
+            return v;
+        }
+        if busy[k] {
+            return 0;
+        }
+        busy[k] = true;
+        let value = ents[k].1;
+        let mut n = value.len() as u64;
+        for r in entity_refs(value) {
+            if let Some(&j) = index.get(r) {
+                n = n.saturating_add(expanded(j, ents, index, memo, busy));
+            }
+        }
+        busy[k] = false;
+        memo[k] = Some(n);
+        n
+    }
+    // A later declaration of a name does not override the first (XML 1.0 §4.2).
+    let mut index = Index::new();
+    for (k, e) in entities.iter().enumerate() {
+        index.entry(e.0).or_insert(k);
+    }
+    let mut memo = vec![None; entities.len()];
+    let mut busy = vec![false; entities.len()];
+    let mut uses = vec![0u64; entities.len()];
+    for r in entity_refs(&text[body..]) {
+        if let Some(&j) = index.get(r) {
+            uses[j] += 1;
+        }
+    }
+    let cost: Vec<u64> = (0..entities.len())
+        .map(|k| {
+            if uses[k] == 0 {
+                0
+            } else {
+                uses[k].saturating_mul(expanded(k, &entities, &index, &mut memo, &mut busy))
+            }
+        })
+        .collect();
+    let total = cost.iter().fold(0u64, |a, c| a.saturating_add(*c));
+    if total <= ENTITY_BUDGET {
+        return Ok(());
+    }
+    let worst = (0..entities.len()).max_by_key(|&k| cost[k]).expect("at least one entity");
+    let (name, _, at) = entities[worst];
+    let before = &text[..at];
+    let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
+    Err(SceneError::Syntax {
+        file: file.to_string(),
+        line: before.matches('\n').count() + 1,
+        column: before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1,
+        message: format!(
+            "entity &{name}; expands to {} bytes and is used {} times: the file's entities would expand to {:.1} MiB of text, more than the {} MiB limit on expanded entities",
+            memo[worst].unwrap_or(0),
+            uses[worst],
+            mib(total),
+            ENTITY_BUDGET >> 20
+        ),
+        fix: "declare short entities (parameters such as a friction coefficient) and write long text into the file itself".into(),
+    })
+}
+
 pub fn import(text: &str, file: &str) -> Result<Imported, SceneError> {
+    check_entity_budget(text, file)?;
     let opts = ParsingOptions {
         allow_dtd: true,
         ..ParsingOptions::default()
@@ -157,14 +339,19 @@ pub fn import(text: &str, file: &str) -> Result<Imported, SceneError> {
     let description = doc
         .descendants()
         .find(|n| n.has_tag_name("Description"))
-        .and_then(|n| n.text())
-        .map(|t| t.trim().to_string());
+        .map(|n| whole_text(n).trim().to_string());
     Ok(Imported {
         raw,
         notices: r.notices,
         origins: r.origins,
         description,
     })
+}
+
+/// All of an element's text: a comment or processing instruction splits the
+/// text into several nodes (`<nu>0.<!-- c -->3</nu>` is 0.3, not 0.).
+fn whole_text(n: Node) -> String {
+    n.children().filter(|c| c.is_text()).filter_map(|c| c.text()).collect()
 }
 
 struct Reader<'d, 'i> {
@@ -241,7 +428,7 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
         if let Some(c) = n.children().find(|c| c.is_element()) {
             return Err(self.err(c, format!("<{}> takes a value, not elements", n.tag_name().name()), "remove the child element"));
         }
-        Ok(n.text().unwrap_or("").trim().to_string())
+        Ok(whole_text(n).trim().to_string())
     }
     fn parse_num(&self, n: Node, what: &str, s: &str) -> R<f64> {
         s.trim()
@@ -383,10 +570,20 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     );
                 }
             }
-            let thick = self.attr_num(body, "thick")?.map(|t| t * self.units.length).unwrap_or(grid.thickness);
+            let thick = match self.attr_num(body, "thick")? {
+                Some(t) if !(t > 0.0) => {
+                    return Err(self.err(
+                        body,
+                        format!("thick=\"{}\" must be positive", body.attribute("thick").unwrap_or("")),
+                        "give the plane-strain thickness (legacy units: mm), e.g. thick=\"1\"",
+                    ))
+                }
+                Some(t) => t * self.units.length,
+                None => grid.thickness,
+            };
             match thickness {
                 None => thickness = Some((thick, body)),
-                Some((t, _)) if (t - thick).abs() > 1e-12 * t => {
+                Some((t, _)) if (t - thick).abs() > 1e-12 * t.abs() => {
                     return Err(self.err(
                         body,
                         format!("thick = {thick} m differs from an earlier body's {t} m"),
@@ -836,6 +1033,25 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             row.law = Some("coulomb".into());
             row.friction = Some(v);
         } else {
+            let given: Vec<&str> = ["Dn", "Dnt", "Dnc", "Dt"].into_iter().filter(|a| k.attribute(*a).is_some()).collect();
+            if given.is_empty() {
+                return Err(self.err(
+                    k,
+                    format!(
+                        "{v} (≥ 10) is an imperfect interface, but no stiffness Dn, Dnc or Dt is given, so it would silently be a bonded (perfect) interface"
+                    ),
+                    "give Dn and Dt (MPa/mm; a negative value is perfect), or use a value < 10: negative for stick, 0 for frictionless, 0 < μ < 10 for Coulomb",
+                ));
+            }
+            let has = |a: &str| given.contains(&a);
+            let missing: Vec<&str> = [("Dn", has("Dn") || has("Dnt")), ("Dt", has("Dt"))]
+                .into_iter()
+                .filter(|(_, h)| !h)
+                .map(|(a, _)| a)
+                .collect();
+            if !missing.is_empty() {
+                self.note(k, format!("no {}: that direction is taken as perfect (bonded)", missing.join(" or ")));
+            }
             row.law = Some("interface".into());
             let stiff = self.units.stiffness();
             let d = |x: Option<f64>| x.map(|d| if d < 0.0 { -1.0 } else { d * stiff }).unwrap_or(-1.0);
@@ -1095,12 +1311,19 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             self.attr_num(grid, k)?
                 .ok_or_else(|| self.err(grid, format!("<Grid> has no {k}"), format!("add {k}=\"…\" (mm)")))
         };
-        let (mut x0, mut x1, mut y0, mut y1) = (get("xmin")? * u, get("xmax")? * u, get("ymin")? * u, get("ymax")? * u);
-        if x1 < x0 {
-            std::mem::swap(&mut x0, &mut x1);
-        }
-        if y1 < y0 {
-            std::mem::swap(&mut y0, &mut y1);
+        let (x0, x1, y0, y1) = (get("xmin")? * u, get("xmax")? * u, get("ymin")? * u, get("ymax")? * u);
+        for (lo, hi, a, b) in [(x0, x1, "xmin", "xmax"), (y0, y1, "ymin", "ymax")] {
+            if !(hi > lo) {
+                return Err(self.err(
+                    grid,
+                    format!(
+                        "{b}=\"{}\" is not above {a}=\"{}\": the grid would be inverted or empty",
+                        grid.attribute(b).unwrap_or(""),
+                        grid.attribute(a).unwrap_or("")
+                    ),
+                    format!("give {a} < {b} (mmpm does not swap them)"),
+                ));
+            }
         }
         let mut cells = [None, None];
         for c in self.kids(grid)? {
@@ -1168,12 +1391,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     fn shape(&mut self, s: Node, grid: &GridInfo) -> R<RawShape> {
         let u = self.length_units(s)?;
         let name = s.tag_name().name();
-        let bounds = |this: &Self| -> R<[f64; 4]> {
-            let pick = |a: &str, b: &str, axis| {
-                if s.attribute(a).is_some() {
-                    this.coord(s, a, axis, grid, u)
-                } else {
-                    this.coord(s, b, axis, grid, u)
+        // Each bound as (value, the attribute it came from).
+        let bounds = |this: &Self| -> R<[(f64, &'static str); 4]> {
+            let pick = |a: &'static str, b: &'static str, axis| -> R<(f64, &'static str)> {
+                match (s.attribute(a), s.attribute(b)) {
+                    (Some(_), _) => Ok((this.coord(s, a, axis, grid, u)?, a)),
+                    (None, Some(_)) => Ok((this.coord(s, b, axis, grid, u)?, b)),
+                    (None, None) => Err(this.err(s, format!("no {a} (or {b})"), format!("add {a}=\"…\""))),
                 }
             };
             Ok([pick("xmin", "x1", 0)?, pick("xmax", "x2", 0)?, pick("ymin", "y1", 1)?, pick("ymax", "y2", 1)?])
@@ -1185,7 +1409,22 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
                     return Err(self.err(*c, "nested shapes (cut-outs) are not imported", "remove the nested shape or use a <Polygon>"));
                 }
                 let [a, b, c, d] = bounds(self)?;
-                let (xmin, xmax, ymin, ymax) = (a.min(b), a.max(b), c.min(d), c.max(d));
+                for (lo, hi) in [(a, b), (c, d)] {
+                    if hi.0 < lo.0 {
+                        return Err(self.err(
+                            s,
+                            format!(
+                                "{}=\"{}\" is below {}=\"{}\": the {name} is inverted",
+                                hi.1,
+                                s.attribute(hi.1).unwrap_or(""),
+                                lo.1,
+                                s.attribute(lo.1).unwrap_or("")
+                            ),
+                            format!("give {} ≤ {} (mmpm does not swap them)", lo.1, hi.1),
+                        ));
+                    }
+                }
+                let (xmin, xmax, ymin, ymax) = (a.0, b.0, c.0, d.0);
                 Ok(if name == "Rect" {
                     RawShape::Rect {
                         min: [xmin, ymin],
