@@ -328,22 +328,28 @@ impl LineChart {
         let (w, h) = (width.max(200), height.max(150));
         let mut img = RgbImage::from_pixel(w, h, Rgb(BACKGROUND));
         let k = ((w.min(h * 3 / 2) as f64 / 500.0).round() as u32).clamp(1, 6);
-        let ki = k as i64;
-        let line_h = (font::LINE * k) as i64;
-        let margin = 8 * ki;
-
         let xs = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.0));
         let ys = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1));
         let xa = Axis::new(xs, self.x_log, self.x_range);
         let ya = Axis::new(ys, self.y_log, self.y_range);
-        let (x_major, x_minor) = xa.ticks();
-        let (y_major, y_minor) = ya.ticks();
+        let (x_ticks, y_ticks) = (xa.ticks(), ya.ticks());
+        let title_bottom = self.draw_title(&mut img, k);
+        let fr = self.frame(w, h, k, title_bottom, &x_ticks.0, &y_ticks.0, xa, ya);
+        self.draw_grid_and_series(&mut img, &fr, &x_ticks.0, &y_ticks.0);
+        draw_axes(&mut img, &fr, &x_ticks, &y_ticks);
+        self.draw_labels(&mut img, &fr);
+        self.draw_legend(&mut img, &fr, &x_ticks.0);
+        img
+    }
 
-        // Title lines, each at the largest scale up to k that fits.
+    /// Title lines, centred: the first at the largest scale up to k that fits,
+    /// the others (labels) all at the one scale that fits the longest of them.
+    /// Returns the y below the last line.
+    fn draw_title(&self, img: &mut RgbImage, k: u32) -> i64 {
+        let w = img.width();
+        let margin = 8 * k as i64;
         let mut y = margin;
         let title_lines: Vec<&str> = if self.title.is_empty() { Vec::new() } else { self.title.lines().collect() };
-        // The first line at the largest scale up to k that fits; the others
-        // (labels) all at the one scale that fits the longest of them.
         let fit = |line: &str| {
             let mut s = k;
             while s > 1 && text_width(line, s) as i64 > w as i64 - 2 * margin {
@@ -355,16 +361,23 @@ impl LineChart {
         for (i, line) in title_lines.iter().enumerate() {
             let s = if i == 0 { fit(line) } else { sub_scale };
             let tw = text_width(line, s) as i64;
-            draw_text(&mut img, ((w as i64 - tw) / 2).max(margin), y, line, s, TEXT);
+            draw_text(img, ((w as i64 - tw) / 2).max(margin), y, line, s, TEXT);
             y += (font::LINE * s) as i64;
         }
-        let top = y + if title_lines.is_empty() { 0 } else { line_h / 2 } + 2 * ki;
+        let line_h = (font::LINE * k) as i64;
+        y + if title_lines.is_empty() { 0 } else { line_h / 2 } + 2 * k as i64
+    }
 
-        // Left: y label (vertical), tick labels; bottom: tick labels, x label.
+    /// The plot box: left, y label and tick labels; bottom, tick labels and x
+    /// label; right, the legend column.
+    #[allow(clippy::too_many_arguments)]
+    fn frame(&self, w: u32, h: u32, k: u32, top: i64, x_major: &[(f64, String)], y_major: &[(f64, String)], xa: Axis, ya: Axis) -> Frame {
+        let ki = k as i64;
+        let line_h = (font::LINE * k) as i64;
+        let margin = 8 * ki;
         let y_tick_w = y_major.iter().map(|(_, l)| text_width(l, k)).max().unwrap_or(0) as i64;
         let left = margin + if self.y_label.is_empty() { 0 } else { line_h } + y_tick_w + 4 * ki;
         let bottom = h as i64 - margin - if self.x_label.is_empty() { 0 } else { line_h } - line_h - 2 * ki;
-        // Right: the legend column.
         let legend_w = if self.series.is_empty() {
             0
         } else {
@@ -375,31 +388,44 @@ impl LineChart {
         // Room for the last x tick label to overhang the plot.
         let right = right - x_major.last().map_or(0, |(_, l)| text_width(l, k) as i64 / 2).min(legend_w.max(0) / 4 + 2 * ki);
         let (pw, ph) = ((right - left).max(20), (bottom - top).max(20));
+        Frame {
+            k,
+            margin,
+            line_h,
+            left,
+            right,
+            top,
+            bottom,
+            pw,
+            ph,
+            legend_w,
+            xa,
+            ya,
+        }
+    }
 
-        let mut pen = Pen { img: &mut img };
-        let px = |v: f64| xa.frac(v).map(|f| left as f64 + f * pw as f64);
-        let py = |v: f64| ya.frac(v).map(|f| bottom as f64 - f * ph as f64);
-        // Grid lines at the major ticks.
-        for (v, _) in &x_major {
-            if let Some(x) = px(*v) {
-                let x = x.round() as i64;
-                pen.fill(x, top, 1, ph, GRID);
+    /// Grid lines at the major ticks, then each series clipped to the plot box.
+    fn draw_grid_and_series(&self, img: &mut RgbImage, fr: &Frame, x_major: &[(f64, String)], y_major: &[(f64, String)]) {
+        let ki = fr.k as i64;
+        let (left, right, top, bottom, pw, ph) = (fr.left, fr.right, fr.top, fr.bottom, fr.pw, fr.ph);
+        let mut pen = Pen { img };
+        for (v, _) in x_major {
+            if let Some(x) = fr.px(*v) {
+                pen.fill(x.round() as i64, top, 1, ph, GRID);
             }
         }
-        for (v, _) in &y_major {
-            if let Some(y) = py(*v) {
-                let y = y.round() as i64;
-                pen.fill(left, y, pw, 1, GRID);
+        for (v, _) in y_major {
+            if let Some(y) = fr.py(*v) {
+                pen.fill(left, y.round() as i64, pw, 1, GRID);
             }
         }
-        // Series, clipped to the plot box.
         let t = ki.max(2);
         let inside = |x: f64, y: f64| x >= left as f64 - 0.5 && x <= right as f64 + 0.5 && y >= top as f64 - 0.5 && y <= bottom as f64 + 0.5;
         for (i, s) in self.series.iter().enumerate() {
             let c = self.color(i);
             let mut prev: Option<(f64, f64)> = None;
             for &(x, y) in &s.points {
-                let p = match (px(x), py(y)) {
+                let p = match (fr.px(x), fr.py(y)) {
                     (Some(a), Some(b)) => Some((a, b)),
                     _ => None,
                 };
@@ -412,70 +438,48 @@ impl LineChart {
             }
             let m = self.marker_of(i);
             for &(x, y) in &s.points {
-                if let (Some(a), Some(b)) = (px(x), py(y)) {
+                if let (Some(a), Some(b)) = (fr.px(x), fr.py(y)) {
                     if inside(a, b) {
                         pen.marker(m, a, b, 3 * ki, c);
                     }
                 }
             }
         }
-        // Axes box and ticks.
-        pen.fill(left, top, pw + 1, 1, AXIS);
-        pen.fill(left, bottom, pw + 1, 1, AXIS);
-        pen.fill(left, top, 1, ph + 1, AXIS);
-        pen.fill(right, top, 1, ph + 1, AXIS);
-        let tick = 4 * ki;
-        for (v, minor) in x_major.iter().map(|(v, _)| (*v, false)).chain(x_minor.iter().map(|v| (*v, true))) {
-            if let Some(x) = px(v) {
-                let l = if minor { tick / 2 } else { tick };
-                pen.fill(x.round() as i64, bottom - l + 1, 1, l, AXIS);
-            }
-        }
-        for (v, minor) in y_major.iter().map(|(v, _)| (*v, false)).chain(y_minor.iter().map(|v| (*v, true))) {
-            if let Some(y) = py(v) {
-                let l = if minor { tick / 2 } else { tick };
-                pen.fill(left, y.round() as i64, l, 1, AXIS);
-            }
-        }
-        // Tick labels.
-        for (v, l) in &x_major {
-            if let Some(x) = px(*v) {
-                let tw = text_width(l, k) as i64;
-                draw_text(&mut img, x.round() as i64 - tw / 2, bottom + 3 * ki, l, k, TEXT);
-            }
-        }
-        let cap = (font::CAP_HEIGHT * k) as i64;
-        for (v, l) in &y_major {
-            if let Some(y) = py(*v) {
-                let tw = text_width(l, k) as i64;
-                draw_text(&mut img, left - 3 * ki - tw, y.round() as i64 - cap / 2, l, k, TEXT);
-            }
-        }
-        // Axis labels.
+    }
+
+    /// The axis labels: x centred below, y vertical at the left.
+    fn draw_labels(&self, img: &mut RgbImage, fr: &Frame) {
+        let (k, ki) = (fr.k, fr.k as i64);
         if !self.x_label.is_empty() {
             let tw = text_width(&self.x_label, k) as i64;
-            draw_text(&mut img, left + (pw - tw) / 2, bottom + 3 * ki + line_h + ki, &self.x_label, k, TEXT);
+            draw_text(img, fr.left + (fr.pw - tw) / 2, fr.bottom + 3 * ki + fr.line_h + ki, &self.x_label, k, TEXT);
         }
         if !self.y_label.is_empty() {
             let tw = text_width(&self.y_label, k) as i64;
-            draw_text_vertical(&mut img, margin, top + (ph + tw) / 2, &self.y_label, k, TEXT);
+            draw_text_vertical(img, fr.margin, fr.top + (fr.ph + tw) / 2, &self.y_label, k, TEXT);
         }
-        // Legend: line, marker, name per series, from the top of the plot.
-        if legend_w > 0 {
-            let lx = right + 4 * ki + x_major.last().map_or(0, |(_, l)| text_width(l, k) as i64 / 2).min(legend_w / 4 + 2 * ki);
-            for (i, s) in self.series.iter().enumerate() {
-                let c = self.color(i);
-                let ly = top + i as i64 * (line_h + 2 * ki);
-                let mid = (ly + cap / 2) as f64;
-                let mut pen = Pen { img: &mut img };
-                if !s.points_only {
-                    pen.line((lx as f64, mid), ((lx + 16 * ki) as f64, mid), t, c);
-                }
-                pen.marker(self.marker_of(i), (lx + 8 * ki) as f64, mid, 3 * ki, c);
-                draw_text(&mut img, lx + 16 * ki + 6 * ki, ly, &s.name, k, TEXT);
+    }
+
+    /// Legend: line, marker and name per series, from the top of the plot.
+    fn draw_legend(&self, img: &mut RgbImage, fr: &Frame, x_major: &[(f64, String)]) {
+        if fr.legend_w <= 0 {
+            return;
+        }
+        let (k, ki) = (fr.k, fr.k as i64);
+        let cap = (font::CAP_HEIGHT * k) as i64;
+        let t = ki.max(2);
+        let lx = fr.right + 4 * ki + x_major.last().map_or(0, |(_, l)| text_width(l, k) as i64 / 2).min(fr.legend_w / 4 + 2 * ki);
+        for (i, s) in self.series.iter().enumerate() {
+            let c = self.color(i);
+            let ly = fr.top + i as i64 * (fr.line_h + 2 * ki);
+            let mid = (ly + cap / 2) as f64;
+            let mut pen = Pen { img };
+            if !s.points_only {
+                pen.line((lx as f64, mid), ((lx + 16 * ki) as f64, mid), t, c);
             }
+            pen.marker(self.marker_of(i), (lx + 8 * ki) as f64, mid, 3 * ki, c);
+            draw_text(img, lx + 16 * ki + 6 * ki, ly, &s.name, k, TEXT);
         }
-        img
     }
 
     /// Render and encode as PNG.
@@ -507,6 +511,70 @@ pub fn encode_png(img: &RgbImage) -> Result<Vec<u8>, String> {
         .write_image(img.as_raw(), img.width(), img.height(), image::ExtendedColorType::Rgb8)
         .map_err(|e| e.to_string())?;
     Ok(out)
+}
+
+/// Where a chart's plot box lies on the image, and the axes that map data into it.
+struct Frame {
+    k: u32,
+    margin: i64,
+    line_h: i64,
+    left: i64,
+    right: i64,
+    top: i64,
+    bottom: i64,
+    pw: i64,
+    ph: i64,
+    legend_w: i64,
+    xa: Axis,
+    ya: Axis,
+}
+
+impl Frame {
+    fn px(&self, v: f64) -> Option<f64> {
+        self.xa.frac(v).map(|f| self.left as f64 + f * self.pw as f64)
+    }
+    fn py(&self, v: f64) -> Option<f64> {
+        self.ya.frac(v).map(|f| self.bottom as f64 - f * self.ph as f64)
+    }
+}
+
+type Ticks = (Vec<(f64, String)>, Vec<f64>);
+
+/// The axes box, major and minor ticks, and the tick labels.
+fn draw_axes(img: &mut RgbImage, fr: &Frame, (x_major, x_minor): &Ticks, (y_major, y_minor): &Ticks) {
+    let (k, ki) = (fr.k, fr.k as i64);
+    let (left, right, top, bottom, pw, ph) = (fr.left, fr.right, fr.top, fr.bottom, fr.pw, fr.ph);
+    let mut pen = Pen { img };
+    pen.fill(left, top, pw + 1, 1, AXIS);
+    pen.fill(left, bottom, pw + 1, 1, AXIS);
+    pen.fill(left, top, 1, ph + 1, AXIS);
+    pen.fill(right, top, 1, ph + 1, AXIS);
+    let tick = 4 * ki;
+    for (v, minor) in x_major.iter().map(|(v, _)| (*v, false)).chain(x_minor.iter().map(|v| (*v, true))) {
+        if let Some(x) = fr.px(v) {
+            let l = if minor { tick / 2 } else { tick };
+            pen.fill(x.round() as i64, bottom - l + 1, 1, l, AXIS);
+        }
+    }
+    for (v, minor) in y_major.iter().map(|(v, _)| (*v, false)).chain(y_minor.iter().map(|v| (*v, true))) {
+        if let Some(y) = fr.py(v) {
+            let l = if minor { tick / 2 } else { tick };
+            pen.fill(left, y.round() as i64, l, 1, AXIS);
+        }
+    }
+    for (v, l) in x_major {
+        if let Some(x) = fr.px(*v) {
+            let tw = text_width(l, k) as i64;
+            draw_text(img, x.round() as i64 - tw / 2, bottom + 3 * ki, l, k, TEXT);
+        }
+    }
+    let cap = (font::CAP_HEIGHT * k) as i64;
+    for (v, l) in y_major {
+        if let Some(y) = fr.py(*v) {
+            let tw = text_width(l, k) as i64;
+            draw_text(img, left - 3 * ki - tw, y.round() as i64 - cap / 2, l, k, TEXT);
+        }
+    }
 }
 
 /// Draw the part of segment a–b inside the box (x0, y0, x1, y1) (Liang–Barsky).
