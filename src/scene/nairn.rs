@@ -1203,8 +1203,8 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
     }
 
     /// Type 60 (one field), 61 (Coulomb: coeff < 0 stick, 0 frictionless,
-    /// > 0 μ, optional coeffStatic) and 62 (linear interface: Dn or Dnt, Dnc,
-    /// Dt in MPa/mm, negative = perfect, the default).
+    /// positive μ, optional coeffStatic) and 62 (linear interface: Dn or Dnt,
+    /// Dnc, Dt in MPa/mm, negative = perfect, the default).
     fn contact_law(&mut self, n: Node<'d, 'i>, name: String) -> R<Mat<'d, 'i>> {
         let ty = n.attribute("Type").unwrap_or("");
         let mut law = RawContact::default();
