@@ -95,6 +95,18 @@ fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOut
     Some((out, particles))
 }
 
+/// A fresh solver on one path, for tests that drive the stages themselves;
+/// `None` where the GPU test is skipped, as in `run_on`.
+pub fn solver_on(path: Path, model: &Model) -> Option<Box<dyn mmpm::Solver>> {
+    Some(match path {
+        Path::Cpu => Box::new(CpuSolver::new(model)),
+        Path::Gpu => {
+            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
+            Box::new(mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}")))
+        }
+    })
+}
+
 /// Times where `y(t)` crosses zero, by linear interpolation.
 pub fn zero_crossings(t: &[f64], y: &[f64]) -> Vec<f64> {
     let mut out = Vec::new();
