@@ -76,8 +76,11 @@ fn ramp(mu: &str) -> Model {
 
 const DOWN_RAMP: [f64; 2] = [-0.8660254037844386, -0.5];
 
-/// V1 sliding, both poses: a = g (sin θ − μ cos θ) within 3%, and the two
-/// poses within 1% of each other. 2 mm cells (10 × 10 cells in the block).
+/// V1 sliding, both poses: a = g (sin θ − μ cos θ), the two poses agreeing,
+/// and frictionless a = g sin θ. 2 mm cells (10 × 10 cells in the block).
+/// Bounds: measured errors (printed) with a margin of about 5×; at 1 mm the
+/// block rocks and a is 1.5% low (docs/accuracy.md), so a finer scene here
+/// would need its own bound.
 #[test]
 fn v1_sliding_block_both_poses() {
     let th = 30f64.to_radians();
@@ -87,24 +90,33 @@ fn v1_sliding_block_both_poses() {
     for ((a_flat, _), (a_ramp, _)) in flat_runs.iter().zip(&ramp_runs) {
         let (e_flat, e_ramp) = ((a_flat - exact) / exact, (a_ramp - exact) / exact);
         eprintln!(
-            "V1 sliding mu=0.3: exact {exact:.4}, flat {a_flat:.4} ({:+.2}%), drawn ramp {a_ramp:.4} ({:+.2}%)",
+            "V1 sliding mu=0.3: exact {exact:.5}, flat {a_flat:.5} ({:+.4}%), drawn ramp {a_ramp:.5} ({:+.4}%)",
             100.0 * e_flat,
             100.0 * e_ramp
         );
-        assert!(e_flat.abs() < 0.03 && e_ramp.abs() < 0.03);
-        assert!(((a_flat - a_ramp) / exact).abs() < 0.01);
+        // Measured +0.0069% (flat) and +0.0039% (ramp) on both paths; bound
+        // 0.03% ≈ 4× (was 3%: friction 2% low, +2.2% in a, passed).
+        assert!(e_flat.abs() < 3e-4 && e_ramp.abs() < 3e-4, "sliding acceleration off the answer");
+        // Measured 0.003%; bound 0.015% = 5× (was 1%).
+        assert!(((a_flat - a_ramp) / exact).abs() < 1.5e-4, "the two poses disagree");
     }
     agree("V1 flat a", &flat_runs.iter().map(|r| r.0).collect::<Vec<_>>(), 0.005, exact);
     agree("V1 ramp a", &ramp_runs.iter().map(|r| r.0).collect::<Vec<_>>(), 0.005, exact);
     let free = slide(&flat("0.0"), [1.0, 0.0]);
     for (a0, _) in &free {
-        eprintln!("V1 frictionless flat: {a0:.4} vs {:.4}", G * th.sin());
-        assert!(((a0 - G * th.sin()) / (G * th.sin())).abs() < 0.01);
+        let e0 = (a0 - G * th.sin()) / (G * th.sin());
+        eprintln!("V1 frictionless flat: {a0:.5} vs {:.5} ({:+.4}%)", G * th.sin(), 100.0 * e0);
+        // μ = 0 Coulomb: measured under 0.001% on both paths; bound 0.01% (was
+        // 1%).
+        assert!(e0.abs() < 1e-4, "frictionless acceleration off g sin θ");
     }
 }
 
 /// V1 sticking (μ = 0.7 > tan 30°), both poses: the speed along the slope stays
-/// under 2% of what free sliding reaches in the same time.
+/// under 0.2% of what free sliding reaches in the same time (measured 0.045%
+/// flat and 0.018% ramp on both paths, so ≈ 4× the larger; was 2%). No
+/// injected bug was found that passes 2% and fails 0.2%: a stick keeping only
+/// 98% of the tangential change slows the creep instead.
 #[test]
 fn v1_sticking_block_both_poses() {
     for (name, m, dir) in [("flat", flat("0.7"), [1.0, 0.0]), ("ramp", ramp("0.7"), DOWN_RAMP)] {
@@ -115,17 +127,24 @@ fn v1_sticking_block_both_poses() {
                 "V1 sticking ({name}): v = {v:.3e} m/s after {end:.3} s, free sliding {free:.3} m/s ({:.3}%)",
                 100.0 * v.abs() / free
             );
-            assert!(v.abs() < 0.02 * free);
+            assert!(v.abs() < 2e-3 * free, "a block that should stick creeps");
         }
     }
 }
 
-/// V2 (R = 20 cells): rolling (μ = 0.5 ≥ tan θ / 3): a = (2/3) g sin θ within 5%
-/// and dω/dt = −a/R within 5% (the spin keeps up with the roll); slipping
-/// (μ = 0.1): a = g (sin θ − μ cos θ) within 5% and dω/dt = −2μ g cos θ / R
-/// within 15% (the measured 11% shortfall comes from normal force that nodes
-/// just ahead of the contact point still carry at this resolution; it shrinks
-/// with the cell size: 39% at R = 10 cells).
+/// V2 (R = 20 cells): rolling (μ = 0.5 ≥ tan θ / 3): a = (2/3) g sin θ and
+/// dω/dt = −a/R (the spin keeps up with the roll); slipping (μ = 0.1):
+/// a = g (sin θ − μ cos θ) and dω/dt = −2μ g cos θ / R.
+///
+/// Two of these are short at this resolution for known reasons, and their
+/// bounds say so: they are the measured shortfall ± a margin, not a loose
+/// bound that hides it. Rolling a is 3.74% low, a discretisation error that
+/// converges at about first order in the cell (+22%, −7.8%, −3.7% at R = 5,
+/// 10, 20 cells, p = 1.28, docs/accuracy.md; its mechanism is not pinned
+/// down); the slipping
+/// spin-up is 10.6% short (nodes just ahead of the contact point still carry
+/// normal force, whose off-centre moment opposes the friction torque; 39% at
+/// R = 10 cells). Measured the same on both paths.
 #[test]
 fn v2_disk_rolls_or_slips() {
     let th = 30f64.to_radians();
@@ -146,26 +165,83 @@ fn v2_disk_rolls_or_slips() {
             };
             let (vl, wl) = (v[v.len() - 1], w[w.len() - 1]);
             eprintln!(
-                "V2 mu={mu}: a {a:.4} (theory {a_th:.4}, {:+.2}%), dω/dt {alpha:.1} (theory {alpha_th:.1}, {:+.2}%), final v {vl:.4}, -ωR {:.4}",
+                "V2 mu={mu}: a {a:.4} (theory {a_th:.4}, {:+.3}%), dω/dt {alpha:.1} (theory {alpha_th:.1}, {:+.3}%), dω/dt·R + a = {:+.3}% of a, final v {vl:.4}, -ωR {:.4}",
                 100.0 * (a - a_th) / a_th,
-                100.0 * (alpha - alpha_th) / alpha_th.abs(),
+                100.0 * (alpha - alpha_th) / alpha_th,
+                100.0 * (alpha * r + a) / a,
                 -wl * r
             );
-            assert!(((a - a_th) / a_th).abs() < 0.05, "acceleration off by more than 5%");
+            let (e_a, e_alpha) = ((a - a_th) / a_th, (alpha - alpha_th) / alpha_th);
             if rolls {
+                // a: measured −3.74%; bound −3.74% ± 1% (was |error| < 5%).
                 assert!(
-                    ((alpha * r + a) / a).abs() < 0.05,
-                    "spin does not keep up with rolling: dω/dt·R = {}, a = {a}",
-                    alpha * r
+                    (e_a + 0.0374).abs() < 0.01,
+                    "rolling acceleration error {:+.2}%, expected −3.74 ± 1%",
+                    100.0 * e_a
+                );
+                // Spin against roll: measured −1.53%; bound −1.53% ± 1% (was 5%).
+                let keep_up = (alpha * r + a) / a;
+                assert!(
+                    (keep_up + 0.0153).abs() < 0.01,
+                    "spin does not keep up with rolling: dω/dt·R = {}, a = {a} ({:+.2}%)",
+                    alpha * r,
+                    100.0 * keep_up
                 );
             } else {
-                assert!(((alpha - alpha_th) / alpha_th).abs() < 0.15, "slipping spin-up off by more than 15%");
+                // a: measured +0.09%; bound 0.4% ≈ 4× (was 5%).
+                assert!(e_a.abs() < 4e-3, "slipping acceleration error {:+.3}%", 100.0 * e_a);
+                // dω/dt: measured −10.6%; bound −10.6% ± 1.5% (was |error| < 15%).
+                assert!(
+                    (e_alpha + 0.106).abs() < 0.015,
+                    "slipping spin-up error {:+.2}%, expected −10.6 ± 1.5%",
+                    100.0 * e_alpha
+                );
                 assert!(-wl * r < 0.9 * vl, "a slipping disk spins slower than it would roll");
             }
             accel.push(a);
         }
         agree(&format!("V2 mu={mu} a"), &accel, 0.005, G * th.sin());
     }
+}
+
+/// V2 frictionless: the disk slides down the incline at a = g sin θ and does
+/// not spin (no tangential force, so no torque about its centre). R = 10
+/// cells (1 mm cells, coarser than the bundled 0.5 mm: neither claim needs the
+/// friction torque resolved), both paths.
+#[test]
+fn v2_frictionless_disk_slides_without_spin() {
+    let th = 30f64.to_radians();
+    let (r, a_th) = (0.01, G * th.sin());
+    let m = variant(
+        "roll_flat.toml",
+        &[
+            ("cell = 0.0005", "cell = 0.001"),
+            ("law = \"coulomb\"\nfriction = 0.5", "law = \"frictionless\""),
+        ],
+    );
+    let mut accel = Vec::new();
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some(out) = run_on(path, &m) else { continue };
+        let rows: Vec<_> = out.material_rows(0).into_iter().filter(|r| r.time >= 0.01).collect();
+        let t: Vec<f64> = rows.iter().map(|r| r.time).collect();
+        let v: Vec<f64> = rows.iter().map(|r| r.v[0]).collect();
+        let a = slope(&t, &v);
+        // Spin against rolling: |ω| R / v, the largest over the run (rolling is 1).
+        let spin = rows.iter().map(|row| (row.omega * r).abs() / row.v[0].abs().max(1e-9)).fold(0.0, f64::max);
+        let err = (a - a_th) / a_th;
+        eprintln!(
+            "V2 frictionless {path:?}: a {a:.5} (g sin θ {a_th:.5}, {:+.4}%), largest |ω| R / v {spin:.2e}",
+            100.0 * err
+        );
+        // a: measured under 0.001% on both paths; bound 0.05% (a frictionless
+        // law keeping 0.1% of the tangential stick change gives −0.32%).
+        assert!(err.abs() < 5e-4, "frictionless acceleration off by {:.4}%", 100.0 * err);
+        // Spin: measured 0.021 of rolling on both paths (the elastic disk's own
+        // vibration moves its particles about the centre); bound 0.1 ≈ 5×.
+        assert!(spin < 0.1, "a frictionless disk should not spin: |ω| R / v reached {spin}");
+        accel.push(a);
+    }
+    agree("V2 frictionless a", &accel, 0.005, a_th);
 }
 
 /// First time material 0's centre-of-mass velocity departs from its start.
@@ -221,62 +297,89 @@ fn v3_disks_bounce_apart() {
 }
 
 /// V8 momentum: with maxgrad, maxvol and avggrad the two fields at a node are
-/// corrected as a pair (+Δp, −Δp), so the nodal momentum is unchanged by every
-/// contact pass to f32 round-off; owngrad corrects each field with its own
-/// normal and does not conserve it. Measured on the disk impact with friction.
+/// corrected as a pair (+Δp, −Δp), so a contact pass changes the total nodal
+/// momentum only by the rounding of the two sums p_a + Δp and p_b − Δp: at most
+/// half an ulp of each result, 2⁻²⁴ Σ|p| over the multi-field nodes. The
+/// measure is the change in units of that ulp scale, per component and pass,
+/// the largest over the run; a pair method must stay within 2 of them by
+/// construction, and owngrad (each field corrected with its own normal, no
+/// conservation) must be far above. Measured on the disk impact with friction,
+/// on both paths.
 #[test]
 fn v8_contact_momentum_by_normal_method() {
+    use mmpm::model::node;
     use mmpm::step::{stages, Stage};
-    use mmpm::Solver;
-    let mut errors = Vec::new();
-    for normals in ["maxgrad", "maxvol", "avggrad", "owngrad"] {
-        let m = variant(
-            "disks_contact.toml",
-            &[
-                ("[multimaterial]", &format!("[multimaterial]\nnormals = \"{normals}\"")),
-                ("law = \"frictionless\"", "law = \"coulomb\"\nfriction = 0.3"),
-            ],
-        );
-        let mut s = mmpm::cpu::CpuSolver::new(&m);
-        let stride = m.config.node_stride();
-        let total = |n: &[f32]| n.chunks(stride).fold([0.0f64; 2], |a, q| [a[0] + q[1] as f64, a[1] + q[2] as f64]);
-        let (mut worst, mut scale) = (0.0f64, 0.0f64);
-        for k in 0..m.n_steps {
-            s.set_time(k as f64 * m.dt);
-            for stage in stages(&m.config) {
-                let before = total(&s.nodes().unwrap());
-                s.run_stage(stage).expect("stage");
-                if matches!(stage, Stage::ContactCorrect(_)) {
-                    let after = total(&s.nodes().unwrap());
-                    worst = worst.max((after[0] - before[0]).abs().max((after[1] - before[1]).abs()));
+    for path in [Path::Cpu, Path::Gpu] {
+        let mut errors = Vec::new();
+        for normals in ["maxgrad", "maxvol", "avggrad", "owngrad"] {
+            let m = variant(
+                "disks_contact.toml",
+                &[
+                    ("[multimaterial]", &format!("[multimaterial]\nnormals = \"{normals}\"")),
+                    ("law = \"frictionless\"", "law = \"coulomb\"\nfriction = 0.3"),
+                ],
+            );
+            let Some(mut s) = solver_on(path, &m) else { break };
+            let (stride, nf) = (m.config.node_stride(), m.params.n_fields as usize);
+            // A pass's change of the total momentum (f64 sums of the f32
+            // values, per component) and its ulp scale: 2⁻²⁴ Σ|p| over the
+            // fields of the nodes the pass changed.
+            let change = |before: &[f32], after: &[f32]| {
+                let (mut d, mut ulp) = ([0.0f64; 2], [0.0f64; 2]);
+                for (nb, na) in before.chunks(stride * nf).zip(after.chunks(stride * nf)) {
+                    if nb == na {
+                        continue;
+                    }
+                    for (qb, qa) in nb.chunks(stride).zip(na.chunks(stride)) {
+                        for (k, i) in [node::PX, node::PY].into_iter().enumerate() {
+                            d[k] += qa[i] as f64 - qb[i] as f64;
+                            ulp[k] += (qa[i] as f64).abs() * 2f64.powi(-24);
+                        }
+                    }
+                }
+                (d, ulp)
+            };
+            let mut worst = 0.0f64;
+            for k in 0..m.n_steps {
+                s.set_time(k as f64 * m.dt);
+                for stage in stages(&m.config) {
+                    let contact = matches!(stage, Stage::ContactCorrect(_));
+                    let before = if contact { s.nodes().unwrap() } else { Vec::new() };
+                    s.run_stage(stage).expect("stage");
+                    if contact {
+                        let (d, ulp) = change(&before, &s.nodes().unwrap());
+                        for c in 0..2 {
+                            if ulp[c] > 0.0 {
+                                worst = worst.max(d[c].abs() / ulp[c]);
+                            }
+                        }
+                    }
                 }
             }
-            // The scale: one disk's momentum.
-            scale = scale.max(
-                s.particles()
-                    .unwrap()
-                    .iter()
-                    .filter(|p| p.material == 0)
-                    .map(|p| p.mass as f64 * p.v[0].abs() as f64)
-                    .sum::<f64>(),
+            eprintln!(
+                "V8 momentum {path:?}, {normals}: largest change of the total nodal momentum in a contact pass = {worst:.3} of its ulp scale (2⁻²⁴ Σ|p| over the nodes it changed)"
+            );
+            errors.push(worst);
+        }
+        let [maxgrad, maxvol, avggrad, owngrad] = errors[..] else { continue };
+        for (name, e) in [("maxgrad", maxgrad), ("maxvol", maxvol), ("avggrad", avggrad)] {
+            // By construction ≤ 1: each changed field's sum p + Δp rounds by at
+            // most half an ulp, 2⁻²⁴ |p|, and the f64 sums of the f32 values add
+            // nothing that counts (measured 0.54–0.80 on both paths). Was < 1e-6
+            // of one disk's momentum: 1,400× above these methods' change and 77×
+            // above owngrad's, so a pair method that lost conservation (its
+            // partner's change off by 1e-6 of itself: 2.4e-7 of a disk's
+            // momentum, 2e7 of the ulp scale) passed it.
+            assert!(
+                e <= 1.0,
+                "{name} on {path:?} changed the nodal momentum by {e} ulp-scale: not conserved as a pair"
             );
         }
-        eprintln!(
-            "V8 momentum, {normals}: largest change of total nodal momentum in a contact pass = {:.2e} of one disk's momentum",
-            worst / scale
-        );
-        errors.push(worst / scale);
+        // owngrad's change depends on how far the two own normals are from
+        // equal and opposite: measured 590 (CPU) and 530 (GPU) of the ulp
+        // scale; it must clear the pair methods' bound by far.
+        assert!(owngrad > 50.0, "owngrad on {path:?} should not conserve momentum: {errors:?}");
     }
-    for (k, e) in errors[..3].iter().enumerate() {
-        assert!(*e < 1e-6, "method {k} changed the nodal momentum by {e:e}");
-    }
-    // owngrad's error depends on how far the two own normals are from equal
-    // and opposite; on this head-on impact it is about 20× the round-off of the
-    // pair methods (1.3e-8 against 4–7e-10).
-    assert!(
-        errors[3] > 10.0 * errors[..3].iter().cloned().fold(0.0, f64::max),
-        "owngrad should not conserve momentum: {errors:?}"
-    );
 }
 
 /// V8 detection: with approach alone (or the displacement check, which cannot
@@ -287,23 +390,27 @@ fn v8_contact_momentum_by_normal_method() {
 #[test]
 fn v8_gap_at_first_contact() {
     let h = 0.05;
-    let gap = |edits: &[(&str, &str)]| {
-        let (out, _) = run_cpu(&variant("disks_contact.toml", edits));
-        let (a, b) = (out.material_rows(0), out.material_rows(1));
-        let t = first_interaction(&a);
-        let i = a.iter().position(|r| r.time == t).unwrap();
-        let d = ((a[i].x[0] - b[i].x[0]).powi(2) + (a[i].x[1] - b[i].x[1]).powi(2)).sqrt();
-        (d - 0.4) / h
-    };
-    let position = gap(&[]);
-    let approach = gap(&[("dcheck = true\ncontact_position = 0.8\n", "")]);
-    let displacement = gap(&[("contact_position = 0.8\n", "")]);
-    eprintln!("V8 gap at first contact (cells): approach only {approach:.2}, displacement check {displacement:.2}, position check {position:.2}");
-    assert!(
-        approach > 1.0 && displacement > 1.0,
-        "approach-only and displacement checks should touch across a gap"
-    );
-    assert!(position.abs() < 0.5, "the position check should close the gap");
+    for path in [Path::Cpu, Path::Gpu] {
+        let gap = |edits: &[(&str, &str)]| {
+            let out = run_on(path, &variant("disks_contact.toml", edits))?;
+            let (a, b) = (out.material_rows(0), out.material_rows(1));
+            let t = first_interaction(&a);
+            let i = a.iter().position(|r| r.time == t).unwrap();
+            let d = ((a[i].x[0] - b[i].x[0]).powi(2) + (a[i].x[1] - b[i].x[1]).powi(2)).sqrt();
+            Some((d - 0.4) / h)
+        };
+        let Some(position) = gap(&[]) else { continue };
+        let approach = gap(&[("dcheck = true\ncontact_position = 0.8\n", "")]).unwrap();
+        let displacement = gap(&[("contact_position = 0.8\n", "")]).unwrap();
+        eprintln!("V8 gap at first contact {path:?} (cells): approach only {approach:.2}, displacement check {displacement:.2}, position check {position:.2}");
+        // Structural, not a tolerance: the claim is "more than a cell" against
+        // "under half a cell" (measured 1.75 and 0.29 on both paths).
+        assert!(
+            approach > 1.0 && displacement > 1.0,
+            "approach-only and displacement checks should touch across a gap"
+        );
+        assert!(position.abs() < 0.5, "the position check should close the gap");
+    }
 }
 
 /// The energy balance of a sliding block after the gravity ramp: kinetic +
@@ -311,19 +418,27 @@ fn v8_gap_at_first_contact() {
 /// work closing the balance (without it the total falls by the work itself).
 #[test]
 fn v1_friction_work_closes_the_energy_balance() {
-    let (out, _) = run_cpu(&flat("0.3"));
-    let rows: Vec<_> = out.material_rows(0).into_iter().filter(|r| r.time >= 0.015).collect();
-    let total = |r: &HistoryRow| r.kinetic_energy + r.strain_energy + r.gravity_energy + r.contact.friction_work;
-    let (first, last) = (rows[0], rows[rows.len() - 1]);
-    let work = last.contact.friction_work - first.contact.friction_work;
-    let drift = total(last) - total(first);
-    let without = drift - work;
-    eprintln!("V1 energy after the ramp: friction work {work:.4e} J, balance drift with it {drift:.3e} J, without it {without:.3e} J");
-    assert!(work > 0.0);
-    assert!(
-        drift.abs() < 0.05 * work,
-        "the balance drifts by {drift:e} J against {work:e} J of friction work"
-    );
+    let m = flat("0.3");
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some(out) = run_on(path, &m) else { continue };
+        let rows: Vec<_> = out.material_rows(0).into_iter().filter(|r| r.time >= 0.015).collect();
+        let total = |r: &HistoryRow| r.kinetic_energy + r.strain_energy + r.gravity_energy + r.contact.friction_work;
+        let (first, last) = (rows[0], rows[rows.len() - 1]);
+        let work = last.contact.friction_work - first.contact.friction_work;
+        let drift = total(last) - total(first);
+        let without = drift - work;
+        eprintln!(
+            "V1 energy after the ramp {path:?}: friction work {work:.4e} J, balance drift with it {drift:.3e} J ({:.3}% of the work), without it {without:.3e} J",
+            100.0 * drift / work
+        );
+        assert!(work > 0.0);
+        // Measured 0.27% of the friction work on both paths; bound 1% ≈ 4× (was
+        // 5%: friction work tallied 2% short passed it).
+        assert!(
+            drift.abs() < 0.01 * work,
+            "the balance drifts by {drift:e} J against {work:e} J of friction work"
+        );
+    }
 }
 
 /// A rigid punch pressed into an elastic block: the block pushes back on the
