@@ -49,9 +49,20 @@ fn mean_stress(ps: &[Particle], k: usize, keep: impl Fn(&Particle) -> bool) -> f
 }
 
 /// V4 for a soft (D_n = 5e6, 1/D_n = 9× the blocks' compliance) and a stiff
-/// (D_n = 5e7, 1/D_n about equal to it) interface: jump within 3% of σ/D_n, elongation
-/// within 3% of σ (L1/M1 + L2/M2 + 1/D_n); σ is the bar's mean σ_xx at the end
-/// of the hold (the grip's reaction, which history.csv reports, is printed too).
+/// (D_n = 5e7, 1/D_n about equal to it) interface: the jump against σ/D_n and
+/// the elongation against σ (L1/M1 + L2/M2 + 1/D_n); σ is the bar's mean σ_xx
+/// at the end of the hold (the grip's reaction, which history.csv reports, is
+/// printed too).
+///
+/// Error model (interface_tension.toml, docs/accuracy.md): the opening is
+/// measured between nodal fields about 0.375 h inside each block, so it
+/// includes their stretch: the true jump is short by δ = 0.375 h D_n (1/M1 +
+/// 1/M2) of σ/D_n (0.21% soft, 2.1% stiff at h = 1 mm), and the interface
+/// acts as if its compliance were 1/D_n − 0.375 h (1/M1 + 1/M2). The bounds are
+/// on what is left after that first-order term: measured +0.26% and +0.15%
+/// (jump), −0.23% and −0.06% (elongation), the same on both paths (the undamped
+/// pull's remaining vibration, docs/accuracy.md); bound 0.75% ≈ 3× the largest
+/// (was 3% on the raw errors).
 #[test]
 fn v4_interface_in_uniaxial_tension() {
     for d_n in [5.0e6, 5.0e7] {
@@ -75,19 +86,39 @@ fn v4_interface_in_uniaxial_tension() {
             let u_right = displacement_at(&ps, 1, 0, 0, l1, |p| p.x0[0] < 0.036);
             let jump = u_right - u_left;
             let (e_jump, e_elong) = ((jump - sigma / d_n) / (sigma / d_n), (expected_elongation - elongation) / elongation);
+            let shift = 0.375 * m.scene.grid.cell[0] * (1.0 / m1 + 1.0 / m2);
+            let r_jump = (jump - sigma / d_n * (1.0 - shift * d_n)) / (sigma / d_n);
+            let r_elong = (expected_elongation - sigma * shift - elongation) / elongation;
             eprintln!(
                 "V4 {path:?} D_n = {d_n:e}: σ = {sigma:.2} Pa (grip reaction {reaction:.2} Pa/area), jump {jump:.4e} vs σ/D {:.4e} ({:+.2}%), elongation {elongation:.3e} vs σ(L/M + 1/D) {expected_elongation:.4e} ({:+.2}%)",
                 sigma / d_n,
                 100.0 * e_jump,
                 100.0 * e_elong
             );
-            assert!(e_jump.abs() < 0.03 && e_elong.abs() < 0.03);
+            eprintln!(
+                "V4 {path:?} D_n = {d_n:e}: after the 0.375 h term ({:.2}% of the jump): jump {:+.3}%, elongation {:+.3}%",
+                100.0 * shift * d_n,
+                100.0 * r_jump,
+                100.0 * r_elong
+            );
+            assert!(r_jump.abs() < 7.5e-3, "jump off the error model by {:+.3}%", 100.0 * r_jump);
+            assert!(r_elong.abs() < 7.5e-3, "elongation off the error model by {:+.3}%", 100.0 * r_elong);
         }
     }
 }
 
-/// V5: jump within 3% of τ/D_t at mid-length, with τ the strip's mean shear
-/// stress there; τ itself against u/(h1/G1 + h2/G2 + 1/D_t) is printed.
+/// V5: the strip's mean shear stress τ at mid-length against
+/// u/(h1/G1 + h2/G2 + 1/D_t), and the jump there against τ/D_t.
+///
+/// Error model (interface_shear.toml, docs/accuracy.md: first order, p ≈ 0.95):
+/// the opening is measured between nodal fields 0.375 h inside each layer, so
+/// the jump between the layers' displacement lines comes out short by
+/// δ = 0.375 h D_t (1/G1 + 1/G2) of τ/D_t (1.46% at h = 1 mm) and the strip
+/// is that much stiffer: τ = u/(h1/G1 + h2/G2 + 1/D_t − 0.375 h (1/G1 + 1/G2)),
+/// +1.24% on the plain formula. What is left after that term is bounded:
+/// measured +0.15% (τ) and −0.18% (jump) on both paths; bound 0.5% ≈ 3× (the
+/// jump was within 3% of τ/D_t, which an interface 1% too stiff passed; τ was
+/// not asserted at all).
 #[test]
 fn v5_interface_in_simple_shear() {
     let m = variant("interface_shear.toml", &[]);
@@ -95,21 +126,38 @@ fn v5_interface_in_simple_shear() {
     let (_, _, g2) = moduli(&m, 1);
     let (h1, h2, d_t, u) = (0.005, 0.005, 1.0e7, 2.0e-6);
     let tau_theory = u / (h1 / g1 + h2 / g2 + 1.0 / d_t);
+    let shift = 0.375 * m.scene.grid.cell[0] * (1.0 / g1 + 1.0 / g2);
+    let tau_model = u / (h1 / g1 + h2 / g2 + 1.0 / d_t - shift);
+    let mut taus = Vec::new();
     for path in [Path::Cpu, Path::Gpu] {
         let Some((_, ps)) = run_on_full(path, &m) else { continue };
         let mid = |p: &Particle| (p.x0[0] as f64 - 0.03).abs() < 0.004;
         let tau = mean_stress(&ps, 2, |p| p.material < 2 && mid(p));
-        eprintln!("V5 {path:?}: mean shear stress at mid-length {tau:.2} Pa, u/(h1/G1 + h2/G2 + 1/D_t) = {tau_theory:.2} Pa");
+        let (e_tau, r_tau) = ((tau - tau_theory) / tau_theory, (tau - tau_model) / tau_model);
+        eprintln!(
+            "V5 {path:?}: mean shear stress at mid-length {tau:.3} Pa, u/(h1/G1 + h2/G2 + 1/D_t) = {tau_theory:.3} Pa ({:+.3}%), with the 0.375 h term {tau_model:.3} Pa ({:+.3}%)",
+            100.0 * e_tau,
+            100.0 * r_tau
+        );
+        taus.push(tau);
         let below = displacement_at(&ps, 0, 0, 1, h1, mid);
         let above = displacement_at(&ps, 1, 0, 1, h1, mid);
         let jump = above - below;
         let err = (jump - tau / d_t) / (tau / d_t);
+        let r_jump = err + shift * d_t;
         eprintln!(
-            "V5 {path:?}: τ = {tau:.2} Pa, jump {jump:.4e} vs τ/D_t {:.4e} ({:+.2}%)",
+            "V5 {path:?}: τ = {tau:.3} Pa, jump {jump:.4e} vs τ/D_t {:.4e} ({:+.3}%; {:+.3}% after the 0.375 h term, {:.2}%)",
             tau / d_t,
-            100.0 * err
+            100.0 * err,
+            100.0 * r_jump,
+            100.0 * shift * d_t
         );
-        assert!(err.abs() < 0.03);
+        assert!(r_tau.abs() < 5e-3, "shear stress off the error model by {:+.3}%", 100.0 * r_tau);
+        assert!(r_jump.abs() < 5e-3, "jump off the error model by {:+.3}%", 100.0 * r_jump);
+    }
+    if let [cpu, gpu] = taus[..] {
+        // f32 atomics order only: measured equal to the digits printed.
+        assert!((cpu - gpu).abs() < 1e-3 * tau_theory, "CPU τ {cpu} and GPU τ {gpu} differ");
     }
 }
 
@@ -150,16 +198,21 @@ fn v6_soft_interface_vibration_and_fallback() {
             hi / e0,
             spring_max / e0
         );
+        // Measured within [0.964, 1.037] on both paths; 10% ≈ 3× (unchanged).
         assert!(
             lo > 0.9 * e0 && hi < 1.1 * e0 && spring_max > 0.5 * e0,
             "the interface energy must close the balance"
         );
         eprintln!(
-            "V6 {path:?}: ω = {measured:.1} rad/s vs {omega:.1} ({:+.2}%), fallback in {:.1}% of interface node-steps",
+            "V6 {path:?}: ω = {measured:.1} rad/s vs {omega:.1} ({:+.3}%), fallback in {:.1}% of interface node-steps",
             100.0 * err,
             100.0 * soft_fraction
         );
-        assert!(err.abs() < 0.03);
+        // Measured −0.19% on both paths: about the two-mass model's neglect of
+        // the blocks' own compliance (D_n L / M = 0.007, a few tenths of a
+        // percent in ω). Bound 0.6% ≈ 3× (was 3%: an interface area 3% too
+        // large, +1.5% in ω, passed).
+        assert!(err.abs() < 6e-3, "ω off by {:+.3}%", 100.0 * err);
         let stiff = variant(
             "interface_vibration.toml",
             &[("dn_tension = 1.0e9\ndn_compression = 1.0e9", "dn_tension = 1.0e14\ndn_compression = 1.0e14")],
@@ -187,7 +240,8 @@ fn history_difference(a: &mmpm::sim::RunOutcome, b: &mmpm::sim::RunOutcome, scal
 
 /// The limits of the law: D = −1 in every direction is one bonded body (the
 /// `single` law), and D_nt = D_t = 0 with D_nc = −1 is frictionless contact;
-/// the same histories to round-off (CPU path). The first runs the pull of V4,
+/// the same histories to round-off, on both paths (measured identical on
+/// the CPU: the limits take the same arithmetic as the laws they equal). The first runs the pull of V4,
 /// the second the frictionless block of V1 on its rigid floor.
 #[test]
 fn interface_limits_equal_bonded_and_frictionless() {
@@ -202,12 +256,6 @@ fn interface_limits_equal_bonded_and_frictionless() {
         "interface_tension.toml",
         &[("law = \"interface\"\ndt = -1.0\ndn_tension = 5.0e6\ndn_compression = 5.0e6", "law = \"single\"")],
     );
-    let (a, b) = (run_on(Path::Cpu, &bonded).unwrap(), run_on(Path::Cpu, &single).unwrap());
-    // Scales: the grip's 2 µm travel and its peak speed 4e-5 m/s.
-    let d = history_difference(&a, &b, 2e-6, 4e-5);
-    eprintln!("interface D = -1 vs single: largest history difference {d:.2e} (of the pull's travel / peak speed)");
-    assert!(d < 1e-3, "bonded interface differs from one body by {d:e}");
-
     let slide = |law: &str| {
         let text = std::fs::read_to_string(scene_path("slide_flat.toml"))
             .unwrap()
@@ -215,11 +263,26 @@ fn interface_limits_equal_bonded_and_frictionless() {
             .replace("law = \"coulomb\"\nfriction = 0.3", law);
         model(&parse(&text))
     };
-    let (a, b) = (
-        run_on(Path::Cpu, &slide("law = \"interface\"\ndt = 0.0\ndn_tension = 0.0\ndn_compression = -1.0")).unwrap(),
-        run_on(Path::Cpu, &slide("law = \"frictionless\"")).unwrap(),
+    let (open, frictionless) = (
+        slide("law = \"interface\"\ndt = 0.0\ndn_tension = 0.0\ndn_compression = -1.0"),
+        slide("law = \"frictionless\""),
     );
-    let d = history_difference(&a, &b, 0.002, 0.3);
-    eprintln!("interface (0, 0, -1) vs frictionless: largest history difference {d:.2e} (of a cell / the final speed)");
-    assert!(d < 1e-6, "open interface differs from frictionless contact by {d:e}");
+    for path in [Path::Cpu, Path::Gpu] {
+        // The first quarter of the pull (its load ramp) and the first half of
+        // the slide (the gravity ramp and sliding after it): an identity holds
+        // or breaks from the first step, and the full runs cost a minute more.
+        let Some(a) = run_on_steps(path, &bonded, bonded.n_steps / 4) else { continue };
+        let b = run_on_steps(path, &single, single.n_steps / 4).unwrap();
+        // Scales: the grip's 2 µm travel and its peak speed 4e-5 m/s.
+        let d = history_difference(&a, &b, 2e-6, 4e-5);
+        eprintln!("interface D = -1 vs single {path:?}: largest history difference {d:.2e} (of the pull's travel / peak speed)");
+        assert!(d < 1e-3, "bonded interface differs from one body by {d:e}");
+        let (a, b) = (
+            run_on_steps(path, &open, open.n_steps / 2).unwrap(),
+            run_on_steps(path, &frictionless, frictionless.n_steps / 2).unwrap(),
+        );
+        let d = history_difference(&a, &b, 0.002, 0.3);
+        eprintln!("interface (0, 0, -1) vs frictionless {path:?}: largest history difference {d:.2e} (of a cell / the final speed)");
+        assert!(d < 1e-6, "open interface differs from frictionless contact by {d:e}");
+    }
 }
