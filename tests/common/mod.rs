@@ -77,13 +77,7 @@ pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::m
 /// The run and its final particles, to the end time or `max_steps`; a
 /// failure of the solver fails the test.
 fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
-    let mut solver: Box<dyn mmpm::Solver> = match path {
-        Path::Cpu => Box::new(CpuSolver::new(model)),
-        Path::Gpu => {
-            let ctx = skip::gpu_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
-            Box::new(mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}")))
-        }
-    };
+    let mut solver = solver_on(path, model)?;
     let opts = RunOptions {
         out_dir: None,
         snapshots: false,
@@ -98,18 +92,6 @@ fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOut
     Some((out, particles))
 }
 
-/// A fresh solver on one path, for tests that drive the stages themselves;
-/// `None` where the GPU test is skipped, as in `run_on`.
-pub fn solver_on(path: Path, model: &Model) -> Option<Box<dyn mmpm::Solver>> {
-    Some(match path {
-        Path::Cpu => Box::new(CpuSolver::new(model)),
-        Path::Gpu => {
-            let ctx = mmpm::gpu::test_adapter_or_skip(&mmpm::gpu::GpuOptions::from_env().expect("MMPM_* options"))?;
-            Box::new(mmpm::gpu::GpuSolver::with_context(ctx, model).unwrap_or_else(|e| panic!("{e}")))
-        }
-    })
-}
-
 /// Times where `y(t)` crosses zero, by linear interpolation.
 pub fn zero_crossings(t: &[f64], y: &[f64]) -> Vec<f64> {
     let mut out = Vec::new();
@@ -121,8 +103,8 @@ pub fn zero_crossings(t: &[f64], y: &[f64]) -> Vec<f64> {
     out
 }
 
-/// A solver for `path`; `None` when the GPU test is skipped (as in `run_on`).
-/// For tests that expect the run to fail and look at `RunOutcome::failure`.
+/// A fresh solver on one path, for tests that drive the stages themselves or
+/// expect the run to fail; `None` where the GPU test is skipped (`skip::skip`).
 pub fn solver_on(path: Path, model: &Model) -> Option<Box<dyn mmpm::Solver>> {
     Some(match path {
         Path::Cpu => Box::new(CpuSolver::new(model)),
