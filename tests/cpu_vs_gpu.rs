@@ -1,14 +1,20 @@
 //! The GPU path against the CPU reference: nodal quantities after P2G, particle
 //! state after tens of steps, every method × shape, native and CAS atomics,
 //! contact (stick between bodies, three fields, rigid partners; frictionless,
-//! Coulomb with and without static friction, specified normals; imperfect
+//! Coulomb with and without static friction, specified normals; maxvol
+//! normals, rigid_bias, vmin and contact under USL−, each also shown to change
+//! the CPU's result by 10× a tolerance or more, so a path that ignored it would
+//! fail; imperfect
 //! interfaces: imperfect, bonded, open, mixed and too stiff for the step) with
 //! the whole tally, the compacted contact pass (its node lists against the CPU's
 //! multi-field nodes, rows of indirect workgroups, the full-grid fallback),
 //! stage by stage, faults, large dispatches, and the GL backend.
 //!
 //! Needs a GPU adapter (lavapipe in CI). With `CI` set a missing adapter fails
-//! the tests; on a developer machine without one they skip, loudly.
+//! the tests; on a developer machine without one they skip, loudly. Every loop
+//! over `contexts()` asserts which atomics modes it compared: native f32
+//! atomics (Auto, where the adapter has SHADER_FLOAT32_ATOMIC) and CAS; native
+//! missing is a skip, so a failure under CI.
 //!
 //! Tolerances. Both paths run the same f32 operations in the same order, except:
 //! (1) the scatters add into nodes with atomics in an arbitrary order, so every
@@ -26,7 +32,15 @@
 //! CFL < 1 does not amplify them much, so after 60–80 steps positions must
 //! agree to 5e-5 of a cell (≈20 ulp of a coordinate near 1 with h = 0.025),
 //! velocities to 5e-4 of the largest speed, and stresses to 1e-3 of the largest
-//! stress. Measured on lavapipe (Vulkan and GL): positions ≤ 3.6e-6, velocities
+//! stress. The displacement gradient ∇u = F − I integrates the same nodal
+//! velocity gradients as the stress increments, so it carries their relative
+//! noise: it must agree to 2e-5 of its largest entry, 4× the largest
+//! difference measured over every comparison here (5.0e-6, the Coulomb slide
+//! with maxvol normals after 150 steps; 3.8e-6 with the gap check after 300;
+//! typically 3e-7 to 3e-6; lavapipe Vulkan and GL, native and CAS; it varies
+//! by ~15% from run to run with the atomics' order). A GPU update of F in the
+//! wrong order, F(I + ΔtL) for (I + ΔtL)F, fails it in the full-grid, Coulomb
+//! and USL− slides (2e-4 there), where σ and v stay within theirs. Measured on lavapipe (Vulkan and GL): positions ≤ 3.6e-6, velocities
 //! ≤ 9e-6 (FLIP integrates the force noise of light edge nodes), stresses
 //! ≤ 3.3e-6, so the margins are 14× to 300×; nodes after one stage ≤ 1.5e-6
 //! (7×). (Stresses agreed only to 4e-5 before stress.wgsl computed u − 1 in
@@ -58,7 +72,7 @@ use mmpm::gpu::kernels::dispatch_size;
 use mmpm::gpu::{AtomicsMode, BackendChoice, ContactDispatch, GpuContext, GpuError, GpuOptions, GpuSolver};
 use mmpm::model::{node, Particle};
 use mmpm::physics::ContactTally;
-use mmpm::scene::Method;
+use mmpm::scene::{Method, MultimaterialSpec, Normals};
 use mmpm::step::{stages, Stage};
 use mmpm::{Model, Scene, Solver, SolverError};
 use skip::gpu_or_skip;
@@ -68,10 +82,13 @@ const NODE_TOL: f32 = 1e-5;
 const X_TOL: f32 = 5e-5;
 const V_TOL: f32 = 5e-4;
 const S_TOL: f32 = 1e-3;
+/// The displacement gradient, relative to its largest entry: see the module notes.
+const F_TOL: f32 = 2e-5;
 
 // ---------------------------------------------------------------- contexts
 
-/// One device per atomics mode, shared by the tests (and their pipelines).
+/// One device per atomics mode, shared by the tests (and their pipelines). The
+/// mode it resolved to is checked as it is made (see `check_resolved`).
 fn context(atomics: AtomicsMode) -> Option<Arc<GpuContext>> {
     static AUTO: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
     static CAS: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
@@ -83,14 +100,92 @@ fn context(atomics: AtomicsMode) -> Option<Arc<GpuContext>> {
         let c = gpu_or_skip(&GpuOptions { atomics, ..Default::default() });
         if let Some(c) = &c {
             eprintln!("GPU context ({}): {}", atomics.name(), c.describe());
+            // A panic here leaves the cell empty: every test asking for it fails.
+            check_resolved(atomics, c);
         }
         c
     })
     .clone()
 }
 
-fn contexts() -> Vec<Arc<GpuContext>> {
-    [AtomicsMode::Auto, AtomicsMode::Cas].into_iter().filter_map(context).collect()
+/// Auto is native f32 atomics exactly where the adapter has
+/// SHADER_FLOAT32_ATOMIC (and then the device was opened with it), else CAS;
+/// an explicit mode is itself.
+fn check_resolved(asked: AtomicsMode, ctx: &GpuContext) {
+    let float_atomics = ctx.adapter.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC);
+    let want = match asked {
+        AtomicsMode::Auto if float_atomics => AtomicsMode::Native,
+        AtomicsMode::Auto => AtomicsMode::Cas,
+        m => m,
+    };
+    assert_eq!(
+        ctx.atomics,
+        want,
+        "atomics '{}' on {} (SHADER_FLOAT32_ATOMIC: {float_atomics}) resolved to '{}'",
+        asked.name(),
+        ctx.describe(),
+        ctx.atomics.name()
+    );
+    if ctx.atomics == AtomicsMode::Native {
+        assert!(
+            ctx.device.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC),
+            "native atomics on a device opened without SHADER_FLOAT32_ATOMIC: {}",
+            ctx.describe()
+        );
+    }
+}
+
+/// The contexts a comparison loops over: Auto (native f32 atomics where the
+/// adapter has them) and CAS. A loop that runs to its end says which modes it
+/// compared, and must have compared both; native atomics missing (an adapter
+/// without SHADER_FLOAT32_ATOMIC, where Auto is CAS too) is a skip of that
+/// half, so a failure under CI, whose lavapipe has them.
+fn contexts() -> Contexts {
+    let all: Vec<_> = [AtomicsMode::Auto, AtomicsMode::Cas].into_iter().filter_map(context).collect();
+    Contexts {
+        left: all.into_iter(),
+        ran: Vec::new(),
+        done: false,
+    }
+}
+
+struct Contexts {
+    left: std::vec::IntoIter<Arc<GpuContext>>,
+    /// The modes handed out; all of them ran once `done`.
+    ran: Vec<AtomicsMode>,
+    done: bool,
+}
+
+impl Iterator for Contexts {
+    type Item = Arc<GpuContext>;
+    fn next(&mut self) -> Option<Arc<GpuContext>> {
+        let c = self.left.next();
+        match &c {
+            Some(c) => self.ran.push(c.atomics),
+            None => self.done = true,
+        }
+        c
+    }
+}
+
+impl Drop for Contexts {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            return;
+        }
+        let test = std::thread::current().name().unwrap_or("?").to_string();
+        assert!(self.done, "{test}: the loop over contexts() ended early, after {:?}", self.ran);
+        // No context at all: gpu_or_skip has skipped (or, under CI, failed) already.
+        if self.ran.is_empty() {
+            return;
+        }
+        let names: Vec<&str> = self.ran.iter().map(|m| m.name()).collect();
+        eprintln!("{test}: compared with {} atomics", names.join(" and "));
+        assert!(self.ran.contains(&AtomicsMode::Cas), "{test}: CAS atomics never ran: {names:?}");
+        if !self.ran.contains(&AtomicsMode::Native) {
+            skip::skip("native f32 atomics: the adapter lacks SHADER_FLOAT32_ATOMIC, so only CAS atomics were compared with the CPU");
+        }
+    }
 }
 
 // ---------------------------------------------------------------- scenes
@@ -501,6 +596,18 @@ normals = "{normals}"
     model(&text, "interface_bar.toml")
 }
 
+/// `m`'s scene after a typed edit, built again.
+fn edited(m: &Model, edit: impl FnOnce(&mut Scene)) -> Model {
+    let mut scene = m.scene.clone();
+    edit(&mut scene);
+    Model::build(&scene).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `m`'s scene with its `[multimaterial]` options edited.
+fn with_multimaterial(m: &Model, edit: impl FnOnce(&mut MultimaterialSpec)) -> Model {
+    edited(m, |s| edit(s.multimaterial.as_mut().expect("a scene with contact")))
+}
+
 // ---------------------------------------------------------------- comparisons
 
 #[derive(Debug, Default, Clone, Copy)]
@@ -511,7 +618,7 @@ struct ParticleDiff {
     v: f32,
     /// max |Δσ| / max |σ|
     s: f32,
-    /// max |ΔF|
+    /// max |Δ∇u| / max |∇u| (the displacement gradient F − I)
     f: f32,
 }
 
@@ -520,6 +627,7 @@ fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> Parti
     let h = model.params.cell_x.min(model.params.cell_y);
     let vmax = cpu.iter().flat_map(|p| p.v).fold(0.0f32, |m, v| m.max(v.abs())).max(1e-30);
     let smax = cpu.iter().flat_map(|p| p.stress).fold(0.0f32, |m, v| m.max(v.abs())).max(1e-30);
+    let fmax = cpu.iter().flat_map(|p| p.disp_grad).fold(0.0f32, |m, v| m.max(v.abs())).max(1e-30);
     let mut d = ParticleDiff::default();
     for (a, b) in cpu.iter().zip(gpu) {
         assert_eq!((a.material, a.field), (b.material, b.field));
@@ -529,23 +637,29 @@ fn compare_particles(model: &Model, cpu: &[Particle], gpu: &[Particle]) -> Parti
         }
         for k in 0..4 {
             d.s = d.s.max((a.stress[k] - b.stress[k]).abs() / smax);
-            d.f = d.f.max((a.disp_grad[k] - b.disp_grad[k]).abs());
+            d.f = d.f.max((a.disp_grad[k] - b.disp_grad[k]).abs() / fmax);
         }
         // NaN anywhere fails every comparison above silently: check it.
-        assert!(b.u.iter().chain(&b.v).chain(&b.stress).all(|v| v.is_finite()), "non-finite GPU particle {b:?}");
+        assert!(
+            b.u.iter().chain(&b.v).chain(&b.stress).chain(&b.disp_grad).all(|v| v.is_finite()),
+            "non-finite GPU particle {b:?}"
+        );
     }
     d
 }
 
+impl ParticleDiff {
+    fn within_tolerance(&self) -> bool {
+        self.x <= X_TOL && self.v <= V_TOL && self.s <= S_TOL && self.f <= F_TOL
+    }
+}
+
 fn assert_particles_close(what: &str, d: ParticleDiff) {
     eprintln!(
-        "{what}: max |dx|/h = {:.2e}, |dv|/vmax = {:.2e}, |dsigma|/smax = {:.2e}, |dF| = {:.2e}",
+        "{what}: max |dx|/h = {:.2e}, |dv|/vmax = {:.2e}, |dsigma|/smax = {:.2e}, |dF|/Fmax = {:.2e}",
         d.x, d.v, d.s, d.f
     );
-    assert!(
-        d.x <= X_TOL && d.v <= V_TOL && d.s <= S_TOL,
-        "{what}: CPU and GPU particles differ beyond tolerance: {d:?}"
-    );
+    assert!(d.within_tolerance(), "{what}: CPU and GPU particles differ beyond tolerance: {d:?}");
 }
 
 /// Per node quantity: max |Δ| / max |cpu value| of that quantity.
@@ -697,6 +811,15 @@ fn compare_run(m: &Model, gpu: &mut GpuSolver, steps: usize, tag: &str, max_node
     let (tc, tg) = (cpu.take_tally().unwrap(), gpu.take_tally().unwrap());
     compare_tallies(tag, &tc, &tg, max_node_diff);
     (a, tc)
+}
+
+/// The CPU's particles and tally after `steps` steps.
+fn cpu_run(m: &Model, steps: usize) -> (Vec<Particle>, ContactTally) {
+    let mut cpu = CpuSolver::new(m);
+    for _ in 0..steps {
+        cpu.step().unwrap_or_else(|e| panic!("CPU: {e}"));
+    }
+    (cpu.particles().unwrap(), cpu.take_tally().unwrap())
 }
 
 /// Nodes where two or more fields have mass above the field's floor
@@ -859,7 +982,10 @@ fn three_fields_with_gap_check_match_cpu() {
         let mut gpu = gpu_solver(&ctx, &m);
         let (a, b) = run_both(&mut cpu, &mut gpu, 60);
         assert_particles_close(&format!("60 steps {tag} ({} particles)", a.len()), compare_particles(&m, &a, &b));
-        compare_tallies(&tag, &cpu.take_tally().unwrap(), &gpu.take_tally().unwrap(), 4);
+        let tc = cpu.take_tally().unwrap();
+        compare_tallies(&tag, &tc, &gpu.take_tally().unwrap(), 4);
+        // The gap check saw the overlap it is there for (measured 1.2e-2 m).
+        assert!(tc.max_penetration > 0.0, "{tag}: the gap check never saw an overlap");
     }
 }
 
@@ -1012,6 +1138,118 @@ fn interface_on_rigid_floor_matches_cpu() {
     }
 }
 
+// ---------------------------------------------------------------- options against their defaults
+
+/// How far, in units of the CPU-vs-GPU tolerance, an option must move the
+/// CPU's particles from the same run with the option at its default: a path
+/// that ignored the option would then miss the other by at least this much
+/// less one tolerance, and fail its comparison.
+const EFFECT: f32 = 10.0;
+
+/// `m`, which is `base` with one option changed, on both paths for `steps`
+/// steps in each atomics mode (particles and the whole tally), and the CPU's
+/// run of `base`, from which `m`'s particles must differ by EFFECT times some
+/// tolerance. Returns the CPU tallies of `m` and of `base` (None: no adapter).
+fn option_matches_cpu(what: &str, base: &Model, m: &Model, steps: usize) -> Option<(ContactTally, ContactTally)> {
+    let mut cpu = None;
+    for ctx in contexts() {
+        let mut gpu = gpu_solver(&ctx, m);
+        let r = compare_run(m, &mut gpu, steps, &format!("{what} [{}]", ctx.atomics.name()), 4);
+        cpu.get_or_insert(r);
+    }
+    let (with, tally) = cpu?;
+    let (without, base_tally) = cpu_run(base, steps);
+    let d = compare_particles(m, &with, &without);
+    let effect = [d.x / X_TOL, d.v / V_TOL, d.s / S_TOL, d.f / F_TOL];
+    eprintln!(
+        "{what}: the option moves the CPU's particles by x {:.0}, v {:.0}, sigma {:.0}, F {:.0} times the tolerance",
+        effect[0], effect[1], effect[2], effect[3]
+    );
+    assert!(
+        effect.iter().any(|&e| e > EFFECT),
+        "{what}: the option changes the CPU's particles by only {d:?}: a path that ignored it would still pass"
+    );
+    Some((tally, base_tally))
+}
+
+/// `normals = "maxvol"`: between two deformable fields (the one with more
+/// volume at the node gives the normal; the oblique frictionless disks, where
+/// the normal decides what slips) and against a rigid floor (the block's own
+/// normal unless the floor has more volume; the Coulomb slide), each against
+/// the same run with the default `avggrad`.
+#[test]
+fn maxvol_normals_match_cpu() {
+    for (name, base, steps) in [
+        ("frictionless oblique disks", frictionless_disks(), 80),
+        ("slide, coulomb 0.3", slide(COULOMB, AVGGRAD), 150),
+    ] {
+        let m = with_multimaterial(&base, |mm| mm.normals = Normals::MaxVol);
+        option_matches_cpu(&format!("{name}, maxvol"), &base, &m, steps);
+    }
+}
+
+/// `rigid_bias` 2 and 0.5 (default 1) against a rigid partner, the only place
+/// it enters: the rigid plate pressed into the block, frictionless, so the
+/// normal decides the whole correction, with each normal method that weighs
+/// the rigid normal against the block's (avggrad, maxgrad, maxvol), each
+/// against the same normals with rigid_bias = 1.
+#[test]
+fn rigid_bias_matches_cpu() {
+    for normals in [Normals::AvgGrad, Normals::MaxGrad, Normals::MaxVol] {
+        let base = with_multimaterial(&rigid_plate("frictionless"), |mm| mm.normals = normals);
+        for bias in [2.0, 0.5] {
+            let m = with_multimaterial(&base, |mm| mm.rigid_bias = bias);
+            option_matches_cpu(&format!("rigid plate, frictionless, {}, rigid_bias {bias}", normals.name()), &base, &m, 60);
+        }
+    }
+}
+
+/// `vmin = 0.5`: no contact at nodes with less than half a cell of volume, so
+/// the contact node count must fall well below vmin = 0's (measured: 578 to
+/// 259 node-steps for the disks, 767 to 566 for the plate), by more than the
+/// comparison's allowance, so an ignored vmin on one path fails the tally too.
+#[test]
+fn vmin_matches_cpu() {
+    for (name, base, steps) in [
+        ("two disks, stick", two_disks(Method::UsavgPlus, "uGIMP"), 80),
+        ("rigid plate, frictionless", rigid_plate("frictionless"), 60),
+    ] {
+        let m = with_multimaterial(&base, |mm| mm.vmin = 0.5);
+        let what = format!("{name}, vmin 0.5");
+        let Some((with, without)) = option_matches_cpu(&what, &base, &m, steps) else {
+            return;
+        };
+        let allowance = 4 + (NODE_COUNT_TOL * with.contact_nodes as f64) as u64;
+        eprintln!(
+            "{what}: contact node-steps {} with vmin 0, {} with 0.5",
+            without.contact_nodes, with.contact_nodes
+        );
+        assert!(
+            with.contact_nodes + EFFECT as u64 * allowance < without.contact_nodes,
+            "{what}: vmin turned off too few contact nodes: {} with it, {} without",
+            with.contact_nodes,
+            without.contact_nodes
+        );
+    }
+}
+
+/// Contact under USL− (the benchmarks' method: its stress update reads the
+/// grid velocities after the contact pass, just before G2P): the benchmark
+/// contact case's law (Coulomb with the floor's normal on the pair, the slide),
+/// stick between the disks and the frictionless oblique disks, each against
+/// the same scene under the default USAVG+.
+#[test]
+fn contact_under_usl_minus_matches_cpu() {
+    for (name, base, steps) in [
+        ("slide, coulomb 0.3 pair normal", slide(COULOMB_SPECIFIED, AVGGRAD), 150),
+        ("two disks, stick", two_disks(Method::UsavgPlus, "uGIMP"), 80),
+        ("frictionless oblique disks", frictionless_disks(), 80),
+    ] {
+        let m = edited(&base, |s| s.run.method = Method::UslMinus);
+        option_matches_cpu(&format!("{name}, USL-"), &base, &m, steps);
+    }
+}
+
 /// The compacted contact pass: each list is exactly the set of nodes with two
 /// or more fields present after the P2G before it (pass 1 builds it, pass 2
 /// reuses it, pass 3 builds a new one after the second P2G), and the CPU's set
@@ -1146,6 +1384,7 @@ fn contact_step_matches_cpu_stage_by_stage() {
         interface_bar(IMPERFECT, "avggrad"),
         interface_bar(MIXED, "owngrad"),
         slide(&interface_row("block", "floor", IMPERFECT), AVGGRAD),
+        edited(&slide(COULOMB_SPECIFIED, AVGGRAD), |s| s.run.method = Method::UslMinus),
     ] {
         let (m, t) = advanced(&m, 30);
         let mut cpu = CpuSolver::new(&m);
@@ -1160,7 +1399,7 @@ fn contact_step_matches_cpu_stage_by_stage() {
             // against the largest force, as every quantity.
             assert_nodes_close(&format!("{} after {stage:?}", m.scene.file), &d, NODE_TOL);
             let pd = compare_particles(&m, &cpu.particles().unwrap(), &gpu.particles().unwrap());
-            assert!(pd.x <= X_TOL && pd.v <= V_TOL && pd.s <= S_TOL, "{} after {stage:?}: {pd:?}", m.scene.file);
+            assert!(pd.within_tolerance(), "{} after {stage:?}: {pd:?}", m.scene.file);
         }
     }
 }
@@ -1346,15 +1585,55 @@ fn gl_backend_with_cas_matches_cpu() {
 
 #[test]
 fn backend_names_the_adapter_and_mode() {
-    let Some(ctx) = context(AtomicsMode::Cas) else {
+    let m = single_body(Method::Usf, "linear");
+    for ctx in contexts() {
+        let b = gpu_solver(&ctx, &m).backend();
+        eprintln!("{b}");
+        let want = if ctx.atomics == AtomicsMode::Native {
+            "native f32 atomics"
+        } else {
+            "CAS atomics"
+        };
+        assert!(b.contains(want), "{b}: want '{want}'");
+    }
+}
+
+/// What each atomics option opens: Auto is native f32 atomics exactly where the
+/// adapter has SHADER_FLOAT32_ATOMIC (else CAS), CAS is CAS, and Native opens
+/// where the adapter has the feature and is a clear error elsewhere. Under CI
+/// (lavapipe) native atomics must be there: the comparisons' native half.
+#[test]
+fn atomics_modes_resolve_as_the_adapter_allows() {
+    let (Some(auto), Some(cas)) = (context(AtomicsMode::Auto), context(AtomicsMode::Cas)) else {
         return;
     };
-    let m = single_body(Method::Usf, "linear");
-    let gpu = gpu_solver(&ctx, &m);
-    let b = gpu.backend();
-    eprintln!("{b}");
-    assert!(b.contains("CAS"), "{b}");
-    let _ = node::MASS;
+    // `context` has checked both on creation; check once more here, visibly.
+    check_resolved(AtomicsMode::Auto, &auto);
+    check_resolved(AtomicsMode::Cas, &cas);
+    assert_eq!(cas.atomics, AtomicsMode::Cas);
+    let float_atomics = auto.adapter.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC);
+    eprintln!("auto: {}; cas: {}; SHADER_FLOAT32_ATOMIC: {float_atomics}", auto.describe(), cas.describe());
+    match GpuContext::new(&GpuOptions {
+        atomics: AtomicsMode::Native,
+        ..Default::default()
+    }) {
+        Ok(native) => {
+            check_resolved(AtomicsMode::Native, &native);
+            assert!(
+                float_atomics,
+                "native atomics opened on {}, but Auto chose an adapter without them",
+                native.describe()
+            );
+        }
+        Err(e) => {
+            eprintln!("native: {e}");
+            assert!(!float_atomics, "Auto found SHADER_FLOAT32_ATOMIC but Native failed: {e}");
+            assert!(matches!(e, GpuError::MissingFeature { .. }), "{e}");
+        }
+    }
+    if !float_atomics {
+        skip::skip(&format!("native f32 atomics: {} lacks SHADER_FLOAT32_ATOMIC", auto.describe()));
+    }
 }
 
 /// Per-stage GPU timings through timestamp queries, where the adapter has them.
