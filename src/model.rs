@@ -649,7 +649,9 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     let threads = cpu_threads();
     // Output rows: every material at the first, each interval's and the last step.
     let outputs = ((scene.run.end_time / scene.run.output_interval).floor() + 2.0).min(1e18) as u64;
-    let row = std::mem::size_of::<crate::output::history::HistoryRow>() as u64 + 300;
+    // A history row held in memory (output::history::HistoryRow, under 256 B) and
+    // its CSV text: a round bound, so the model does not depend on the outputs.
+    let row = 512;
     let history_bytes = outputs.saturating_mul(scene.materials.len() as u64).saturating_mul(row);
     let snapshot_bytes = if scene.output.snapshots {
         let (lx, ly) = ((g.cell[0] * g.cells[0] as f64), (g.cell[1] * g.cells[1] as f64));
