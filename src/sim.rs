@@ -1,15 +1,24 @@
 //! The run driver: steps a solver to the end time, reads back only at output
 //! times, and writes history.csv, summary.json and snapshots.
+//!
+//! With an output folder, a run first makes the folder ready (creates it,
+//! removes an earlier run's outputs: [`crate::output::run_dir`]) and writes
+//! summary.json with `"status": "running"` and the header of history.csv, so an
+//! unwritable folder is found before the first step; history.csv then grows by
+//! each output time's rows, and summary.json is rewritten at the end with
+//! `ok`, `failed` or `interrupted` (a stop flag set between steps).
 
 use crate::error::SolverError;
 use crate::model::Model;
 use crate::output::history::{self, ContactColumns, HistoryRow};
+use crate::output::run_dir::{self, HistoryFile};
 use crate::output::snapshot::{self, SnapshotStyle};
 use crate::output::vtk;
 use crate::output::write_atomic;
 use crate::physics::ContactTally;
 use crate::solver::Solver;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Progress reporting that the CLI passes in; the library never prints.
@@ -26,6 +35,21 @@ impl Progress for NoProgress {}
 pub enum RunError {
     #[error("{path}: cannot write output: {message}\n  fix: check that the folder exists and is writable, or pass another --out")]
     Output { path: String, message: String },
+    /// The output folder cannot be created or written (found before the first step).
+    #[error("{dir}: the output folder cannot be written ({message})\n  fix: pass an --out folder that can be created and written (no step was run)")]
+    OutDir { dir: String, message: String },
+}
+
+/// What a caller adds to a run beyond [`RunOptions`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunControl<'a> {
+    /// Checked at every step boundary: once set, the run stops there, keeps
+    /// its outputs so far and says `interrupted` (the CLI's SIGINT/SIGTERM
+    /// handler sets it).
+    pub stop: Option<&'a AtomicBool>,
+    /// How the backend was chosen ([`crate::backend::Opened::note`]), for
+    /// summary.json's `backend_choice`.
+    pub backend_note: Option<&'a str>,
 }
 
 pub struct RunOptions<'a> {
@@ -49,6 +73,10 @@ pub struct RunOutcome {
     pub contact: ContactTally,
     /// The solver's failure, if the run stopped early (outputs up to it are kept).
     pub failure: Option<SolverError>,
+    /// Stopped early by [`RunControl::stop`] (outputs up to it are kept).
+    pub interrupted: bool,
+    /// Files of an earlier run removed from the output folder at the start.
+    pub cleared: usize,
 }
 
 impl RunOutcome {
@@ -59,10 +87,25 @@ impl RunOutcome {
     pub fn material_rows(&self, material: usize) -> Vec<&HistoryRow> {
         self.history.iter().filter(|r| r.material == material).collect()
     }
+    /// summary.json's `status`: `failed`, `interrupted` or `ok`.
+    pub fn status(&self) -> &'static str {
+        if self.failure.is_some() {
+            "failed"
+        } else if self.interrupted {
+            "interrupted"
+        } else {
+            "ok"
+        }
+    }
 }
 
 pub fn run(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, progress: &dyn Progress) -> Result<RunOutcome, RunError> {
-    run_watched(model, solver, opts, progress, &mut |_| {})
+    drive(model, solver, opts, &RunControl::default(), progress, &mut |_| {})
+}
+
+/// `run` with a stop flag and a note for summary.json ([`RunControl`]).
+pub fn run_with(model: &Model, solver: &mut dyn Solver, opts: &RunOptions, control: &RunControl, progress: &dyn Progress) -> Result<RunOutcome, RunError> {
+    drive(model, solver, opts, control, progress, &mut |_| {})
 }
 
 /// `run`, also handing the particles read back at each output time to `watch`
@@ -71,6 +114,17 @@ pub fn run_watched(
     model: &Model,
     solver: &mut dyn Solver,
     opts: &RunOptions,
+    progress: &dyn Progress,
+    watch: &mut dyn FnMut(&[crate::model::Particle]),
+) -> Result<RunOutcome, RunError> {
+    drive(model, solver, opts, &RunControl::default(), progress, watch)
+}
+
+fn drive(
+    model: &Model,
+    solver: &mut dyn Solver,
+    opts: &RunOptions,
+    control: &RunControl,
     progress: &dyn Progress,
     watch: &mut dyn FnMut(&[crate::model::Particle]),
 ) -> Result<RunOutcome, RunError> {
@@ -85,6 +139,23 @@ pub fn run_watched(
         vtk: Vec::new(),
         contact: ContactTally::default(),
         failure: None,
+        interrupted: false,
+        cleared: 0,
+    };
+    // The folder is made ready, and shown writable, before anything else.
+    let mut hist = match opts.out_dir {
+        Some(dir) => {
+            let unusable = |what: &str, e: std::io::Error| RunError::OutDir {
+                dir: dir.display().to_string(),
+                message: format!("{what}: {e}"),
+            };
+            std::fs::create_dir_all(dir).map_err(|e| unusable("cannot create it", e))?;
+            out.cleared = run_dir::clear_run_outputs(dir).map_err(|e| unusable("cannot remove an earlier run's outputs", e))?;
+            let hist = HistoryFile::create(dir).map_err(|e| unusable(run_dir::HISTORY, e))?;
+            write_summary(dir, model, solver, &out, "running", None, control.backend_note).map_err(|e| unusable(run_dir::SUMMARY, e))?;
+            Some(hist)
+        }
+        None => None,
     };
     let mut series = match opts.out_dir.filter(|_| opts.vtk || model.scene.output.vtk) {
         Some(dir) => {
@@ -111,74 +182,89 @@ pub fn run_watched(
     progress.start(n_steps);
     let start = Instant::now();
     let mut frame = 0usize;
-    loop {
-        let step = solver.steps_done();
-        let is_output = model.is_output_step(step, n_steps);
-        if is_output {
-            let time = step as f64 * model.dt;
-            let read = solver.particles().and_then(|p| solver.take_tally().map(|t| (p, t)));
-            let (particles, tally) = match read {
-                Ok(v) => v,
-                Err(e) => {
-                    out.failure = Some(e);
-                    break;
+    let mut steps = || -> Result<(), RunError> {
+        loop {
+            let step = solver.steps_done();
+            let is_output = model.is_output_step(step, n_steps);
+            if is_output {
+                let time = step as f64 * model.dt;
+                let read = solver.particles().and_then(|p| solver.take_tally().map(|t| (p, t)));
+                let (particles, tally) = match read {
+                    Ok(v) => v,
+                    Err(e) => {
+                        out.failure = Some(e);
+                        break;
+                    }
+                };
+                // Tallies are sums over the steps since the last output: report per-step means.
+                let span = (step - last_output_step).max(1) as f64;
+                let reaction: Vec<[f64; 2]> = tally.reaction.iter().map(|f| [f[0] / span, f[1] / span]).collect();
+                out.contact.add(&tally);
+                let columns = ContactColumns {
+                    contact_nodes: tally.contact_nodes as f64 / span,
+                    no_normal_nodes: tally.no_normal_nodes as f64 / span,
+                    low_mass_nodes: tally.low_mass_nodes as f64 / span,
+                    friction_work: out.contact.friction_work,
+                    penetration: tally.max_penetration as f64,
+                    interface_energy: tally.interface_energy / span,
+                    interface_fallback_nodes: tally.interface_fallback_nodes as f64 / span,
+                };
+                let rows = history::measure(model, &particles, step, time, &reaction, columns);
+                if let Some(h) = hist.as_mut() {
+                    h.append(model, &rows).map_err(|e| RunError::Output {
+                        path: h.path().display().to_string(),
+                        message: e.to_string(),
+                    })?;
                 }
-            };
-            // Tallies are sums over the steps since the last output: report per-step means.
-            let span = (step - last_output_step).max(1) as f64;
-            let reaction: Vec<[f64; 2]> = tally.reaction.iter().map(|f| [f[0] / span, f[1] / span]).collect();
-            out.contact.add(&tally);
-            let columns = ContactColumns {
-                contact_nodes: tally.contact_nodes as f64 / span,
-                no_normal_nodes: tally.no_normal_nodes as f64 / span,
-                low_mass_nodes: tally.low_mass_nodes as f64 / span,
-                friction_work: out.contact.friction_work,
-                penetration: tally.max_penetration as f64,
-                interface_energy: tally.interface_energy / span,
-                interface_fallback_nodes: tally.interface_fallback_nodes as f64 / span,
-            };
-            out.history.extend(history::measure(model, &particles, step, time, &reaction, columns));
-            watch(&particles);
-            last_output_step = step;
-            let snap = step == n_steps || snap_k(step) > last_snap_k;
-            if snap {
-                last_snap_k = snap_k(step);
+                out.history.extend(rows);
+                watch(&particles);
+                last_output_step = step;
+                let snap = step == n_steps || snap_k(step) > last_snap_k;
+                if snap {
+                    last_snap_k = snap_k(step);
+                }
+                if snap && snapshots {
+                    let dir = opts.out_dir.expect("checked above");
+                    let path = dir.join(format!("snap_{frame:05}.png"));
+                    let img = snapshot::render(model, &particles, time, &style);
+                    snapshot::write_png(&path, &img).map_err(|e| RunError::Output {
+                        path: path.display().to_string(),
+                        message: e.to_string(),
+                    })?;
+                    out.snapshots.push(path);
+                }
+                if let Some((parts, nodes_pvd)) = series.as_mut().filter(|_| snap) {
+                    write_vtk(
+                        model,
+                        solver,
+                        opts.out_dir.expect("checked above"),
+                        frame,
+                        time,
+                        &particles,
+                        parts,
+                        nodes_pvd.as_mut(),
+                    )?;
+                }
+                if snap {
+                    frame += 1;
+                }
             }
-            if snap && snapshots {
-                let dir = opts.out_dir.expect("checked above");
-                let path = dir.join(format!("snap_{frame:05}.png"));
-                let img = snapshot::render(model, &particles, time, &style);
-                snapshot::write_png(&path, &img).map_err(|e| RunError::Output {
-                    path: path.display().to_string(),
-                    message: e.to_string(),
-                })?;
-                out.snapshots.push(path);
+            if step >= n_steps {
+                break;
             }
-            if let Some((parts, nodes_pvd)) = series.as_mut().filter(|_| snap) {
-                write_vtk(
-                    model,
-                    solver,
-                    opts.out_dir.expect("checked above"),
-                    frame,
-                    time,
-                    &particles,
-                    parts,
-                    nodes_pvd.as_mut(),
-                )?;
+            if control.stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                out.interrupted = true;
+                break;
             }
-            if snap {
-                frame += 1;
+            if let Err(e) = solver.step() {
+                out.failure = Some(e);
+                break;
             }
+            progress.advance(solver.steps_done());
         }
-        if step >= n_steps {
-            break;
-        }
-        if let Err(e) = solver.step() {
-            out.failure = Some(e);
-            break;
-        }
-        progress.advance(solver.steps_done());
-    }
+        Ok(())
+    };
+    let result = steps();
     if let Some((parts, nodes_pvd)) = series {
         out.vtk.push(parts.path().to_path_buf());
         out.vtk.extend(nodes_pvd.map(|c| c.path().to_path_buf()));
@@ -186,7 +272,23 @@ pub fn run_watched(
     out.steps = solver.steps_done();
     out.wall_seconds = start.elapsed().as_secs_f64();
     progress.finish();
-    Ok(out)
+    drop(hist);
+    if let Some(dir) = opts.out_dir {
+        match &result {
+            // The summary says why the run stopped; the output error is the one reported.
+            Err(e) => {
+                let _ = write_summary(dir, model, solver, &out, "failed", Some(e.to_string()), control.backend_note);
+            }
+            Ok(()) => {
+                let failure = out.failure.as_ref().map(|e| e.to_string());
+                write_summary(dir, model, solver, &out, out.status(), failure, control.backend_note).map_err(|e| RunError::Output {
+                    path: dir.join(run_dir::SUMMARY).display().to_string(),
+                    message: e.to_string(),
+                })?;
+            }
+        }
+    }
+    result.map(|()| out)
 }
 
 /// One output time's `.vtp` files, added to their collections. The node state is
@@ -226,20 +328,36 @@ fn write_vtk(
     Ok(())
 }
 
-/// Write history.csv and summary.json for a finished (or failed) run.
+/// Write history.csv and summary.json for a run kept in memory (`out_dir: None`;
+/// a run with an output folder writes both itself).
 pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &RunOutcome) -> Result<(), RunError> {
     let io = |path: &Path, e: std::io::Error| RunError::Output {
         path: path.display().to_string(),
         message: e.to_string(),
     };
-    let hist = dir.join("history.csv");
+    let hist = dir.join(run_dir::HISTORY);
     write_atomic(&hist, history::to_csv(model, &outcome.history).as_bytes()).map_err(|e| io(&hist, e))?;
+    let failure = outcome.failure.as_ref().map(|e| e.to_string());
+    write_summary(dir, model, solver, outcome, outcome.status(), failure, None).map_err(|e| io(&dir.join(run_dir::SUMMARY), e))
+}
+
+/// summary.json, whole or not at all.
+fn write_summary(
+    dir: &Path,
+    model: &Model,
+    solver: &dyn Solver,
+    outcome: &RunOutcome,
+    status: &str,
+    failure: Option<String>,
+    backend_note: Option<&str>,
+) -> std::io::Result<()> {
     let summary = serde_json::json!({
         "scene": model.scene.file,
         "backend": solver.backend(),
         "adapter": solver.adapter(),
-        "status": if outcome.failure.is_some() { "failed" } else { "ok" },
-        "failure": outcome.failure.as_ref().map(|e| e.to_string()),
+        "backend_choice": backend_note,
+        "status": status,
+        "failure": failure,
         "particles": model.particles.len(),
         "nodes": model.n_nodes(),
         "fields": model.fields.len(),
@@ -259,7 +377,6 @@ pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &R
         "snapshots": outcome.snapshots.len(),
         "vtk": outcome.vtk.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>(),
     });
-    let path = dir.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).expect("a JSON value always serialises");
-    write_atomic(&path, text.as_bytes()).map_err(|e| io(&path, e))
+    write_atomic(&dir.join(run_dir::SUMMARY), text.as_bytes())
 }

@@ -106,9 +106,13 @@ pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reac
 }
 
 pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
-    let mut s = String::with_capacity(64 + rows.len() * 200);
-    s.push_str(HEADER);
-    s.push('\n');
+    format!("{HEADER}\n{}", rows_csv(model, rows))
+}
+
+/// The rows of history.csv without the header, one line each (what a run
+/// appends at each output time).
+pub fn rows_csv(model: &Model, rows: &[HistoryRow]) -> String {
+    let mut s = String::with_capacity(rows.len() * 200);
     for r in rows {
         let _ = writeln!(
             s,

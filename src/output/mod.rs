@@ -5,6 +5,7 @@ pub mod animate;
 pub mod chart;
 pub mod font;
 pub mod history;
+pub mod run_dir;
 pub mod snapshot;
 pub mod vtk;
 
