@@ -10,7 +10,7 @@ use std::sync::Arc;
 /// The path a run asks for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Backend {
-    /// A hardware GPU, else a software adapter, else the CPU path.
+    /// A hardware GPU, else the CPU path (a software adapter only with `Gpu`).
     #[default]
     Auto,
     Gpu,
@@ -83,37 +83,59 @@ pub enum OpenError {
     AutoWithGpuOptions(GpuError),
 }
 
-/// The solver `opts` asks for. `auto` prefers a hardware GPU, then a software
-/// adapter, then the CPU path, and says which it took and why; it does not fall
-/// back when an adapter or atomics mode was named, since that asks for a GPU.
+/// The solver `opts` asks for. `auto` takes a hardware GPU, else the CPU path
+/// (faster here than a software adapter such as lavapipe or llvmpipe, which only
+/// `gpu` takes), and says which it took and why; with an adapter or atomics mode
+/// named it asks for a GPU, software adapters included, and does not fall back.
 pub fn open_solver(model: &Model, opts: &BackendOptions) -> Result<(Box<dyn Solver>, Opened), OpenError> {
-    let on_gpu = || -> Result<(Box<dyn Solver>, Device), GpuError> {
-        let device = Device::gpu(&opts.gpu)?;
+    let on_gpu = |hardware_only: bool| -> Result<(Box<dyn Solver>, Device), GpuError> {
+        let ctx = if hardware_only {
+            GpuContext::new_hardware(&opts.gpu)?
+        } else {
+            GpuContext::new(&opts.gpu)?
+        };
+        let device = Device::Gpu(Arc::new(ctx));
         Ok((device.solver(model)?, device))
     };
     let opened = |solver, device, note| Ok((solver, Opened { device, note }));
+    let took = |device: &Device, why: &str| {
+        let Device::Gpu(ctx) = device else {
+            unreachable!("on_gpu opens a GPU device")
+        };
+        let kind = if ctx.is_software() { "software adapter" } else { "hardware GPU" };
+        format!("backend auto: took the {kind} {}{why}", ctx.describe())
+    };
+    let gpu_named = opts.gpu.adapter.is_some() || opts.gpu.atomics != AtomicsMode::Auto;
     match opts.backend {
         Backend::Cpu => opened(Device::CPU.solver(model).expect("the CPU path takes every model"), Device::CPU, None),
         Backend::Gpu => {
-            let (solver, device) = on_gpu().map_err(OpenError::Gpu)?;
+            let (solver, device) = on_gpu(false).map_err(OpenError::Gpu)?;
             opened(solver, device, None)
         }
-        Backend::Auto => match on_gpu() {
+        Backend::Auto if gpu_named => {
+            let (solver, device) = on_gpu(false).map_err(OpenError::AutoWithGpuOptions)?;
+            let note = took(&device, " (--adapter/--atomics ask for a GPU)");
+            opened(solver, device, Some(note))
+        }
+        Backend::Auto => match on_gpu(true) {
             Ok((solver, device)) => {
-                let Device::Gpu(ctx) = &device else {
-                    unreachable!("on_gpu opens a GPU device")
-                };
-                let kind = if ctx.is_software() {
-                    "software adapter (no hardware GPU found)"
-                } else {
-                    "hardware GPU"
-                };
-                let note = format!("backend auto: took the {kind} {}", ctx.describe());
+                let note = took(&device, "");
                 opened(solver, device, Some(note))
             }
-            Err(e) if opts.gpu.adapter.is_some() || opts.gpu.atomics != AtomicsMode::Auto => Err(OpenError::AutoWithGpuOptions(e)),
             Err(e) => {
-                let note = format!("backend auto: no usable GPU adapter ({e}); taking the CPU path");
+                let why = match &e {
+                    GpuError::NoAdapter { available, .. } if available.is_empty() => "no GPU adapter found".to_string(),
+                    GpuError::NoAdapter { available, .. } => {
+                        let mut names: Vec<&str> = available.iter().map(|a| a.split(" (").next().unwrap_or_default()).collect();
+                        names.dedup();
+                        format!(
+                            "no hardware GPU among the adapters found ({}); a software adapter is slower than the CPU path (--backend gpu takes one)",
+                            names.join(", ")
+                        )
+                    }
+                    e => format!("the hardware GPU could not be used ({e})"),
+                };
+                let note = format!("backend auto: took the CPU path: {why}");
                 opened(Device::CPU.solver(model).expect("the CPU path takes every model"), Device::CPU, Some(note))
             }
         },

@@ -276,7 +276,18 @@ impl fmt::Debug for GpuContext {
 }
 
 impl GpuContext {
+    /// The best adapter `opts` allows: hardware first, then a software one.
     pub fn new(opts: &GpuOptions) -> Result<GpuContext, GpuError> {
+        GpuContext::open(opts, false)
+    }
+
+    /// As [`GpuContext::new`], but never a software adapter (lavapipe,
+    /// llvmpipe, any `DeviceType::Cpu`): `--backend auto`'s choice.
+    pub fn new_hardware(opts: &GpuOptions) -> Result<GpuContext, GpuError> {
+        GpuContext::open(opts, true)
+    }
+
+    fn open(opts: &GpuOptions, hardware_only: bool) -> Result<GpuContext, GpuError> {
         let (instance, adapters) = enumerate(opts.backend);
         let available: Vec<String> = adapters.iter().map(|a| summarize(a).to_string()).collect();
         let wanted = || {
@@ -288,6 +299,9 @@ impl GpuContext {
             if let Some(n) = &opts.adapter {
                 w += &format!(" whose name contains '{n}'");
             }
+            if hardware_only {
+                w += " on a hardware GPU (not a software rasteriser)";
+            }
             w
         };
         let filter = opts.adapter.as_ref().map(|s| s.to_lowercase());
@@ -295,6 +309,7 @@ impl GpuContext {
             .into_iter()
             .filter(has_compute)
             .filter(|a| filter.as_ref().is_none_or(|f| a.get_info().name.to_lowercase().contains(f)))
+            .filter(|a| !hardware_only || a.get_info().device_type != wgpu::DeviceType::Cpu)
             .collect();
         if opts.atomics == AtomicsMode::Native && candidates.iter().any(|a| a.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC)) {
             candidates.retain(|a| a.features().contains(wgpu::Features::SHADER_FLOAT32_ATOMIC));
