@@ -22,9 +22,11 @@ struct Cli {
 
 #[derive(Copy, Clone, PartialEq, Eq, ValueEnum)]
 pub enum BackendArg {
-    /// A hardware GPU, else a software adapter, else the CPU path.
+    /// A hardware GPU, else the CPU path (faster than a software adapter).
     Auto,
+    /// A GPU adapter, software ones (lavapipe, llvmpipe) included.
     Gpu,
+    /// The CPU reference path.
     Cpu,
 }
 
@@ -54,6 +56,18 @@ pub struct GpuArgs {
 #[derive(Subcommand)]
 pub enum Command {
     /// Run a scene and write history.csv, summary.json and snapshots.
+    ///
+    /// The output folder: a run first removes the files an earlier run wrote
+    /// there (history.csv, summary.json, snap_NNNNN.png, animation.gif,
+    /// particles.pvd, contact_nodes.pvd, vtk/particles_NNNNN.vtp and
+    /// vtk/contact_nodes_NNNNN.vtp) and leaves every other file alone, so two
+    /// runs never mix. It writes summary.json ("status": "running") and the
+    /// header of history.csv before the first step (an unwritable folder stops
+    /// it there), then history.csv as it goes, flushed at each output time.
+    ///
+    /// Ctrl-C or SIGTERM stops the run at the next step boundary: outputs so far
+    /// are kept, summary.json says "interrupted", and the exit status is 130
+    /// (SIGINT) or 143 (SIGTERM). A second signal exits at once.
     Run {
         scene: PathBuf,
         #[command(flatten)]
@@ -93,9 +107,12 @@ pub enum Command {
     /// Convert a NairnMPM XML input into an mmpm TOML scene (SI units).
     Convert {
         input: PathBuf,
-        /// The TOML file to write.
+        /// The TOML file to write (never the input; an existing file only with --force).
         #[arg(short, long)]
         output: PathBuf,
+        /// Replace an existing output file.
+        #[arg(long)]
+        force: bool,
     },
     /// List the GPU adapters with the features that matter to mmpm.
     Adapters,
