@@ -116,9 +116,13 @@ pub fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
 }
 
 pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
-    let mut s = String::with_capacity(64 + rows.len() * 200);
-    s.push_str(HEADER);
-    s.push('\n');
+    format!("{HEADER}\n{}", rows_csv(model, rows))
+}
+
+/// The rows of history.csv without the header, one line each (what a run
+/// appends at each output time).
+pub fn rows_csv(model: &Model, rows: &[HistoryRow]) -> String {
+    let mut s = String::with_capacity(rows.len() * 200);
     for r in rows {
         let _ = writeln!(
             s,
