@@ -117,11 +117,20 @@ fn study_options(args: StudyArgs) -> study::StudyOptions {
 }
 
 fn load(path: &Path) -> Result<Model> {
+    build(&load_scene(path)?)
+}
+
+/// The validated scene, its notes said.
+fn load_scene(path: &Path) -> Result<Scene> {
     let scene = Scene::load(path)?;
     for n in &scene.notices {
         eprintln!("mmpm: note: {n}");
     }
-    Ok(Model::build(&scene).map_err(|e| scene.locate(e))?)
+    Ok(scene)
+}
+
+fn build(scene: &Scene) -> Result<Model> {
+    Ok(Model::build(scene).map_err(|e| scene.locate(e))?)
 }
 
 fn convert(input: &Path, output: &Path, force: bool) -> Result<()> {
@@ -152,9 +161,19 @@ fn convert(input: &Path, output: &Path, force: bool) -> Result<()> {
 }
 
 fn check(path: &Path) -> Result<()> {
-    let m = load(path)?;
+    // The estimate comes from the shapes' areas, before any particle is built,
+    // so it is printed even for a scene that is then refused over budget.
+    let scene = load_scene(path)?;
+    println!("scene      {}", scene.file);
+    let budget = mmpm::model::memory_budget(&scene.file)?;
+    println!(
+        "estimate   {} (budget {}: {})",
+        mmpm::model::memory_estimate(&scene),
+        mmpm::model::bytes(budget.bytes),
+        budget.source
+    );
+    let m = build(&scene)?;
     let s = &m.scene;
-    println!("scene      {}", s.file);
     println!("particles  {}", m.particles.len());
     println!(
         "grid       {} × {} cells of {} × {} m ({} nodes with the ghost layer)",
