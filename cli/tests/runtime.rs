@@ -219,13 +219,14 @@ fn a_second_signal_exits_at_once() {
             libc::kill(pid, libc::SIGTERM);
         }
         let status = wait_for(&mut child, Duration::from_secs(60), "after two signals");
-        match status.code() {
-            Some(143) => {
-                assert_eq!(summary(&out)["status"], "running");
-                return;
-            }
-            Some(130) => assert_eq!(summary(&out)["status"], "interrupted"),
-            _ => panic!("{status}"),
+        // The two may be handled in either order (by any of the run's threads), so
+        // the code is 128 + either signal; the summary tells which path ended it:
+        // "running" if the second signal cut the orderly stop short.
+        assert!(matches!(status.code(), Some(130) | Some(143)), "{status}");
+        match summary(&out)["status"].as_str() {
+            Some("running") => return,
+            Some("interrupted") => continue,
+            other => panic!("summary status {other:?} after two signals"),
         }
     }
     panic!("the second signal never cut the orderly stop short");
