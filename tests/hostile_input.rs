@@ -4,31 +4,11 @@
 
 mod common;
 
+use common::GOOD;
+
 use mmpm::sim::{run, NoProgress, RunOptions};
 use mmpm::{Model, Scene, SceneError};
 use std::path::PathBuf;
-
-const GOOD: &str = r#"
-[run]
-end_time = 0.01
-output_interval = 0.001
-
-[grid]
-origin = [0.0, 0.0]
-size = [1.0, 0.5]
-cell = 0.05
-
-[[material]]
-name = "steel"
-kind = "elastic"
-E = 1.0e6
-nu = 0.3
-rho = 1000.0
-
-[[body]]
-material = "steel"
-shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
-"#;
 
 /// GOOD with a rigid second material in multimaterial mode (for rigid velocities).
 fn with_rigid(velocity: &str) -> String {

@@ -4,6 +4,8 @@
 
 mod common;
 
+use common::GOOD;
+
 use mmpm::model::{memory_estimate, parse_memory_size, MemoryBudget, MEMORY_LIMIT_VAR};
 use mmpm::{Model, Scene, SceneError};
 use std::sync::Mutex;
@@ -15,28 +17,6 @@ static ENV: Mutex<()> = Mutex::new(());
 fn env_lock() -> std::sync::MutexGuard<'static, ()> {
     ENV.lock().unwrap_or_else(|e| e.into_inner())
 }
-
-const GOOD: &str = r#"
-[run]
-end_time = 0.01
-output_interval = 0.001
-
-[grid]
-origin = [0.0, 0.0]
-size = [1.0, 0.5]
-cell = 0.05
-
-[[material]]
-name = "steel"
-kind = "elastic"
-E = 1.0e6
-nu = 0.3
-rho = 1000.0
-
-[[body]]
-material = "steel"
-shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
-"#;
 
 fn budget(bytes: u64) -> MemoryBudget {
     MemoryBudget {

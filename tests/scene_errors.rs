@@ -1,29 +1,10 @@
 //! Bad input gets a clear error naming the file, the key and the fix.
 
+mod common;
+
+use common::GOOD;
 use mmpm::scene::SceneError;
 use mmpm::{Model, Scene};
-
-const GOOD: &str = r#"
-[run]
-end_time = 0.01
-output_interval = 0.001
-
-[grid]
-origin = [0.0, 0.0]
-size = [1.0, 0.5]
-cell = 0.05
-
-[[material]]
-name = "steel"
-kind = "elastic"
-E = 1.0e6
-nu = 0.3
-rho = 1000.0
-
-[[body]]
-material = "steel"
-shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
-"#;
 
 fn err(text: &str) -> SceneError {
     match Scene::parse(text, "bad.toml").and_then(|s| Model::build(&s)) {

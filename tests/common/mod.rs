@@ -9,6 +9,29 @@ use mmpm::sim::{run, NoProgress, RunOptions, RunOutcome};
 use mmpm::{Model, Scene};
 use std::path::PathBuf;
 
+/// A small valid scene (one elastic block) that the input-error tests edit.
+pub const GOOD: &str = r#"
+[run]
+end_time = 0.01
+output_interval = 0.001
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 0.5]
+cell = 0.05
+
+[[material]]
+name = "steel"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[body]]
+material = "steel"
+shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
+"#;
+
 pub fn scene_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
 }
