@@ -9,28 +9,16 @@
 
 mod common;
 
-use mmpm::cpu::CpuSolver;
 use mmpm::model::Particle;
 use mmpm::output::history::HistoryRow;
-use mmpm::sim::{run, NoProgress, RunOptions};
 use mmpm::Model;
 
 /// A full run of `model` in a pool of `threads` threads: its history and final particles.
 fn run_with_threads(model: &Model, threads: usize) -> (Vec<HistoryRow>, Vec<Particle>) {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
-        let mut solver = CpuSolver::new(model);
+        let (out, mut solver) = common::run_cpu(model);
         assert_eq!(mmpm::Solver::backend(&solver), format!("cpu ({threads} threads)"));
-        let opts = RunOptions {
-            out_dir: None,
-            snapshots: false,
-            vtk: false,
-            max_steps: None,
-        };
-        let out = run(model, &mut solver, &opts, &NoProgress).expect("no outputs written");
-        if let Some(f) = &out.failure {
-            panic!("run failed: {f}");
-        }
         assert_eq!(out.steps, model.n_steps);
         let particles = mmpm::Solver::particles(&mut solver).unwrap();
         (out.history, particles)
