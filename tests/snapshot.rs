@@ -3,6 +3,10 @@
 //! measured in `cli/benches/snapshot.rs`, not asserted here). Set
 //! MMPM_SNAPSHOT_OUT=dir to keep the pictures for a look.
 
+#[path = "common/lattice.rs"]
+mod lattice;
+
+use lattice::lattice;
 use mmpm::model::Particle;
 use mmpm::output::snapshot::{self, Layout, SnapshotStyle};
 use mmpm::scene::SnapshotColor;
@@ -282,35 +286,6 @@ fn write_png_errors_name_the_path() {
     snapshot::write_png(&ok, &img).unwrap();
     assert_eq!(image::open(&ok).unwrap().to_rgb8(), img);
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
-}
-
-/// A square domain filled with an n × n lattice of particles, half of them sheared.
-fn lattice(n: usize) -> (Model, Vec<Particle>) {
-    let cells = (n / 2).max(1);
-    let text = SCENE.replace("size = [1.0, 0.5]\ncell = 0.05", &format!("size = [1.0, 1.0]\ncells = [{cells}, {cells}]"));
-    let scene = Scene::parse(&text, "lattice.toml").expect("scene parses");
-    let model = Model::build(&scene).expect("model builds");
-    let h = 0.5 / n as f32;
-    let mut parts = Vec::with_capacity(n * n);
-    for j in 0..n {
-        for i in 0..n {
-            let x = [(i as f32 + 0.5) * 2.0 * h, (j as f32 + 0.5) * 2.0 * h];
-            let sheared = j >= n / 2;
-            parts.push(Particle {
-                u: [0.0; 2],
-                v: [x[0], x[1]],
-                x0: x,
-                half: [h, h],
-                disp_grad: if sheared { [0.0, 0.05, 0.0, 0.0] } else { [0.0; 4] },
-                stress: [x[0] * 1e3, 0.0, 0.0, 0.0],
-                mass: 1.0,
-                vol0: 4.0 * h * h,
-                material: (i * 2 / n) as u32,
-                field: 0,
-            });
-        }
-    }
-    (model, parts)
 }
 
 #[test]
