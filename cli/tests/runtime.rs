@@ -28,6 +28,19 @@ fn long_stick(dir: &Path, end_time: &str) -> PathBuf {
     path
 }
 
+/// `mmpm run SCENE` on the CPU path into `out`, without snapshots, in the background.
+fn spawn_run(scene: &Path, out: &Path, stderr: Stdio) -> Child {
+    mmpm()
+        .arg("run")
+        .arg(scene)
+        .args(["--backend", "cpu", "--no-snapshots", "--out"])
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(stderr)
+        .spawn()
+        .unwrap()
+}
+
 fn files(dir: &Path) -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(dir)
         .unwrap()
@@ -139,15 +152,7 @@ fn interrupted_by(signal: libc::c_int) {
     assert!(out.join("snap_00010.png").exists());
     // 1.5e5 output times: it is mid-run for minutes unless stopped.
     let long = long_stick(dir.path(), "225.0");
-    let mut child = mmpm()
-        .arg("run")
-        .arg(&long)
-        .args(["--backend", "cpu", "--no-snapshots", "--out"])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_run(&long, &out, Stdio::piped());
     wait_for_rows(&mut child, &out, 2 * 2);
     assert_eq!(summary(&out)["status"], "running", "summary.json while running");
     assert!(
@@ -202,15 +207,7 @@ fn a_second_signal_exits_at_once() {
     // orderly stop has finished; a few tries make that vanishingly unlikely.
     for attempt in 0..4 {
         let out = dir.path().join(format!("out{attempt}"));
-        let mut child = mmpm()
-            .arg("run")
-            .arg(&long)
-            .args(["--backend", "cpu", "--no-snapshots", "--out"])
-            .arg(&out)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = spawn_run(&long, &out, Stdio::null());
         wait_for_rows(&mut child, &out, 2);
         let pid = child.id() as libc::pid_t;
         // SAFETY: kill(2) on our own child's pid.
@@ -290,14 +287,7 @@ fn an_unwritable_output_folder_is_found_before_the_first_step() {
     let long = long_stick(dir.path(), "225.0");
     let out = dir.path().join("out");
     std::fs::create_dir_all(out.join("history.csv")).unwrap();
-    let mut child = mmpm()
-        .arg("run")
-        .arg(&long)
-        .args(["--backend", "cpu", "--no-snapshots", "--out"])
-        .arg(&out)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_run(&long, &out, Stdio::piped());
     let status = wait_for(&mut child, Duration::from_secs(60), "a run into an unwritable folder");
     let mut err = String::new();
     std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
