@@ -5,7 +5,7 @@
 //
 // Every struct below mirrors one `#[repr(C)]` Rust struct in src/model.rs
 // (Tables mirrors `TablesGpu` in src/gpu/buffers.rs) field for field; the
-// functions mirror src/cpu/shape.rs and src/cpu/grid.rs operation for operation,
+// functions mirror src/physics/shape.rs and src/cpu/grid.rs operation for operation,
 // in f32, so that both paths round alike.
 
 // The constants shared with Rust (WORKGROUP_SIZE, MAX_FIELDS, the node
@@ -170,7 +170,7 @@ fn tally_add_f32(idx: u32, v: f32) {
     }
 }
 
-// cpu::shape::Stencil: n×n nodes from grid index `base` (ghost layer included),
+// physics::shape::Stencil: n×n nodes from grid index `base` (ghost layer included),
 // 1D weights and derivatives per direction.
 struct Stencil {
     base: vec2<u32>,
@@ -180,7 +180,7 @@ struct Stencil {
     dw: array<vec3<f32>, 2>,
 }
 
-// cpu::shape::ugimp_1d: (weight, derivative) for particle-minus-node distance r.
+// physics::shape::ugimp_1d: (weight, derivative) for particle-minus-node distance r.
 fn ugimp_1d(r: f32, h: f32, lp: f32) -> vec2<f32> {
     let ar = abs(r);
     let sg = select(1.0, -1.0, r < 0.0);
@@ -195,7 +195,7 @@ fn ugimp_1d(r: f32, h: f32, lp: f32) -> vec2<f32> {
     return vec2<f32>(0.0, 0.0);
 }
 
-// cpu::shape::stencil; `ok` is false when the particle is outside the region
+// physics::shape::stencil; `ok` is false when the particle is outside the region
 // the ghost layer covers.
 fn stencil(p: Particle) -> Stencil {
     var st: Stencil;
@@ -307,7 +307,7 @@ fn particle_ok(p: Particle, lo: vec2<f32>, hi: vec2<f32>, dt: f32, reach: vec2<f
     return inside && slow && finite && j > 0.0;
 }
 
-// J - 1 = det(I + H) - 1, exact in the small terms (src/cpu/materials.rs).
+// J - 1 = det(I + H) - 1, exact in the small terms (src/physics/materials.rs).
 fn jacobian_minus_one(h: vec4<f32>) -> f32 {
     return (h.x + h.w) + (h.x * h.w - h.y * h.z);
 }

@@ -1,6 +1,6 @@
 // stress.wgsl: `update_stress` (deformation gradient and stress from the grid
 // velocity gradient over FRACTION dt, src/cpu/stress.rs) and the constitutive
-// `stress` (src/cpu/materials.rs). One thread per particle.
+// `stress` (src/physics/materials.rs). One thread per particle.
 
 // Natural log accurate to about 2 ulp. The built-in log may be far looser on
 // GPUs (Vulkan allows 2^-21 absolute error near 1, which is a 1e-3 relative
@@ -60,7 +60,7 @@ fn minus_one_exact(u: f32) -> f32 {
 }
 
 // ln(1 + x), accurate for small x: with u = 1 + x rounded, ln(u) x / (u - 1)
-// cancels the rounding of u (src/cpu/materials.rs ln_1p; u - 1 == 0 is u == 1).
+// cancels the rounding of u (src/physics/materials.rs ln_1p; u - 1 == 0 is u == 1).
 fn ln_1p(x: f32) -> f32 {
     let u = 1.0 + x;
     let um1 = minus_one_exact(u);
