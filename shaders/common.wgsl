@@ -180,19 +180,19 @@ struct Stencil {
     dw: array<vec3<f32>, 2>,
 }
 
-// physics::shape::ugimp_1d: (weight, derivative) for particle-minus-node distance r.
-fn ugimp_1d(r: f32, h: f32, lp: f32) -> vec2<f32> {
-    let ar = abs(r);
-    let sg = select(1.0, -1.0, r < 0.0);
-    if ar < lp {
-        return vec2<f32>(1.0 - (r * r + lp * lp) / (2.0 * h * lp), -r / (h * lp));
-    } else if ar <= h - lp {
-        return vec2<f32>(1.0 - ar / h, -sg / h);
-    } else if ar < h + lp {
-        let d = h + lp - ar;
-        return vec2<f32>(d * d / (4.0 * h * lp), -sg * d / (2.0 * h * lp));
-    }
-    return vec2<f32>(0.0, 0.0);
+// physics::shape::ugimp_1d: (weight, derivative) of a node at `xi` cells from
+// the particle (particle minus node), for a particle half-width of `lam` cells
+// (lam <= 1/2), inv_lam = 1/lam and inv_h = 1/h. All three pieces are computed
+// and one is selected: no data-dependent branches.
+fn ugimp_1d(xi: f32, lam: f32, inv_lam: f32, inv_h: f32) -> vec2<f32> {
+    let ar = abs(xi);
+    let sg = select(1.0, -1.0, xi < 0.0);
+    let inner = vec2<f32>(1.0 - (xi * xi + lam * lam) * (0.5 * inv_lam), -xi * inv_lam * inv_h);
+    let mid = vec2<f32>(1.0 - ar, -sg * inv_h);
+    let d = 1.0 + lam - ar;
+    let outer = vec2<f32>(d * d * (0.25 * inv_lam), -sg * d * (0.5 * inv_lam) * inv_h);
+    let zero = vec2<f32>(0.0, 0.0);
+    return select(select(select(zero, outer, ar < 1.0 + lam), mid, ar <= 1.0 - lam), inner, ar < lam);
 }
 
 // physics::shape::stencil; `ok` is false when the particle is outside the region
@@ -223,10 +223,11 @@ fn stencil(p: Particle) -> Stencil {
             let i = floor(xi + 0.5) - 1.0;
             st.n = 3u;
             st.base[k] = u32(i32(i) + 1);
-            let lp = p.half[k];
+            let lam = p.half[k] / h[k];
+            let inv_lam = h[k] / p.half[k];
+            let inv_h = 1.0 / h[k];
             for (var a = 0u; a < 3u; a++) {
-                let r = (xi - (i + f32(a))) * h[k];
-                let wd = ugimp_1d(r, h[k], lp);
+                let wd = ugimp_1d(xi - (i + f32(a)), lam, inv_lam, inv_h);
                 st.w[k][a] = wd.x;
                 st.dw[k][a] = wd.y;
             }

@@ -35,12 +35,16 @@ pub enum Stage {
     GridBc,
     /// Particle velocities (FLIP/PIC blend) and positions from the grid.
     G2p,
+    /// `UpdateStress` over the whole step and then `G2p`, from one gather of
+    /// the same nodes (USL−: the stress update reads the grid at the positions
+    /// G2P starts from), so one particle pass instead of two.
+    StressG2p,
 }
 
 impl Stage {
     /// One stage of each kind (the parameters are arbitrary), for what is per
     /// kind: the kernels (gpu::kernels::ShaderFile::entry_points).
-    pub const EACH: [Stage; 8] = [
+    pub const EACH: [Stage; 9] = [
         Stage::ResetGrid,
         Stage::P2g { forces: false },
         Stage::ContactCorrect(ContactPass::PostExtrapolation),
@@ -49,6 +53,7 @@ impl Stage {
         Stage::UpdateMomenta,
         Stage::GridBc,
         Stage::G2p,
+        Stage::StressG2p,
     ];
 
     /// The stage's CPU function and its WGSL kernel's entry point: the only
@@ -63,6 +68,7 @@ impl Stage {
             Stage::UpdateMomenta => "update_momenta",
             Stage::GridBc => "grid_bc",
             Stage::G2p => "g2p",
+            Stage::StressG2p => "stress_g2p",
         }
     }
 }
@@ -92,8 +98,8 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
     s.push(GridBc);
     match config.method {
         // USL−: the stress from the updated grid velocities at the particles'
-        // positions before they move, so it runs before G2P.
-        Method::UslMinus => s.extend([UpdateStress { fraction: 1.0 }, G2p]),
+        // positions before they move, in the same pass as G2P.
+        Method::UslMinus => s.push(StressG2p),
         Method::Usf => s.push(G2p),
         Method::UslPlus | Method::UsavgPlus => {
             s.extend([G2p, ResetGrid, P2g { forces: false }]);

@@ -25,9 +25,9 @@ fn model(case: Case, particles: usize) -> mmpm::Model {
 /// The stages a USL− step runs, in order.
 fn usl_stages(contact: bool) -> Vec<&'static str> {
     if contact {
-        vec!["reset_grid", "p2g", "contact_correct", "update_momenta", "grid_bc", "update_stress", "g2p"]
+        vec!["reset_grid", "p2g", "contact_correct", "update_momenta", "grid_bc", "stress_g2p"]
     } else {
-        vec!["reset_grid", "p2g", "update_momenta", "grid_bc", "update_stress", "g2p"]
+        vec!["reset_grid", "p2g", "update_momenta", "grid_bc", "stress_g2p"]
     }
 }
 

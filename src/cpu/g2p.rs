@@ -1,14 +1,28 @@
-//! Grid → particle gather: velocities (FLIP/PIC blend) and positions.
+//! Grid → particle gathers: `g2p` (velocities by the FLIP/PIC blend, and
+//! positions) and `stress_g2p` (USL−: the stress update and G2P from one
+//! gather, before the particles move).
 
 use super::CpuSolver;
-use crate::model::{node, KIND_RIGID};
-use crate::physics::shape::stencil;
+use crate::model::{node, Particle, KIND_RIGID};
+use crate::physics::materials::{advance_disp_grad, stress};
+use crate::physics::shape::{stencil_n, with_stencil_size};
 use rayon::prelude::*;
 
 impl CpuSolver {
     pub fn g2p(&mut self) {
+        with_stencil_size!(self.model.config.shape, N => self.gather::<N, false>())
+    }
+
+    pub fn stress_g2p(&mut self) {
+        with_stencil_size!(self.model.config.shape, N => self.gather::<N, true>())
+    }
+
+    /// G2P, preceded by the stress update over the whole step from the same
+    /// node reads when `STRESS` (the nodes hold the updated momenta with the
+    /// boundary conditions applied, so p/m is the velocity `update_stress` reads).
+    fn gather<const N: usize, const STRESS: bool>(&mut self) {
         let params = self.model.params;
-        let shape = self.model.config.shape;
+        let nx = params.nodes_x as usize;
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let dt = self.step_params.dt;
@@ -24,24 +38,45 @@ impl CpuSolver {
             .par_iter_mut()
             .enumerate()
             .map(|(pi, p)| {
-                if materials[p.material as usize].kind == KIND_RIGID {
+                let mat = &materials[p.material as usize];
+                if mat.kind == KIND_RIGID {
                     let v = fv[p.field as usize];
                     p.v = [v[0], v[1]];
                     p.u[0] += dt * v[0];
                     p.u[1] += dt * v[1];
-                } else if let Some(st) = stencil(shape, &params, p) {
-                    let (mut a, mut vn) = ([0.0f32; 2], [0.0f32; 2]);
-                    st.for_each(&params, |n, w, _, _| {
-                        let q = &nodes[(n * nf + p.field as usize) * stride..][..stride];
-                        let m = q[node::MASS];
-                        if m > params.mass_floor {
-                            let wm = w / m;
-                            a[0] += wm * q[node::FX];
-                            a[1] += wm * q[node::FY];
-                            vn[0] += wm * q[node::PX];
-                            vn[1] += wm * q[node::PY];
+                } else if let Some(st) = stencil_n::<N>(&params, p) {
+                    let field = p.field as usize;
+                    let (mut a, mut vn, mut l) = ([0.0f32; 2], [0.0f32; 2], [0.0f32; 4]);
+                    for b in 0..N {
+                        let row = (st.base[1] as usize + b) * nx + st.base[0] as usize;
+                        let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
+                        for i in 0..N {
+                            let o = ((row + i) * nf + field) * stride;
+                            let q = &nodes[o..o + node::STRIDE_SINGLE];
+                            let m = q[node::MASS];
+                            if m > params.mass_floor {
+                                let inv_m = 1.0 / m;
+                                let vel = [q[node::PX] * inv_m, q[node::PY] * inv_m];
+                                let acc = [q[node::FX] * inv_m, q[node::FY] * inv_m];
+                                let w = st.w[0][i] * wy;
+                                a[0] += w * acc[0];
+                                a[1] += w * acc[1];
+                                vn[0] += w * vel[0];
+                                vn[1] += w * vel[1];
+                                if STRESS {
+                                    let (gx, gy) = (st.dw[0][i] * wy, st.w[0][i] * dwy);
+                                    l[0] += vel[0] * gx;
+                                    l[1] += vel[0] * gy;
+                                    l[2] += vel[1] * gx;
+                                    l[3] += vel[1] * gy;
+                                }
+                            }
                         }
-                    });
+                    }
+                    if STRESS {
+                        p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
+                        p.stress = stress(mat, p.disp_grad);
+                    }
                     for k in 0..2 {
                         p.v[k] = flip * (p.v[k] + dt * a[k]) + (1.0 - flip) * vn[k];
                         p.u[k] += dt * vn[k];
@@ -66,7 +101,7 @@ impl CpuSolver {
 /// and its contact goes unseen: a fast impact); the first particle that fails
 /// stops the run (the host names it and the likely cause).
 #[inline(always)]
-pub fn particle_ok(p: &crate::model::Particle, lo: [f32; 2], hi: [f32; 2], dt: f32, reach: [f32; 2]) -> bool {
+pub fn particle_ok(p: &Particle, lo: [f32; 2], hi: [f32; 2], dt: f32, reach: [f32; 2]) -> bool {
     let j = crate::physics::materials::jacobian(p.disp_grad);
     let x = p.position();
     (0..2).all(|k| x[k] >= lo[k] && x[k] <= hi[k] && (p.v[k] * dt).abs() <= reach[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0

@@ -92,13 +92,14 @@ impl Region {
             j1: self.j1.max(o.j1),
         }
     }
+    /// Grow to hold an `n` × `n` stencil from grid index `base`.
     #[inline(always)]
-    pub fn add(&mut self, st: &crate::physics::shape::Stencil) {
-        let (i, j) = (st.base[0] as usize, st.base[1] as usize);
+    pub fn add(&mut self, base: [i32; 2], n: usize) {
+        let (i, j) = (base[0] as usize, base[1] as usize);
         self.i0 = self.i0.min(i);
-        self.i1 = self.i1.max(i + st.n);
+        self.i1 = self.i1.max(i + n);
         self.j0 = self.j0.min(j);
-        self.j1 = self.j1.max(j + st.n);
+        self.j1 = self.j1.max(j + n);
     }
     /// Each row's part of the region in a node buffer (`node_len` values a
     /// node, `nx` nodes a row), with the index of its first node, in row order.

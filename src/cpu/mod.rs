@@ -78,6 +78,7 @@ impl Solver for CpuSolver {
             Stage::UpdateMomenta => self.update_momenta(),
             Stage::GridBc => self.grid_bc(),
             Stage::G2p => self.g2p(),
+            Stage::StressG2p => self.stress_g2p(),
         }
         Ok(())
     }

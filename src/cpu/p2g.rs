@@ -5,7 +5,7 @@ use super::grid::Region;
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
 use crate::physics::materials::jacobian;
-use crate::physics::shape::stencil;
+use crate::physics::shape::{stencil_n, with_stencil_size};
 use rayon::prelude::*;
 
 impl CpuSolver {
@@ -48,22 +48,26 @@ impl CpuSolver {
     }
 
     pub fn p2g(&mut self, forces: bool) {
+        with_stencil_size!(self.model.config.shape, N => self.p2g_n::<N>(forces))
+    }
+
+    fn p2g_n<const N: usize>(&mut self, forces: bool) {
         let params = self.model.params;
-        let shape = self.model.config.shape;
+        let nx = params.nodes_x as usize;
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let contact = self.model.config.contact;
         let position_vector = contact.is_some_and(|c| c.contact_position.is_some());
         let sc = self.model.config.scatter;
+        let extra = sc.volume || sc.gradient || sc.vector;
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
         self.scatter(move |p, buf, region| {
-            let Some(st) = stencil(shape, &params, p) else {
+            let Some(st) = stencil_n::<N>(&params, p) else {
                 return;
             };
-            region.add(&st);
-            let mat = &materials[p.material as usize];
-            let rigid = mat.kind == KIND_RIGID;
+            region.add(st.base, N);
+            let rigid = materials[p.material as usize].kind == KIND_RIGID;
             let vol = jacobian(p.disp_grad) * p.vol0;
             // A rigid particle carries its volume as mass and moves at the field's velocity.
             let (m, v) = if rigid {
@@ -74,35 +78,48 @@ impl CpuSolver {
             };
             let c = if position_vector { p.position() } else { p.u };
             let s = p.stress;
-            st.for_each(&params, |n, w, gx, gy| {
-                let o = (n * nf + p.field as usize) * stride;
-                let q = &mut buf[o..o + stride];
-                let wm = w * m;
-                q[node::MASS] += wm;
-                q[node::PX] += wm * v[0];
-                q[node::PY] += wm * v[1];
-                if forces && !rigid {
-                    q[node::FX] -= vol * (s[0] * gx + s[2] * gy);
-                    q[node::FY] -= vol * (s[2] * gx + s[1] * gy);
+            let forces = forces && !rigid;
+            let field = p.field as usize;
+            for b in 0..N {
+                let row = (st.base[1] as usize + b) * nx + st.base[0] as usize;
+                let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
+                for a in 0..N {
+                    let (w, gx, gy) = (st.w[0][a] * wy, st.dw[0][a] * wy, st.w[0][a] * dwy);
+                    let o = ((row + a) * nf + field) * stride;
+                    let (q, rest) = buf[o..o + stride].split_at_mut(node::STRIDE_SINGLE);
+                    let wm = w * m;
+                    q[node::MASS] += wm;
+                    q[node::PX] += wm * v[0];
+                    q[node::PY] += wm * v[1];
+                    if forces {
+                        q[node::FX] -= vol * (s[0] * gx + s[2] * gy);
+                        q[node::FY] -= vol * (s[2] * gx + s[1] * gy);
+                    }
+                    if extra {
+                        let e = |k: usize| k - node::STRIDE_SINGLE;
+                        if sc.volume {
+                            rest[e(node::VOL)] += w * vol;
+                        }
+                        if sc.gradient {
+                            rest[e(node::GX)] += gx * vol;
+                            rest[e(node::GY)] += gy * vol;
+                        }
+                        if sc.vector {
+                            rest[e(node::CX)] += wm * c[0];
+                            rest[e(node::CY)] += wm * c[1];
+                        }
+                    }
                 }
-                if sc.volume {
-                    q[node::VOL] += w * vol;
-                }
-                if sc.gradient {
-                    q[node::GX] += gx * vol;
-                    q[node::GY] += gy * vol;
-                }
-                if sc.vector {
-                    q[node::CX] += wm * c[0];
-                    q[node::CY] += wm * c[1];
-                }
-            });
+            }
         });
     }
 
     pub fn grid_forces(&mut self) {
+        with_stencil_size!(self.model.config.shape, N => self.grid_forces_n::<N>())
+    }
+
+    fn grid_forces_n<const N: usize>(&mut self) {
         let params = self.model.params;
-        let shape = self.model.config.shape;
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let materials = self.model.materials.clone();
@@ -111,10 +128,10 @@ impl CpuSolver {
             if materials[p.material as usize].kind == KIND_RIGID {
                 return;
             }
-            let Some(st) = stencil(shape, &params, p) else {
+            let Some(st) = stencil_n::<N>(&params, p) else {
                 return;
             };
-            region.add(&st);
+            region.add(st.base, N);
             let vol = jacobian(p.disp_grad) * p.vol0;
             let s = p.stress;
             st.for_each(&params, |n, _w, gx, gy| {

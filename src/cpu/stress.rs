@@ -4,14 +4,17 @@
 use super::grid::node_velocity;
 use super::CpuSolver;
 use crate::model::KIND_RIGID;
-use crate::physics::materials::stress;
-use crate::physics::shape::stencil;
+use crate::physics::materials::{advance_disp_grad, stress};
+use crate::physics::shape::{stencil_n, with_stencil_size};
 use rayon::prelude::*;
 
 impl CpuSolver {
     pub fn update_stress(&mut self, fraction: f32) {
+        with_stencil_size!(self.model.config.shape, N => self.update_stress_n::<N>(fraction))
+    }
+
+    fn update_stress_n<const N: usize>(&mut self, fraction: f32) {
         let params = self.model.params;
-        let shape = self.model.config.shape;
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let dt = self.step_params.dt * fraction;
@@ -22,7 +25,7 @@ impl CpuSolver {
             if mat.kind == KIND_RIGID {
                 return;
             }
-            let Some(st) = stencil(shape, &params, p) else {
+            let Some(st) = stencil_n::<N>(&params, p) else {
                 return;
             };
             let mut l = [0.0f32; 4];
@@ -33,15 +36,7 @@ impl CpuSolver {
                 l[2] += v[1] * gx;
                 l[3] += v[1] * gy;
             });
-            // F ← (I + Δt L) F, written for H = F − I: H ← H + A + A H with A = Δt L.
-            let h = p.disp_grad;
-            let a = [dt * l[0], dt * l[1], dt * l[2], dt * l[3]];
-            p.disp_grad = [
-                h[0] + a[0] + (a[0] * h[0] + a[1] * h[2]),
-                h[1] + a[1] + (a[0] * h[1] + a[1] * h[3]),
-                h[2] + a[2] + (a[2] * h[0] + a[3] * h[2]),
-                h[3] + a[3] + (a[2] * h[1] + a[3] * h[3]),
-            ];
+            p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
             p.stress = stress(mat, p.disp_grad);
         });
     }

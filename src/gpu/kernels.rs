@@ -15,6 +15,7 @@ use std::collections::HashMap;
 pub const WORKGROUP_SIZE: u32 = 64;
 
 pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+pub const MATERIALS_WGSL: &str = include_str!("../../shaders/materials.wgsl");
 pub const ATOMICS_NATIVE_WGSL: &str = include_str!("../../shaders/atomics_native.wgsl");
 pub const ATOMICS_CAS_WGSL: &str = include_str!("../../shaders/atomics_cas.wgsl");
 
@@ -58,7 +59,7 @@ impl ShaderFile {
             Stage::P2g { .. } | Stage::GridForces => ShaderFile::P2g,
             Stage::ContactCorrect(_) => ShaderFile::Contact,
             Stage::UpdateStress { .. } => ShaderFile::Stress,
-            Stage::G2p => ShaderFile::G2p,
+            Stage::G2p | Stage::StressG2p => ShaderFile::G2p,
         }
     }
 
@@ -79,14 +80,14 @@ pub const CONTACT_NODES: &str = "contact_nodes";
 pub const CONTACT_ARGS: &str = "contact_args";
 
 /// The module the device compiles: the generated prelude (gpu::prelude) +
-/// common + atomics variant + stage file. `Auto` is not a module; it is
+/// common + materials + atomics variant + stage file. `Auto` is not a module; it is
 /// resolved per adapter before this is called.
 pub fn module_source(file: ShaderFile, atomics: AtomicsMode) -> String {
     let atomics_src = match atomics {
         AtomicsMode::Native => ATOMICS_NATIVE_WGSL,
         AtomicsMode::Cas | AtomicsMode::Auto => ATOMICS_CAS_WGSL,
     };
-    format!("{}\n{COMMON_WGSL}\n{atomics_src}\n{}", wgsl_prelude(), file.source())
+    format!("{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{atomics_src}\n{}", wgsl_prelude(), file.source())
 }
 
 /// What a stage's kernel loops over, one thread each.
@@ -181,7 +182,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             (with(&options), Threads::ContactList)
         }
         Stage::UpdateStress { fraction } => (with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]), Threads::Particles),
-        Stage::G2p => (with(&[("SHAPE", shape)]), Threads::Particles),
+        Stage::G2p | Stage::StressG2p => (with(&[("SHAPE", shape)]), Threads::Particles),
     };
     Some(KernelSpec {
         file: ShaderFile::of_stage(stage),

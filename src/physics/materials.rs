@@ -26,6 +26,19 @@ pub fn jacobian(h: [f32; 4]) -> f32 {
     1.0 + jacobian_minus_one(h)
 }
 
+/// F ← (I + Δt L) F for the velocity gradient `l` (row major), written for
+/// H = F − I: H ← H + A + A H with A = Δt L.
+#[inline(always)]
+pub fn advance_disp_grad(h: [f32; 4], l: [f32; 4], dt: f32) -> [f32; 4] {
+    let a = [dt * l[0], dt * l[1], dt * l[2], dt * l[3]];
+    [
+        h[0] + a[0] + (a[0] * h[0] + a[1] * h[2]),
+        h[1] + a[1] + (a[0] * h[1] + a[1] * h[3]),
+        h[2] + a[2] + (a[2] * h[0] + a[3] * h[2]),
+        h[3] + a[3] + (a[2] * h[1] + a[3] * h[3]),
+    ]
+}
+
 /// Cauchy stress [xx, yy, xy, zz] from H = F − I, row major [Hxx, Hxy, Hyx, Hyy].
 #[inline(always)]
 pub fn stress(m: &MaterialGpu, h: [f32; 4]) -> [f32; 4] {

@@ -180,7 +180,7 @@ impl StageSource {
 }
 
 /// The stage names in step order, as [`mmpm::step::Stage::name`] spells them.
-pub const STAGE_NAMES: [&str; 8] = [
+pub const STAGE_NAMES: [&str; 9] = [
     "reset_grid",
     "p2g",
     "contact_correct",
@@ -189,6 +189,7 @@ pub const STAGE_NAMES: [&str; 8] = [
     "update_momenta",
     "grid_bc",
     "g2p",
+    "stress_g2p",
 ];
 
 /// One measurement.
