@@ -180,19 +180,25 @@ struct Stencil {
     dw: array<vec3<f32>, 2>,
 }
 
-// physics::shape::ugimp_1d: (weight, derivative) of a node at `xi` cells from
-// the particle (particle minus node), for a particle half-width of `lam` cells
-// (lam <= 1/2), inv_lam = 1/lam and inv_h = 1/h. All three pieces are computed
-// and one is selected: no data-dependent branches.
-fn ugimp_1d(xi: f32, lam: f32, inv_lam: f32, inv_h: f32) -> vec2<f32> {
-    let ar = abs(xi);
+// physics::shape::ugimp_centre: (weight, derivative per cell) of the node
+// nearest the particle, xi cells away (|xi| <= 1/2), for a particle half-width of
+// lam cells and inv_lam = 1/lam. Both pieces computed, one selected.
+fn ugimp_centre(xi: f32, lam: f32, inv_lam: f32) -> vec2<f32> {
+    let t = abs(xi);
     let sg = select(1.0, -1.0, xi < 0.0);
-    let inner = vec2<f32>(1.0 - (xi * xi + lam * lam) * (0.5 * inv_lam), -xi * inv_lam * inv_h);
-    let mid = vec2<f32>(1.0 - ar, -sg * inv_h);
-    let d = 1.0 + lam - ar;
-    let outer = vec2<f32>(d * d * (0.25 * inv_lam), -sg * d * (0.5 * inv_lam) * inv_h);
-    let zero = vec2<f32>(0.0, 0.0);
-    return select(select(select(zero, outer, ar < 1.0 + lam), mid, ar <= 1.0 - lam), inner, ar < lam);
+    let inner = vec2<f32>(1.0 - (xi * xi + lam * lam) * (inv_lam * 0.5), -xi * inv_lam);
+    let mid = vec2<f32>(1.0 - t, -sg);
+    return select(mid, inner, t < lam);
+}
+
+// physics::shape::ugimp_side: the same for a neighbour, 1/2 <= |xi| <= 3/2.
+fn ugimp_side(xi: f32, lam: f32, inv_lam: f32) -> vec2<f32> {
+    let t = abs(xi);
+    let sg = select(1.0, -1.0, xi < 0.0);
+    let d = max(1.0 + lam - t, 0.0);
+    let mid = vec2<f32>(1.0 - t, -sg);
+    let outer = vec2<f32>(d * d * (inv_lam * 0.25), -sg * d * (inv_lam * 0.5));
+    return select(outer, mid, t <= 1.0 - lam);
 }
 
 // physics::shape::stencil; `ok` is false when the particle is outside the region
@@ -206,7 +212,8 @@ fn stencil(p: Particle) -> Stencil {
     let cells = vec2<f32>(f32(params.cells_x), f32(params.cells_y));
     let x = position(p);
     for (var k = 0u; k < 2u; k++) {
-        let xi = (x[k] - origin[k]) / h[k];
+        let inv_h = 1.0 / h[k];
+        let xi = (x[k] - origin[k]) * inv_h;
         if !(xi >= -0.5 && xi < cells[k] + 0.5) {
             st.ok = false;
             return st;
@@ -218,19 +225,20 @@ fn stencil(p: Particle) -> Stencil {
             // +1: node index 0 is the ghost node left of the origin.
             st.base[k] = u32(i32(i) + 1);
             st.w[k] = vec3<f32>(1.0 - fr, fr, 0.0);
-            st.dw[k] = vec3<f32>(-1.0 / h[k], 1.0 / h[k], 0.0);
+            st.dw[k] = vec3<f32>(-inv_h, inv_h, 0.0);
         } else {
+            // The nearest node is i + 1; the particle is within half a cell of it.
             let i = floor(xi + 0.5) - 1.0;
             st.n = 3u;
             st.base[k] = u32(i32(i) + 1);
-            let lam = p.half[k] / h[k];
-            let inv_lam = h[k] / p.half[k];
-            let inv_h = 1.0 / h[k];
-            for (var a = 0u; a < 3u; a++) {
-                let wd = ugimp_1d(xi - (i + f32(a)), lam, inv_lam, inv_h);
-                st.w[k][a] = wd.x;
-                st.dw[k][a] = wd.y;
-            }
+            let lam = p.half[k] * inv_h;
+            let inv_lam = 1.0 / lam;
+            let r = xi - (i + 1.0);
+            let w0 = ugimp_side(r + 1.0, lam, inv_lam);
+            let w1 = ugimp_centre(r, lam, inv_lam);
+            let w2 = ugimp_side(r - 1.0, lam, inv_lam);
+            st.w[k] = vec3<f32>(w0.x, w1.x, w2.x);
+            st.dw[k] = vec3<f32>(w0.y, w1.y, w2.y) * inv_h;
         }
     }
     return st;

@@ -2,29 +2,39 @@
 //! positions) and `stress_g2p` (USL−: the stress update and G2P from one
 //! gather, before the particles move).
 
+use super::grid::NodeBoxRef;
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, stress};
-use crate::physics::shape::{stencil_n, with_stencil_size};
+use crate::physics::shape::{with_stencil_size, GridFrame};
+use glam::{Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 impl CpuSolver {
     pub fn g2p(&mut self) {
-        with_stencil_size!(self.model.config.shape, N => self.gather::<N, false>())
+        let contact = self.model.config.node_stride() == node::STRIDE_CONTACT;
+        with_stencil_size!(self.model.config.shape, N => match contact {
+            false => self.gather::<N, false, { node::STRIDE_SINGLE }>(),
+            true => self.gather::<N, false, { node::STRIDE_CONTACT }>(),
+        })
     }
 
     pub fn stress_g2p(&mut self) {
-        with_stencil_size!(self.model.config.shape, N => self.gather::<N, true>())
+        let contact = self.model.config.node_stride() == node::STRIDE_CONTACT;
+        with_stencil_size!(self.model.config.shape, N => match contact {
+            false => self.gather::<N, true, { node::STRIDE_SINGLE }>(),
+            true => self.gather::<N, true, { node::STRIDE_CONTACT }>(),
+        })
     }
 
     /// G2P, preceded by the stress update over the whole step from the same
     /// node reads when `STRESS` (the nodes hold the updated momenta with the
     /// boundary conditions applied, so p/m is the velocity `update_stress` reads).
-    fn gather<const N: usize, const STRESS: bool>(&mut self) {
+    fn gather<const N: usize, const STRESS: bool, const S: usize>(&mut self) {
         let params = self.model.params;
-        let nx = params.nodes_x as usize;
+        let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
-        let stride = params.node_stride as usize;
+        debug_assert_eq!(S, params.node_stride as usize);
         let dt = self.step_params.dt;
         let flip = params.flip;
         let fv = self.step_params.field_velocity;
@@ -44,35 +54,30 @@ impl CpuSolver {
                     p.v = [v[0], v[1]];
                     p.u[0] += dt * v[0];
                     p.u[1] += dt * v[1];
-                } else if let Some(st) = stencil_n::<N>(&params, p) {
+                } else if let Some(st) = frame.stencil::<N>(p) {
                     let field = p.field as usize;
-                    let (mut a, mut vn, mut l) = ([0.0f32; 2], [0.0f32; 2], [0.0f32; 4]);
+                    // (vn_x, vn_y, a_x, a_y): the node velocities and
+                    // accelerations (p/m, f/m) weighted by S; four lanes.
+                    let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
+                    let stencil_nodes = NodeBoxRef::<N, S>::new(nodes, st.base, frame.nx, nf, field);
                     for b in 0..N {
-                        let row = (st.base[1] as usize + b) * nx + st.base[0] as usize;
                         let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                         for i in 0..N {
-                            let o = ((row + i) * nf + field) * stride;
-                            let q = &nodes[o..o + node::STRIDE_SINGLE];
+                            let q = stencil_nodes.get(i, b);
+                            // Nodes without mass count as at rest: no branch.
                             let m = q[node::MASS];
-                            if m > params.mass_floor {
-                                let inv_m = 1.0 / m;
-                                let vel = [q[node::PX] * inv_m, q[node::PY] * inv_m];
-                                let acc = [q[node::FX] * inv_m, q[node::FY] * inv_m];
-                                let w = st.w[0][i] * wy;
-                                a[0] += w * acc[0];
-                                a[1] += w * acc[1];
-                                vn[0] += w * vel[0];
-                                vn[1] += w * vel[1];
-                                if STRESS {
-                                    let (gx, gy) = (st.dw[0][i] * wy, st.w[0][i] * dwy);
-                                    l[0] += vel[0] * gx;
-                                    l[1] += vel[0] * gy;
-                                    l[2] += vel[1] * gx;
-                                    l[3] += vel[1] * gy;
-                                }
+                            let inv_m = if m > params.mass_floor { 1.0 / m } else { 0.0 };
+                            let r = Vec4::from_slice(&q[node::PX..node::FY + 1]) * inv_m;
+                            va += r * (st.w[0][i] * wy);
+                            if STRESS {
+                                // ∇v: (vx gx, vx gy, vy gx, vy gy).
+                                let (gx, gy) = (st.dw[0][i] * wy, st.w[0][i] * dwy);
+                                l += r.xxyy() * Vec4::new(gx, gy, gx, gy);
                             }
                         }
                     }
+                    let (va, l) = (va.to_array(), l.to_array());
+                    let (vn, a) = ([va[0], va[1]], [va[2], va[3]]);
                     if STRESS {
                         p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
                         p.stress = stress(mat, p.disp_grad);

@@ -1,11 +1,12 @@
 //! Particle → grid scatters: `p2g` (mass, momentum, contact quantities, and the
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
-use super::grid::Region;
+use super::grid::{NodeBox, Region};
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
 use crate::physics::materials::jacobian;
-use crate::physics::shape::{stencil_n, with_stencil_size};
+use crate::physics::shape::{stencil_n, with_stencil_size, GridFrame};
+use glam::Vec4;
 use rayon::prelude::*;
 
 impl CpuSolver {
@@ -48,22 +49,29 @@ impl CpuSolver {
     }
 
     pub fn p2g(&mut self, forces: bool) {
-        with_stencil_size!(self.model.config.shape, N => self.p2g_n::<N>(forces))
+        let contact = self.model.config.node_stride() == node::STRIDE_CONTACT;
+        with_stencil_size!(self.model.config.shape, N => match (forces, contact) {
+            (true, false) => self.p2g_n::<N, true, { node::STRIDE_SINGLE }>(),
+            (false, false) => self.p2g_n::<N, false, { node::STRIDE_SINGLE }>(),
+            (true, true) => self.p2g_n::<N, true, { node::STRIDE_CONTACT }>(),
+            (false, true) => self.p2g_n::<N, false, { node::STRIDE_CONTACT }>(),
+        })
     }
 
-    fn p2g_n<const N: usize>(&mut self, forces: bool) {
+    /// `N` × `N` stencils, internal forces when `FORCES`, `S` quantities per
+    /// node and field: each a constant, so the node loop is straight-line code.
+    fn p2g_n<const N: usize, const FORCES: bool, const S: usize>(&mut self) {
         let params = self.model.params;
-        let nx = params.nodes_x as usize;
+        let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
-        let stride = params.node_stride as usize;
+        debug_assert_eq!(S, params.node_stride as usize);
         let contact = self.model.config.contact;
         let position_vector = contact.is_some_and(|c| c.contact_position.is_some());
         let sc = self.model.config.scatter;
-        let extra = sc.volume || sc.gradient || sc.vector;
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
         self.scatter(move |p, buf, region| {
-            let Some(st) = stencil_n::<N>(&params, p) else {
+            let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
             region.add(st.base, N);
@@ -78,35 +86,39 @@ impl CpuSolver {
             };
             let c = if position_vector { p.position() } else { p.u };
             let s = p.stress;
-            let forces = forces && !rigid;
+            // Each node gets S·(m, m v) + ∂S/∂x·fx + ∂S/∂y·fy over (MASS, PX, PY,
+            // FX) in four lanes, and FY apart.
+            let forces = FORCES && !rigid;
+            let (fx, fy) = if forces {
+                (Vec4::new(0.0, 0.0, 0.0, -vol * s[0]), Vec4::new(0.0, 0.0, 0.0, -vol * s[2]))
+            } else {
+                (Vec4::ZERO, Vec4::ZERO)
+            };
+            let mv = Vec4::new(m, m * v[0], m * v[1], 0.0);
+            let (fy_x, fy_y) = if forces { (-vol * s[2], -vol * s[1]) } else { (0.0, 0.0) };
             let field = p.field as usize;
+            let mut nodes = NodeBox::<N, S>::new(buf, st.base, frame.nx, nf, field);
             for b in 0..N {
-                let row = (st.base[1] as usize + b) * nx + st.base[0] as usize;
                 let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                 for a in 0..N {
                     let (w, gx, gy) = (st.w[0][a] * wy, st.dw[0][a] * wy, st.w[0][a] * dwy);
-                    let o = ((row + a) * nf + field) * stride;
-                    let (q, rest) = buf[o..o + stride].split_at_mut(node::STRIDE_SINGLE);
-                    let wm = w * m;
-                    q[node::MASS] += wm;
-                    q[node::PX] += wm * v[0];
-                    q[node::PY] += wm * v[1];
-                    if forces {
-                        q[node::FX] -= vol * (s[0] * gx + s[2] * gy);
-                        q[node::FY] -= vol * (s[2] * gx + s[1] * gy);
+                    let q = nodes.get_mut(a, b);
+                    let q4 = Vec4::from_slice(&q[..4]) + mv * w + fx * gx + fy * gy;
+                    q4.write_to_slice(&mut q[..4]);
+                    if FORCES {
+                        q[node::FY] += gx * fy_x + gy * fy_y;
                     }
-                    if extra {
-                        let e = |k: usize| k - node::STRIDE_SINGLE;
+                    if S == node::STRIDE_CONTACT {
                         if sc.volume {
-                            rest[e(node::VOL)] += w * vol;
+                            q[node::VOL] += w * vol;
                         }
                         if sc.gradient {
-                            rest[e(node::GX)] += gx * vol;
-                            rest[e(node::GY)] += gy * vol;
+                            q[node::GX] += gx * vol;
+                            q[node::GY] += gy * vol;
                         }
                         if sc.vector {
-                            rest[e(node::CX)] += wm * c[0];
-                            rest[e(node::CY)] += wm * c[1];
+                            q[node::CX] += w * m * c[0];
+                            q[node::CY] += w * m * c[1];
                         }
                     }
                 }

@@ -3,6 +3,7 @@
 
 use crate::model::{Params, Particle};
 use crate::scene::ShapeFunction;
+use glam::Vec4;
 
 /// The nodes a particle touches, `N` × `N` from grid index `base` (ghost layer
 /// included, so index 0 is the node left of the origin), with 1D weights and
@@ -124,47 +125,97 @@ fn floor(x: f32) -> f32 {
     }
 }
 
-/// The stencil of the shape `N` names (2 linear, 3 uGIMP) at a particle;
-/// `None` when the particle is outside the region the ghost layer covers.
-#[inline(always)]
-pub fn stencil_n<const N: usize>(params: &Params, p: &Particle) -> Option<StencilN<N>> {
-    let origin = [params.origin_x, params.origin_y];
-    let h = [params.cell_x, params.cell_y];
-    let cells = [params.cells_x as f32, params.cells_y as f32];
-    let mut st = StencilN::<N> {
-        base: [0; 2],
-        w: [[0.0; N]; 2],
-        dw: [[0.0; N]; 2],
-    };
-    let x = p.position();
-    for k in 0..2 {
-        let xi = (x[k] - origin[k]) / h[k];
-        if !(xi >= -0.5 && xi < cells[k] + 0.5) {
-            return None;
-        }
-        if N == 2 {
-            let i = floor(xi);
-            let fr = xi - i;
-            // +1: node index 0 is the ghost node left of the origin.
-            st.base[k] = i as i32 + 1;
-            st.w[k][0] = 1.0 - fr;
-            st.w[k][1] = fr;
-            st.dw[k][0] = -1.0 / h[k];
-            st.dw[k][1] = 1.0 / h[k];
-        } else {
-            let i = floor(xi + 0.5) - 1.0;
-            st.base[k] = i as i32 + 1;
-            let lam = p.half[k] / h[k];
-            let inv_lam = h[k] / p.half[k];
-            let inv_h = 1.0 / h[k];
-            for a in 0..N {
-                let (w, dw) = ugimp_1d(xi - (i + a as f32), lam, inv_lam, inv_h);
-                st.w[k][a] = w;
-                st.dw[k][a] = dw;
-            }
+/// What every stencil of a pass shares, worked out once per pass.
+#[derive(Debug, Clone, Copy)]
+pub struct GridFrame {
+    pub origin: [f32; 2],
+    pub h: [f32; 2],
+    pub inv_h: [f32; 2],
+    /// Cells per direction, as f32 for the range check.
+    pub cells: [f32; 2],
+    /// Nodes per row (ghost layer included).
+    pub nx: usize,
+}
+
+impl GridFrame {
+    pub fn new(params: &Params) -> GridFrame {
+        GridFrame {
+            origin: [params.origin_x, params.origin_y],
+            h: [params.cell_x, params.cell_y],
+            inv_h: [1.0 / params.cell_x, 1.0 / params.cell_y],
+            cells: [params.cells_x as f32, params.cells_y as f32],
+            nx: params.nodes_x as usize,
         }
     }
-    Some(st)
+
+    /// The stencil of the shape `N` names (2 linear, 3 uGIMP) at a particle;
+    /// `None` when the particle is outside the region the ghost layer covers.
+    #[inline(always)]
+    pub fn stencil<const N: usize>(&self, p: &Particle) -> Option<StencilN<N>> {
+        let x = p.position();
+        let xi = [(x[0] - self.origin[0]) * self.inv_h[0], (x[1] - self.origin[1]) * self.inv_h[1]];
+        if !(xi[0] >= -0.5 && xi[0] < self.cells[0] + 0.5 && xi[1] >= -0.5 && xi[1] < self.cells[1] + 0.5) {
+            return None;
+        }
+        let mut st = StencilN::<N> {
+            base: [0; 2],
+            w: [[0.0; N]; 2],
+            dw: [[0.0; N]; 2],
+        };
+        if N == 2 {
+            for k in 0..2 {
+                let i = floor(xi[k]);
+                let fr = xi[k] - i;
+                // +1: node index 0 is the ghost node left of the origin.
+                st.base[k] = i as i32 + 1;
+                st.w[k][0] = 1.0 - fr;
+                st.w[k][1] = fr;
+                st.dw[k][0] = -self.inv_h[k];
+                st.dw[k][1] = self.inv_h[k];
+            }
+        } else {
+            let (base, w, dw) = ugimp_weights(xi, p.half, self.inv_h);
+            st.base = base;
+            for k in 0..2 {
+                for a in 0..N {
+                    st.w[k][a] = w[k][a];
+                    st.dw[k][a] = dw[k][a];
+                }
+            }
+        }
+        Some(st)
+    }
+}
+
+/// The uGIMP stencil of a particle at `xi` cells from the origin with domain
+/// half-widths `half` (m): grid index of the first node (ghost layer included)
+/// and the weights and derivatives of the three nodes per direction. Both
+/// directions at once, in four lanes: (x, y) of the left/lower neighbour and of
+/// the right/upper one, and (x, y) of the nearest node twice.
+#[inline(always)]
+fn ugimp_weights(xi: [f32; 2], half: [f32; 2], inv_h: [f32; 2]) -> ([i32; 2], [[f32; 3]; 2], [[f32; 3]; 2]) {
+    let xi4 = Vec4::new(xi[0], xi[1], xi[0], xi[1]);
+    let inv_h4 = Vec4::new(inv_h[0], inv_h[1], inv_h[0], inv_h[1]);
+    // The nearest node is i + 1; the particle is within half a cell of it.
+    let i = (xi4 + 0.5).floor() - 1.0;
+    let lam = Vec4::new(half[0], half[1], half[0], half[1]) * inv_h4;
+    let inv_lam = Vec4::ONE / lam;
+    let r = xi4 - (i + 1.0);
+    let (ws, ds) = ugimp_side(r + Vec4::new(1.0, 1.0, -1.0, -1.0), lam, inv_lam);
+    let (wc, dc) = ugimp_centre(r, lam, inv_lam);
+    let (ds, dc) = (ds * inv_h4, dc * inv_h4);
+    (
+        // +1: node index 0 is the ghost node left of the origin.
+        [i.x as i32 + 1, i.y as i32 + 1],
+        [[ws.x, wc.x, ws.z], [ws.y, wc.y, ws.w]],
+        [[ds.x, dc.x, ds.z], [ds.y, dc.y, ds.w]],
+    )
+}
+
+/// [`GridFrame::stencil`] for one particle.
+#[inline(always)]
+pub fn stencil_n<const N: usize>(params: &Params, p: &Particle) -> Option<StencilN<N>> {
+    GridFrame::new(params).stencil::<N>(p)
 }
 
 /// `stencil_n` for a shape chosen at run time.
@@ -175,27 +226,40 @@ pub fn stencil(shape: ShapeFunction, params: &Params, p: &Particle) -> Option<St
     }
 }
 
-/// uGIMP weight and derivative of a node at `xi` cells from the particle
-/// (particle minus node), for a particle half-width of `lam` cells (λ ≤ 1/2),
-/// `inv_lam` = 1/λ and `inv_h` = 1/h. All three pieces are computed and one is
-/// selected, so the stencil loop has no data-dependent branches.
+/// uGIMP weight and derivative (per cell) of a node `xi` cells from the
+/// particle (particle minus node), for a particle half-width of `lam` cells
+/// (λ ≤ 1/2) and `inv_lam` = 1/λ: the node the particle is nearest
+/// (|ξ| ≤ 1/2) or one of its two neighbours (1/2 ≤ |ξ| ≤ 3/2).
+pub fn ugimp_1d(xi: f32, lam: f32, inv_lam: f32) -> (f32, f32) {
+    let (x, l, il) = (Vec4::splat(xi), Vec4::splat(lam), Vec4::splat(inv_lam));
+    let (w, dw) = if xi.abs() <= 0.5 { ugimp_centre(x, l, il) } else { ugimp_side(x, l, il) };
+    (w.x, dw.x)
+}
+
+/// |ξ| ≤ 1/2, per lane: inside the particle's domain (quadratic) or past it
+/// (linear). Both pieces are computed and one is selected: no branch.
 #[inline(always)]
-pub fn ugimp_1d(xi: f32, lam: f32, inv_lam: f32, inv_h: f32) -> (f32, f32) {
-    let ar = xi.abs();
-    let sg = if xi < 0.0 { -1.0 } else { 1.0 };
-    let inner = (1.0 - (xi * xi + lam * lam) * (0.5 * inv_lam), -xi * inv_lam * inv_h);
-    let mid = (1.0 - ar, -sg * inv_h);
-    let d = 1.0 + lam - ar;
-    let outer = (d * d * (0.25 * inv_lam), -sg * d * (0.5 * inv_lam) * inv_h);
-    if ar < lam {
-        inner
-    } else if ar <= 1.0 - lam {
-        mid
-    } else if ar < 1.0 + lam {
-        outer
-    } else {
-        (0.0, 0.0)
-    }
+fn ugimp_centre(xi: Vec4, lam: Vec4, inv_lam: Vec4) -> (Vec4, Vec4) {
+    let t = xi.abs();
+    // The sign matters only off the quadratic piece, where ξ ≠ 0.
+    let sg = Vec4::ONE.copysign(xi);
+    let inner = (Vec4::ONE - (xi * xi + lam * lam) * (inv_lam * 0.5), -xi * inv_lam);
+    let mid = (Vec4::ONE - t, -sg);
+    let quad = t.cmplt(lam);
+    (Vec4::select(quad, inner.0, mid.0), Vec4::select(quad, inner.1, mid.1))
+}
+
+/// 1/2 ≤ |ξ| ≤ 3/2, per lane: linear, the domain's overlap of the node's edge
+/// (quadratic), or beyond the node's reach (zero).
+#[inline(always)]
+fn ugimp_side(xi: Vec4, lam: Vec4, inv_lam: Vec4) -> (Vec4, Vec4) {
+    let t = xi.abs();
+    let sg = Vec4::ONE.copysign(xi);
+    let d = (Vec4::ONE + lam - t).max(Vec4::ZERO);
+    let mid = (Vec4::ONE - t, -sg);
+    let outer = (d * d * (inv_lam * 0.25), -sg * d * (inv_lam * 0.5));
+    let lin = t.cmple(Vec4::ONE - lam);
+    (Vec4::select(lin, mid.0, outer.0), Vec4::select(lin, mid.1, outer.1))
 }
 
 #[cfg(test)]
@@ -214,7 +278,8 @@ mod tests {
                 let (mut s, mut ds) = (0.0f32, 0.0f32);
                 for a in 0..3 {
                     let lam = lp / h;
-                    let (w, dw) = ugimp_1d(xi - (i + a as f32), lam, 1.0 / lam, 1.0 / h);
+                    let (w, dw) = ugimp_1d(xi - (i + a as f32), lam, 1.0 / lam);
+                    let dw = dw / h;
                     s += w;
                     ds += dw;
                 }
