@@ -163,9 +163,9 @@ impl GridFrame {
             dw: [[0.0; N]; 2],
         };
         if N == 2 {
-            for k in 0..2 {
-                let i = floor(xi[k]);
-                let fr = xi[k] - i;
+            for (k, &xk) in xi.iter().enumerate() {
+                let i = floor(xk);
+                let fr = xk - i;
                 // +1: node index 0 is the ghost node left of the origin.
                 st.base[k] = i as i32 + 1;
                 st.w[k][0] = 1.0 - fr;
