@@ -31,6 +31,7 @@ impl CpuSolver {
     /// node reads when `STRESS` (the nodes hold the updated momenta with the
     /// boundary conditions applied, so p/m is the velocity `update_stress` reads).
     fn gather<const N: usize, const STRESS: bool, const S: usize>(&mut self) {
+        self.node_rates();
         let params = self.model.params;
         let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
@@ -38,11 +39,11 @@ impl CpuSolver {
         let dt = self.step_params.dt;
         let flip = params.flip;
         let fv = self.step_params.field_velocity;
-        let nodes = &self.nodes;
         let materials = &self.model.materials;
         let lo = [params.origin_x, params.origin_y];
         let hi = [lo[0] + params.cell_x * params.cells_x as f32, lo[1] + params.cell_y * params.cells_y as f32];
         let reach = [params.cell_x, params.cell_y];
+        let rates = &self.scratch[0];
         let outside = self
             .particles
             .par_iter_mut()
@@ -57,17 +58,13 @@ impl CpuSolver {
                 } else if let Some(st) = frame.stencil::<N>(p) {
                     let field = p.field as usize;
                     // (vn_x, vn_y, a_x, a_y): the node velocities and
-                    // accelerations (p/m, f/m) weighted by S; four lanes.
+                    // accelerations weighted by S, in four lanes.
                     let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
-                    let stencil_nodes = NodeBoxRef::<N, S>::new(nodes, st.base, frame.nx, nf, field);
+                    let stencil_nodes = NodeBoxRef::<N, S>::new(rates, st.base, frame.nx, nf, field);
                     for b in 0..N {
                         let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                         for i in 0..N {
-                            let q = stencil_nodes.get(i, b);
-                            // Nodes without mass count as at rest: no branch.
-                            let m = q[node::MASS];
-                            let inv_m = if m > params.mass_floor { 1.0 / m } else { 0.0 };
-                            let r = Vec4::from_slice(&q[node::PX..node::FY + 1]) * inv_m;
+                            let r = Vec4::from_slice(&stencil_nodes.get(i, b)[node::PX..node::FY + 1]);
                             va += r * (st.w[0][i] * wy);
                             if STRESS {
                                 // ∇v: (vx gx, vx gy, vy gx, vy gy).

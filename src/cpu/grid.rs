@@ -200,6 +200,31 @@ impl CpuSolver {
         self.model.params.n_fields as usize * self.model.params.node_stride as usize
     }
 
+    /// The velocity and acceleration (p/m, f/m) of every node and field of the
+    /// active region, in the PX..FY slots of the first scatter buffer (free
+    /// until the next scatter, which clears what is written here); nodes at or
+    /// below the mass floor are at rest. The gathers read these instead of
+    /// dividing at each of their N² nodes; the arithmetic is the GPU's
+    /// (inv_m = 1/m, p·inv_m) done once per node.
+    pub(crate) fn node_rates(&mut self) {
+        let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
+        let stride = self.model.params.node_stride as usize;
+        let floor = self.model.params.mass_floor;
+        let active = self.active;
+        let nodes = &self.nodes;
+        active.rows(&mut self.scratch[0], nx, len).for_each(|(first, row)| {
+            let src = &nodes[first * len..first * len + row.len()];
+            for (q, r) in src.chunks_exact(stride).zip(row.chunks_exact_mut(stride)) {
+                let m = q[node::MASS];
+                let inv_m = if m > floor { 1.0 / m } else { 0.0 };
+                for k in node::PX..=node::FY {
+                    r[k] = q[k] * inv_m;
+                }
+            }
+        });
+        self.dirty[0] = self.dirty[0].union(active);
+    }
+
     pub fn reset_grid(&mut self) {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         self.active.rows(&mut self.nodes, nx, len).for_each(|(_, row)| row.fill(0.0));

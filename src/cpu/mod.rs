@@ -19,8 +19,8 @@ pub struct CpuSolver {
     /// (node × field × quantity), node-major: all fields of a node are adjacent.
     pub(crate) nodes: Vec<f32>,
     /// One grid per thread for the scatters, and the box each last wrote.
-    scratch: Vec<Vec<f32>>,
-    dirty: Vec<grid::Region>,
+    pub(crate) scratch: Vec<Vec<f32>>,
+    pub(crate) dirty: Vec<grid::Region>,
     /// The nodes touched since the last reset (everything outside is zero).
     pub(crate) active: grid::Region,
     pub(crate) step_params: StepParams,
