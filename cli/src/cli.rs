@@ -200,6 +200,10 @@ pub struct BenchArgs {
     /// Output folder of the scaling mode.
     #[arg(long, default_value = "out/bench")]
     pub out: PathBuf,
+    /// Also write the results as CSV to this file (bench_scaling.csv's
+    /// columns; sweep "none" outside --scaling), for scripts to read.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

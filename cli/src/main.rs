@@ -99,6 +99,7 @@ fn bench_config(args: BenchArgs) -> Result<bench::BenchConfig> {
         sizes: args.sizes,
         grid_scales: args.grid_scales,
         out: args.out,
+        csv: args.csv,
         command: command_line(),
     })
 }

@@ -242,3 +242,47 @@ fn cli_prints_the_table_and_writes_the_sweep() {
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown method"));
 }
+
+#[test]
+fn cli_writes_the_results_as_csv() {
+    let exe = env!("CARGO_BIN_EXE_mmpm");
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("r.csv");
+    let out = Command::new(exe)
+        .args([
+            "bench",
+            "--backend",
+            "cpu",
+            "--case",
+            "both",
+            "--particles",
+            "1000",
+            "--steps",
+            "3",
+            "--warmup",
+            "1",
+            "--csv",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}: {header:?}"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    for (row, case) in rows.iter().zip(["single", "contact"]) {
+        assert_eq!(row.len(), header.len(), "{text}");
+        assert_eq!(row[col("sweep")], "none");
+        assert_eq!(row[col("case")], case);
+        assert!(row[col("backend")].starts_with("cpu ("), "{text}");
+        let n: f64 = row[col("particles")].parse().unwrap();
+        let steps: f64 = row[col("steps")].parse().unwrap();
+        let wall: f64 = row[col("wall_seconds")].parse().unwrap();
+        let rate: f64 = row[col("particle_steps_per_second")].parse().unwrap();
+        assert_eq!(steps, 3.0);
+        assert!(rate > 0.0 && ((rate * wall) / (n * steps) - 1.0).abs() < 1e-3, "{text}");
+    }
+}

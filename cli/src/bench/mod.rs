@@ -78,6 +78,9 @@ pub struct BenchConfig {
     pub grid_scales: Vec<f64>,
     /// Output folder of the scaling mode.
     pub out: PathBuf,
+    /// Also write the results to this file as CSV, in `bench_scaling.csv`'s
+    /// columns (sweep `none` outside the scaling mode), for scripts.
+    pub csv: Option<PathBuf>,
     /// The command line printed on every figure.
     pub command: String,
 }
@@ -189,6 +192,23 @@ pub fn run(args: &BenchConfig, log: &mut dyn FnMut(&str)) -> Result<BenchReport,
                 report.results.push(r);
             }
         }
+    }
+    if let Some(path) = &args.csv {
+        let points: Vec<SweepPoint> = if args.scaling {
+            report.sweep.clone()
+        } else {
+            report
+                .results
+                .iter()
+                .map(|r| SweepPoint {
+                    sweep: "none",
+                    grid_scale: 1.0,
+                    result: r.clone(),
+                })
+                .collect()
+        };
+        write_file(path, scaling_csv(&points).as_bytes())?;
+        notes.push(format!("wrote {}", path.display()));
     }
     report.notes = notes;
     Ok(report)
