@@ -8,7 +8,7 @@
 #
 # Usage: benches/peer/side_by_side.sh [options]    (from anywhere)
 #   --particles N   particles of both programs     (PEER_PARTICLES, 262144)
-#   --steps N       timed steps per round          (PEER_STEPS, 40)
+#   --steps N       timed steps per round          (PEER_STEPS, 20)
 #   --warmup N      untimed steps first            (PEER_WARMUP, 5)
 #   --rounds N      interleaved rounds; best kept  (PEER_ROUNDS, 3)
 #   --backends L    comma list of cpu2, cpu1, vulkan (PEER_BACKENDS, cpu2,cpu1,vulkan)
@@ -32,7 +32,7 @@ die() {
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 PARTICLES=${PEER_PARTICLES:-262144}
-STEPS=${PEER_STEPS:-40}
+STEPS=${PEER_STEPS:-20}
 WARMUP=${PEER_WARMUP:-5}
 ROUNDS=${PEER_ROUNDS:-3}
 BACKENDS=${PEER_BACKENDS:-cpu2,cpu1,vulkan}
@@ -210,7 +210,7 @@ EOF
     cat "$TMP/table.md"
     echo
     echo "Conditions:"
-    echo "- started $START, ended $(date -u +%Y-%m-%dT%H:%M:%SZ); host $(hostname), $(nproc) CPU(s): ${CPU:-unknown CPU}"
+    echo "- started $START, ended $(date -u +%Y-%m-%dT%H:%M:%SZ) (${SECONDS} s with the set-up); host $(hostname), $(nproc) CPU(s): ${CPU:-unknown CPU}"
     echo "- load average (1, 5, 15 min) before: $LOAD_BEFORE; after: $LOAD_AFTER"
     echo "- mmpm commit $COMMIT, $("$MMPM" --version 2>/dev/null || echo mmpm); $TAICHI"
     echo "- $PARTICLES particles asked, $STEPS timed steps per round after $WARMUP warm-up steps, $ROUNDS round(s) of: ${BACKEND_LIST[*]}"
