@@ -98,7 +98,7 @@ fi
 step "loaders and adapters"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/xdg-$(id -u)}
 mkdir -p "$XDG_RUNTIME_DIR"
-if ! ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1'; then
+if ! ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null; then
     ls "$BUNDLE"/gl/*.deb >/dev/null 2>&1 || die "no libvulkan.so.1 here and no loader .debs in $BUNDLE/gl (bundle.sh fetches them unless MMPM_BUNDLE_NO_DEBS=1)"
     [ "$(id -u)" = 0 ] || die "no libvulkan.so.1 here, and unpacking the loaders into / needs root"
     for f in "$BUNDLE"/gl/*.deb; do dpkg -x "$f" / || die "dpkg -x $f / failed"; done
@@ -123,7 +123,7 @@ fi
     timeout 60 "$MMPM" adapters
 } >"$OUT/env.txt" 2>&1
 cat "$OUT/env.txt"
-grep -A100 '^## mmpm adapters' "$OUT/env.txt" | grep -i -- "$ADAPTER" | grep -q '(Vulkan' ||
+grep -A100 '^## mmpm adapters' "$OUT/env.txt" | grep -i -- "$ADAPTER" | grep '(Vulkan' >/dev/null ||
     die "mmpm sees no Vulkan adapter whose name contains '$ADAPTER' (see the adapters above): check the driver (nvidia-smi), the loaders (ldconfig -p | grep libvulkan) and VK_DRIVER_FILES, or set MMPM_DEVICE_ADAPTER"
 
 FAILED=()

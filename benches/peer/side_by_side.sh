@@ -92,7 +92,7 @@ if [ -z "$MMPM" ]; then
     MMPM=$ROOT/target/release/mmpm
 fi
 [ -x "$MMPM" ] || die "mmpm binary '$MMPM' not found or not executable"
-"$MMPM" bench --help | grep -q -- '--csv' || die "$MMPM has no 'bench --csv' (built before it was added): rebuild it"
+"$MMPM" bench --help | grep -- '--csv' >/dev/null || die "$MMPM has no 'bench --csv' (built before it was added): rebuild it"
 
 # --- one measurement each ----------------------------------------------------
 TMP=$(mktemp -d)
