@@ -30,10 +30,11 @@ also keeps stresses and more per-particle state, has separate stress,
 force and boundary stages, and checks its state for faults. All fields are
 f32 in dense SNodes.
 
-The grid holds one node more than mmpm's on each side: quadratic weights
-reach node floor(x / h - 0.5), which is -1 for the particles next to the
-bottom wall at y = h / 4; that extra row and column are outside the wall
-and are zeroed like the wall itself.
+The grid's nodes are the cell corners plus one ghost layer on each side,
+as in mmpm (its `GridSpec` counts one ghost layer too, so both report the
+same node count, 17,955 at 65,536 particles): quadratic weights reach node
+floor(x / h - 0.5), which is -1 for the particles next to the bottom wall
+at y = h / 4; the ghost row below the wall is held at rest like the wall.
 
 Timing: --warmup steps (these include kernel compilation) then --repeat
 rounds of --steps steps, each round between two ti.sync() calls. One line
