@@ -29,8 +29,8 @@ command -v strip >/dev/null || die "strip not found: install binutils"
 cd "$ROOT"
 rm -rf "$BUNDLE"
 mkdir -p "$BUNDLE/stage/tests" "$BUNDLE/gl"
-echo "bundle.sh: cargo build --release -p mmpm-cli" >&2
-cargo build --release --quiet -p mmpm-cli
+echo "bundle.sh: cargo build --release" >&2
+cargo build --release --quiet
 cp target/release/mmpm "$BUNDLE/stage/mmpm"
 
 # The GPU tests: the GPU path against the CPU reference, the verification

@@ -87,8 +87,8 @@ fi
 # --- mmpm --------------------------------------------------------------------
 if [ -z "$MMPM" ]; then
     command -v cargo >/dev/null || die "cargo not found: install Rust (rustup.rs) or give --mmpm a built mmpm binary"
-    echo "side_by_side.sh: cargo build --release -p mmpm-cli" >&2
-    (cd "$ROOT" && cargo build --release --quiet -p mmpm-cli) || die "cargo build --release -p mmpm-cli failed"
+    echo "side_by_side.sh: cargo build --release" >&2
+    (cd "$ROOT" && cargo build --release --quiet) || die "cargo build --release failed"
     MMPM=$ROOT/target/release/mmpm
 fi
 [ -x "$MMPM" ] || die "mmpm binary '$MMPM' not found or not executable"
