@@ -2,9 +2,9 @@
 //! positions) and `stress_g2p` (USL−: the stress update and G2P from one
 //! gather, before the particles move).
 
-use super::grid::NodeBoxRef;
+use super::grid::{NodeBoxRef, RATES};
 use super::CpuSolver;
-use crate::model::{node, Particle, KIND_RIGID};
+use crate::model::{Particle, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, stress};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::{Vec4, Vec4Swizzles};
@@ -12,30 +12,22 @@ use rayon::prelude::*;
 
 impl CpuSolver {
     pub fn g2p(&mut self) {
-        let contact = self.model.config.node_stride() == node::STRIDE_CONTACT;
-        with_stencil_size!(self.model.config.shape, N => match contact {
-            false => self.gather::<N, false, { node::STRIDE_SINGLE }>(),
-            true => self.gather::<N, false, { node::STRIDE_CONTACT }>(),
-        })
+        with_stencil_size!(self.model.config.shape, N => self.gather::<N, false>())
     }
 
     pub fn stress_g2p(&mut self) {
-        let contact = self.model.config.node_stride() == node::STRIDE_CONTACT;
-        with_stencil_size!(self.model.config.shape, N => match contact {
-            false => self.gather::<N, true, { node::STRIDE_SINGLE }>(),
-            true => self.gather::<N, true, { node::STRIDE_CONTACT }>(),
-        })
+        with_stencil_size!(self.model.config.shape, N => self.gather::<N, true>())
     }
 
     /// G2P, preceded by the stress update over the whole step from the same
     /// node reads when `STRESS` (the nodes hold the updated momenta with the
     /// boundary conditions applied, so p/m is the velocity `update_stress` reads).
-    fn gather<const N: usize, const STRESS: bool, const S: usize>(&mut self) {
+    /// Both read the packed node rates (`node_rates`).
+    fn gather<const N: usize, const STRESS: bool>(&mut self) {
         self.node_rates();
         let params = self.model.params;
         let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
-        debug_assert_eq!(S, params.node_stride as usize);
         let dt = self.step_params.dt;
         let flip = params.flip;
         let fv = self.step_params.field_velocity;
@@ -60,11 +52,11 @@ impl CpuSolver {
                     // (vn_x, vn_y, a_x, a_y): the node velocities and
                     // accelerations weighted by S, in four lanes.
                     let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
-                    let stencil_nodes = NodeBoxRef::<N, S>::new(rates, st.base, frame.nx, nf, field);
+                    let stencil_nodes = NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field);
                     for b in 0..N {
                         let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                         for i in 0..N {
-                            let r = Vec4::from_slice(&stencil_nodes.get(i, b)[node::PX..node::FY + 1]);
+                            let r = Vec4::from_array(*stencil_nodes.get(i, b));
                             va += r * (st.w[0][i] * wy);
                             if STRESS {
                                 // ∇v: (vx gx, vx gy, vy gx, vy gy).
@@ -92,6 +84,7 @@ impl CpuSolver {
             })
             .min()
             .unwrap_or(usize::MAX);
+        self.clear_rates();
         if outside != usize::MAX && self.fault.is_none() {
             self.fault = Some(outside as u32);
         }

@@ -121,6 +121,10 @@ impl Region {
     }
 }
 
+/// Values per node and field of the packed rates the gathers read
+/// (`node_rates`): vx, vy, ax, ay.
+pub(crate) const RATES: usize = 4;
+
 /// One field's quantities at the `N` × `N` nodes of a stencil from grid index
 /// `base`, in a node-major buffer of `nf` fields × `S` quantities per node and
 /// `nx` nodes per row: the whole span is bounds-checked once, so the stencil
@@ -201,28 +205,37 @@ impl CpuSolver {
     }
 
     /// The velocity and acceleration (p/m, f/m) of every node and field of the
-    /// active region, in the PX..FY slots of the first scatter buffer (free
-    /// until the next scatter, which clears what is written here); nodes at or
-    /// below the mass floor are at rest. The gathers read these instead of
-    /// dividing at each of their N² nodes; the arithmetic is the GPU's
-    /// (inv_m = 1/m, p·inv_m) done once per node.
+    /// active region, packed as [`RATES`] values per node and field (node-major,
+    /// as the node buffer) into the first scatter buffer, which is free between
+    /// scatters (`clear_rates` zeroes it again); nodes at or below the mass floor
+    /// are at rest. The gathers read these 16 bytes instead of a node's whole
+    /// record and a division at each of their N² nodes; the arithmetic is the
+    /// GPU's (inv_m = 1/m, p·inv_m), done once per node.
     pub(crate) fn node_rates(&mut self) {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         let stride = self.model.params.node_stride as usize;
+        let nf = self.model.params.n_fields as usize;
         let floor = self.model.params.mass_floor;
         let active = self.active;
         let nodes = &self.nodes;
-        active.rows(&mut self.scratch[0], nx, len).for_each(|(first, row)| {
-            let src = &nodes[first * len..first * len + row.len()];
-            for (q, r) in src.chunks_exact(stride).zip(row.chunks_exact_mut(stride)) {
+        active.rows(&mut self.scratch[0], nx, nf * RATES).for_each(|(first, row)| {
+            let src = &nodes[first * len..first * len + (row.len() / RATES) * stride];
+            for (q, r) in src.chunks_exact(stride).zip(row.chunks_exact_mut(RATES)) {
                 let m = q[node::MASS];
                 let inv_m = if m > floor { 1.0 / m } else { 0.0 };
-                for k in node::PX..=node::FY {
-                    r[k] = q[k] * inv_m;
+                for k in 0..RATES {
+                    r[k] = q[node::PX + k] * inv_m;
                 }
             }
         });
-        self.dirty[0] = self.dirty[0].union(active);
+    }
+
+    /// Zero what `node_rates` wrote, so that the first scatter buffer is zero
+    /// outside its dirty region again, as `scatter` assumes.
+    pub(crate) fn clear_rates(&mut self) {
+        let nx = self.model.params.nodes_x as usize;
+        let nf = self.model.params.n_fields as usize;
+        self.active.rows(&mut self.scratch[0], nx, nf * RATES).for_each(|(_, row)| row.fill(0.0));
     }
 
     pub fn reset_grid(&mut self) {
