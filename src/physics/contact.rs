@@ -359,9 +359,7 @@ pub fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_r
     // Most nodes hold one field or none: decide that from the masses alone,
     // before reading every field's quantities.
     let floor = |f: usize| if is_rigid(f) { params.volume_floor } else { params.mass_floor };
-    if (0..nf).filter(|&f| fields[f * stride + node::MASS] > floor(f)).nth(1).is_none() {
-        return None;
-    }
+    (0..nf).filter(|&f| fields[f * stride + node::MASS] > floor(f)).nth(1)?;
     let mut n = NodeFields {
         side: [Side::default(); MAX_FIELDS],
         present: [false; MAX_FIELDS],
