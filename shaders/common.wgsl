@@ -1,7 +1,8 @@
 // common.wgsl: what every kernel shares. The host builds each module as
-//   prelude + common.wgsl + atomics_native.wgsl | atomics_cas.wgsl + <stage>.wgsl
-// (gpu::kernels::module_source) so the node buffer (binding 4) and its accessors `add_node`, `load_node`,
-// `store_node` come from the atomics file.
+//   prelude + common.wgsl + materials.wgsl + atomics_native.wgsl | atomics_cas.wgsl
+//   | nodes_plain.wgsl + <stage>.wgsl
+// (gpu::kernels::module_source) so the node buffer (binding 4) and its accessors `add_node`
+// (atomics files only), `load_node`, `store_node` come from the node-access file.
 //
 // Every struct below mirrors one `#[repr(C)]` Rust struct in src/model.rs
 // (Tables mirrors `TablesGpu` in src/gpu/buffers.rs) field for field; the
@@ -30,6 +31,9 @@
 // Options fixed per pipeline (PipelineCompilationOptions::constants), so a
 // kernel is built for exactly the scene's options.
 override SHAPE: u32 = SHAPE_LINEAR;  // SHAPE_LINEAR or SHAPE_UGIMP
+// Stencil nodes per direction, from SHAPE (never set by the host): a constant
+// loop bound the driver can unroll.
+override STENCIL_N: u32 = select(2u, 3u, SHAPE == SHAPE_UGIMP);
 override N_FIELDS: u32 = 1u;
 override NODE_STRIDE: u32 = NODE_STRIDE_SINGLE; // or NODE_STRIDE_CONTACT
 override SCATTER_VOL: bool = false;  // p2g: scatter VOL (model::ContactScatter)
@@ -170,11 +174,10 @@ fn tally_add_f32(idx: u32, v: f32) {
     }
 }
 
-// physics::shape::Stencil: n×n nodes from grid index `base` (ghost layer included),
-// 1D weights and derivatives per direction.
+// physics::shape::Stencil: STENCIL_N × STENCIL_N nodes from grid index `base`
+// (ghost layer included), 1D weights and derivatives per direction.
 struct Stencil {
     base: vec2<u32>,
-    n: u32,
     ok: bool,
     w: array<vec3<f32>, 2>,
     dw: array<vec3<f32>, 2>,
@@ -200,7 +203,6 @@ fn ugimp_1d(xi: f32, lam: f32, inv_lam: f32, inv_h: f32) -> vec2<f32> {
 fn stencil(p: Particle) -> Stencil {
     var st: Stencil;
     st.ok = true;
-    st.n = 2u;
     let origin = vec2<f32>(params.origin_x, params.origin_y);
     let h = vec2<f32>(params.cell_x, params.cell_y);
     let cells = vec2<f32>(f32(params.cells_x), f32(params.cells_y));
@@ -214,14 +216,12 @@ fn stencil(p: Particle) -> Stencil {
         if SHAPE == SHAPE_LINEAR {
             let i = floor(xi);
             let fr = xi - i;
-            st.n = 2u;
             // +1: node index 0 is the ghost node left of the origin.
             st.base[k] = u32(i32(i) + 1);
             st.w[k] = vec3<f32>(1.0 - fr, fr, 0.0);
             st.dw[k] = vec3<f32>(-1.0 / h[k], 1.0 / h[k], 0.0);
         } else {
             let i = floor(xi + 0.5) - 1.0;
-            st.n = 3u;
             st.base[k] = u32(i32(i) + 1);
             let lam = p.half[k] / h[k];
             let inv_lam = h[k] / p.half[k];

@@ -25,8 +25,8 @@ fn gather(pi: u32, with_stress: bool) {
             var a = vec2<f32>(0.0, 0.0);
             var vn = vec2<f32>(0.0, 0.0);
             var l = vec4<f32>(0.0, 0.0, 0.0, 0.0);
-            for (var b = 0u; b < st.n; b++) {
-                for (var ia = 0u; ia < st.n; ia++) {
+            for (var b = 0u; b < STENCIL_N; b++) {
+                for (var ia = 0u; ia < STENCIL_N; ia++) {
                     let n = stencil_node(st, ia, b);
                     let o = node_offset(n, p.field);
                     let m = load_node(o + Q_MASS);

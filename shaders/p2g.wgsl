@@ -31,8 +31,8 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
         c = position(p);
     }
     let s = p.stress;
-    for (var b = 0u; b < st.n; b++) {
-        for (var a = 0u; a < st.n; a++) {
+    for (var b = 0u; b < STENCIL_N; b++) {
+        for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);
             let wg = stencil_weight(st, a, b);
             let w = wg.x;
@@ -78,8 +78,8 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     }
     let vol = jacobian(p.disp_grad) * p.vol0;
     let s = p.stress;
-    for (var b = 0u; b < st.n; b++) {
-        for (var a = 0u; a < st.n; a++) {
+    for (var b = 0u; b < STENCIL_N; b++) {
+        for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);
             let wg = stencil_weight(st, a, b);
             let gx = wg.y;

@@ -18,8 +18,8 @@ fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
         return;
     }
     var l = vec4<f32>(0.0, 0.0, 0.0, 0.0);
-    for (var b = 0u; b < st.n; b++) {
-        for (var a = 0u; a < st.n; a++) {
+    for (var b = 0u; b < STENCIL_N; b++) {
+        for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);
             let wg = stencil_weight(st, a, b);
             let gx = wg.y;

@@ -1,8 +1,8 @@
-//! Every WGSL module the GPU path builds (generated prelude + common + atomics
-//! variant + stage file) parses and validates with naga, for every kernel and
+//! Every WGSL module the GPU path builds (generated prelude + common +
+//! node-buffer access variant + stage file) parses and validates with naga, for every kernel and
 //! pipeline-constant combination the step lists use; each file's compute entry
 //! points are exactly its kernels; the WGSL structs match the Rust layouts; and
-//! the CAS variant translates to GLSL ES 3.10 (the GL backend's path). No
+//! the GL backend's modules translate to GLSL ES 3.10. No
 //! adapter needed.
 //!
 //! The constants shared with Rust are not checked against a mirror: they are
@@ -11,7 +11,7 @@
 //! reads each generated declaration back as the Rust value.
 
 use mmpm::gpu::buffers::TablesGpu;
-use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, stage_kernel, KernelSpec, ShaderFile};
+use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, stage_kernel, KernelSpec, NodeAccess, ShaderFile};
 use mmpm::gpu::prelude::{wgsl_constants, wgsl_prelude, WgslValue};
 use mmpm::gpu::AtomicsMode;
 use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, StepConfig, StepParams};
@@ -22,23 +22,35 @@ use std::mem::{offset_of, size_of};
 
 const MODES: [AtomicsMode; 2] = [AtomicsMode::Native, AtomicsMode::Cas];
 
-fn caps(mode: AtomicsMode) -> Capabilities {
-    match mode {
-        AtomicsMode::Native => Capabilities::SHADER_FLOAT32_ATOMIC,
+fn caps(nodes: NodeAccess) -> Capabilities {
+    match nodes {
+        NodeAccess::Native => Capabilities::SHADER_FLOAT32_ATOMIC,
         _ => Capabilities::empty(),
     }
 }
 
-fn parse(file: ShaderFile, mode: AtomicsMode) -> naga::Module {
-    let src = module_source(file, mode);
-    naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{} ({}): {}", file.file_name(), mode.name(), e.emit_to_string(&src)))
+fn name(file: ShaderFile, nodes: NodeAccess) -> String {
+    format!("{} ({})", file.file_name(), nodes.name())
 }
 
-fn validate(file: ShaderFile, mode: AtomicsMode, module: &naga::Module, caps: Capabilities) -> Result<naga::valid::ModuleInfo, String> {
-    let src = module_source(file, mode);
+fn parse(file: ShaderFile, nodes: NodeAccess) -> naga::Module {
+    let src = module_source(file, nodes);
+    naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("{}: {}", name(file, nodes), e.emit_to_string(&src)))
+}
+
+fn validate(file: ShaderFile, nodes: NodeAccess, module: &naga::Module, caps: Capabilities) -> Result<naga::valid::ModuleInfo, String> {
+    let src = module_source(file, nodes);
     Validator::new(ValidationFlags::all(), caps)
         .validate(module)
         .map_err(|e| e.emit_to_string(&src))
+}
+
+/// The modules the host builds of `file`, one per atomics mode (the same
+/// plain module for both where the file never adds concurrently).
+fn variants(file: ShaderFile) -> Vec<NodeAccess> {
+    let mut v: Vec<NodeAccess> = MODES.iter().map(|m| NodeAccess::of(file, *m)).collect();
+    v.dedup();
+    v
 }
 
 fn compute_entry_points(module: &naga::Module) -> Vec<&str> {
@@ -53,10 +65,24 @@ fn compute_entry_points(module: &naga::Module) -> Vec<&str> {
 #[test]
 fn every_module_parses_and_validates() {
     for file in ShaderFile::ALL {
-        for mode in MODES {
-            let module = parse(file, mode);
-            validate(file, mode, &module, caps(mode)).unwrap_or_else(|e| panic!("{} ({}): {e}", file.file_name(), mode.name()));
+        for nodes in variants(file) {
+            let module = parse(file, nodes);
+            validate(file, nodes, &module, caps(nodes)).unwrap_or_else(|e| panic!("{}: {e}", name(file, nodes)));
         }
+    }
+}
+
+/// `ShaderFile::scatters` tells the truth: the plain node buffer (no
+/// `add_node`, no f32 tallies) validates exactly for the files that never add.
+#[test]
+fn plain_nodes_exactly_for_the_files_that_do_not_scatter() {
+    for file in ShaderFile::ALL {
+        let src = module_source(file, NodeAccess::Plain);
+        let ok = naga::front::wgsl::parse_str(&src)
+            .ok()
+            .is_some_and(|m| validate(file, NodeAccess::Plain, &m, Capabilities::empty()).is_ok());
+        assert_eq!(ok, !file.scatters(), "{}: plain node buffer validates: {ok}", file.file_name());
+        assert_eq!(variants(file) == [NodeAccess::Plain], !file.scatters(), "{}", file.file_name());
     }
 }
 
@@ -68,7 +94,7 @@ fn every_module_parses_and_validates() {
 fn entry_points_are_exactly_the_kernels() {
     for stage in Stage::EACH {
         let file = ShaderFile::of_stage(stage);
-        let module = parse(file, AtomicsMode::Cas);
+        let module = parse(file, NodeAccess::of(file, AtomicsMode::Cas));
         assert!(
             compute_entry_points(&module).contains(&stage.name()),
             "{} lacks compute entry point {} of stage {stage:?}",
@@ -77,12 +103,12 @@ fn entry_points_are_exactly_the_kernels() {
         );
     }
     for file in ShaderFile::ALL {
-        for mode in MODES {
-            let mut defined = compute_entry_points(&parse(file, mode)).into_iter().map(String::from).collect::<Vec<_>>();
+        for nodes in variants(file) {
+            let mut defined = compute_entry_points(&parse(file, nodes)).into_iter().map(String::from).collect::<Vec<_>>();
             let mut kernels = file.entry_points().into_iter().map(String::from).collect::<Vec<_>>();
             defined.sort();
             kernels.sort();
-            assert_eq!(defined, kernels, "{} ({}): compute entry points vs kernels", file.file_name(), mode.name());
+            assert_eq!(defined, kernels, "{}: compute entry points vs kernels", name(file, nodes));
         }
     }
 }
@@ -91,12 +117,14 @@ fn entry_points_are_exactly_the_kernels() {
 /// does not validate without the float-atomics capability.
 #[test]
 fn native_atomics_need_the_capability_and_cas_does_not() {
-    let module = parse(ShaderFile::P2g, AtomicsMode::Native);
+    let module = parse(ShaderFile::P2g, NodeAccess::Native);
     assert!(
-        validate(ShaderFile::P2g, AtomicsMode::Native, &module, Capabilities::empty()).is_err(),
+        validate(ShaderFile::P2g, NodeAccess::Native, &module, Capabilities::empty()).is_err(),
         "native atomics validated without SHADER_FLOAT32_ATOMIC"
     );
-    assert!(!module_source(ShaderFile::P2g, AtomicsMode::Cas).contains("atomic<f32>"));
+    for file in ShaderFile::ALL {
+        assert!(!module_source(file, NodeAccess::of(file, AtomicsMode::Cas)).contains("atomic<f32>"));
+    }
 }
 
 fn configs() -> Vec<StepConfig> {
@@ -143,11 +171,11 @@ fn configs() -> Vec<StepConfig> {
 fn every_pipeline_constant_combination_validates() {
     let modules: Vec<_> = ShaderFile::ALL
         .iter()
-        .flat_map(|f| MODES.iter().map(move |m| (*f, *m)))
-        .map(|(f, m)| {
-            let module = parse(f, m);
-            let info = validate(f, m, &module, caps(m)).unwrap();
-            ((f, m), (module, info))
+        .flat_map(|f| variants(*f).into_iter().map(move |n| (*f, n)))
+        .map(|(f, n)| {
+            let module = parse(f, n);
+            let info = validate(f, n, &module, caps(n)).unwrap();
+            ((f, n), (module, info))
         })
         .collect();
     let mut seen = std::collections::HashSet::new();
@@ -165,10 +193,11 @@ fn every_pipeline_constant_combination_validates() {
             }
             for spec in specs {
                 for mode in MODES {
-                    if !seen.insert(spec.key(mode)) {
+                    let nodes = NodeAccess::of(spec.file, mode);
+                    if !seen.insert(spec.key(nodes)) {
                         continue;
                     }
-                    let (module, info) = &modules.iter().find(|((f, m), _)| *f == spec.file && *m == mode).unwrap().1;
+                    let (module, info) = &modules.iter().find(|((f, n), _)| *f == spec.file && *n == nodes).unwrap().1;
                     let mut constants = naga::back::PipelineConstants::default();
                     for (k, v) in &spec.constants {
                         assert!(
@@ -179,23 +208,25 @@ fn every_pipeline_constant_combination_validates() {
                         constants.insert(k.to_string(), *v);
                     }
                     naga::back::pipeline_constants::process_overrides(module, info, Some((naga::ShaderStage::Compute, spec.entry)), &constants)
-                        .unwrap_or_else(|e| panic!("{}: {e:?}", spec.key(mode)));
+                        .unwrap_or_else(|e| panic!("{}: {e:?}", spec.key(nodes)));
                 }
             }
         }
     }
-    // Both atomics modes of: 3 grid kernels, p2g (shape × contact × forces ×
+    // Both atomics modes (one plain module where a file never adds) of: 3 grid kernels, p2g (shape × contact × forces ×
     // position), grid_forces, contact (normals × dcheck × pass × fields ×
     // compacted or not), contact_nodes, contact_args, stress, g2p.
     assert!(seen.len() > 100, "only {} kernel variants checked", seen.len());
 }
 
-/// The CAS modules are what the GL backend runs: they must translate to GLSL ES 3.10.
+/// The modules of the CAS mode (CAS or plain node buffer) are what the GL
+/// backend runs: they must translate to GLSL ES 3.10.
 #[test]
-fn cas_modules_translate_to_glsl_es() {
+fn gl_modules_translate_to_glsl_es() {
     for file in ShaderFile::ALL {
-        let module = parse(file, AtomicsMode::Cas);
-        let info = validate(file, AtomicsMode::Cas, &module, Capabilities::empty()).unwrap();
+        let nodes = NodeAccess::of(file, AtomicsMode::Cas);
+        let module = parse(file, nodes);
+        let info = validate(file, nodes, &module, Capabilities::empty()).unwrap();
         let constants = naga::back::PipelineConstants::default();
         for entry in file.entry_points() {
             let (module, info) =
@@ -248,7 +279,7 @@ macro_rules! fields {
 
 #[test]
 fn wgsl_structs_mirror_the_rust_layouts() {
-    let module = parse(ShaderFile::Grid, AtomicsMode::Cas);
+    let module = parse(ShaderFile::Grid, NodeAccess::Plain);
     check_layout(
         &module,
         "Particle",

@@ -369,7 +369,7 @@ impl GpuContext {
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.push(e.to_string())));
         let lost = errors.clone();
         device.set_device_lost_callback(move |reason, msg| lost.push(format!("device lost ({reason:?}): {msg}")));
-        let kernels = Mutex::new(KernelCache::new(&device));
+        let kernels = Mutex::new(KernelCache::new(&device, atomics));
         Ok(GpuContext {
             instance,
             adapter,

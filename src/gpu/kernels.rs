@@ -18,6 +18,7 @@ pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 pub const MATERIALS_WGSL: &str = include_str!("../../shaders/materials.wgsl");
 pub const ATOMICS_NATIVE_WGSL: &str = include_str!("../../shaders/atomics_native.wgsl");
 pub const ATOMICS_CAS_WGSL: &str = include_str!("../../shaders/atomics_cas.wgsl");
+pub const NODES_PLAIN_WGSL: &str = include_str!("../../shaders/nodes_plain.wgsl");
 
 /// One stage family: one .wgsl file, named like the CPU module it mirrors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -52,6 +53,18 @@ impl ShaderFile {
         }
     }
 
+    /// Whether a kernel of the file adds into the node buffer (or the f32
+    /// tallies) from several threads at once: then it needs the atomics
+    /// variant; the others read and write plain f32 (`NodeAccess::Plain`).
+    pub fn scatters(self) -> bool {
+        match self {
+            ShaderFile::P2g => true,
+            // contact_correct adds to the f32 tallies (add_ftally).
+            ShaderFile::Contact => true,
+            ShaderFile::Grid | ShaderFile::Stress | ShaderFile::G2p => false,
+        }
+    }
+
     /// The file holding a stage's kernel; the kernel's entry point is `stage.name()`.
     pub fn of_stage(stage: Stage) -> ShaderFile {
         match stage {
@@ -79,15 +92,47 @@ impl ShaderFile {
 pub const CONTACT_NODES: &str = "contact_nodes";
 pub const CONTACT_ARGS: &str = "contact_args";
 
+/// How a module reaches the node buffer (binding 4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum NodeAccess {
+    /// `atomic<f32>` (atomics_native.wgsl).
+    Native,
+    /// `atomic<u32>` holding f32 bits, adds by compare-exchange (atomics_cas.wgsl).
+    Cas,
+    /// Plain `array<f32>` (nodes_plain.wgsl), for the files that never add
+    /// concurrently: no atomic per load and store (lavapipe scalarises them).
+    Plain,
+}
+
+impl NodeAccess {
+    /// The access of `file` on a device with atomics mode `atomics` (resolved:
+    /// `Native` or `Cas`).
+    pub fn of(file: ShaderFile, atomics: AtomicsMode) -> NodeAccess {
+        match atomics {
+            _ if !file.scatters() => NodeAccess::Plain,
+            AtomicsMode::Native => NodeAccess::Native,
+            AtomicsMode::Cas | AtomicsMode::Auto => NodeAccess::Cas,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            NodeAccess::Native => "native",
+            NodeAccess::Cas => "cas",
+            NodeAccess::Plain => "plain",
+        }
+    }
+}
+
 /// The module the device compiles: the generated prelude (gpu::prelude) +
-/// common + materials + atomics variant + stage file. `Auto` is not a module; it is
-/// resolved per adapter before this is called.
-pub fn module_source(file: ShaderFile, atomics: AtomicsMode) -> String {
-    let atomics_src = match atomics {
-        AtomicsMode::Native => ATOMICS_NATIVE_WGSL,
-        AtomicsMode::Cas | AtomicsMode::Auto => ATOMICS_CAS_WGSL,
+/// common + materials + node-buffer accessors + stage file.
+pub fn module_source(file: ShaderFile, nodes: NodeAccess) -> String {
+    let nodes_src = match nodes {
+        NodeAccess::Native => ATOMICS_NATIVE_WGSL,
+        NodeAccess::Cas => ATOMICS_CAS_WGSL,
+        NodeAccess::Plain => NODES_PLAIN_WGSL,
     };
-    format!("{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{atomics_src}\n{}", wgsl_prelude(), file.source())
+    format!("{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{}", wgsl_prelude(), file.source())
 }
 
 /// What a stage's kernel loops over, one thread each.
@@ -119,8 +164,8 @@ pub struct KernelSpec {
 
 impl KernelSpec {
     /// Unique per (module, entry, constants): the pipeline cache key.
-    pub fn key(&self, atomics: AtomicsMode) -> String {
-        let mut k = format!("{}:{}:{}", self.file.file_name(), self.entry, atomics.name());
+    pub fn key(&self, nodes: NodeAccess) -> String {
+        let mut k = format!("{}:{}:{}", self.file.file_name(), self.entry, nodes.name());
         for (n, v) in &self.constants {
             k += &format!(":{n}={v}");
         }
@@ -253,12 +298,14 @@ pub(crate) struct KernelCache {
     pipeline_layout: wgpu::PipelineLayout,
     /// Groups 0 and 1, for `contact_args`.
     args_pipeline_layout: wgpu::PipelineLayout,
-    modules: HashMap<(ShaderFile, bool), wgpu::ShaderModule>,
+    /// The device's atomics mode: `Native` or `Cas`.
+    atomics: AtomicsMode,
+    modules: HashMap<(ShaderFile, NodeAccess), wgpu::ShaderModule>,
     pipelines: HashMap<String, wgpu::ComputePipeline>,
 }
 
 impl KernelCache {
-    pub fn new(device: &wgpu::Device) -> KernelCache {
+    pub fn new(device: &wgpu::Device, atomics: AtomicsMode) -> KernelCache {
         let layout = super::buffers::bind_group_layout(device);
         let args_layout = super::buffers::args_bind_group_layout(device);
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -276,23 +323,24 @@ impl KernelCache {
             args_layout,
             pipeline_layout,
             args_pipeline_layout,
+            atomics,
             modules: HashMap::new(),
             pipelines: HashMap::new(),
         }
     }
 
-    pub fn pipeline(&mut self, device: &wgpu::Device, atomics: AtomicsMode, spec: &KernelSpec) -> Result<wgpu::ComputePipeline, GpuError> {
-        let key = spec.key(atomics);
+    pub fn pipeline(&mut self, device: &wgpu::Device, spec: &KernelSpec) -> Result<wgpu::ComputePipeline, GpuError> {
+        let nodes = NodeAccess::of(spec.file, self.atomics);
+        let key = spec.key(nodes);
         if let Some(p) = self.pipelines.get(&key) {
             return Ok(p.clone());
         }
-        let native = atomics == AtomicsMode::Native;
-        if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry((spec.file, native)) {
+        if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry((spec.file, nodes)) {
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
-            let label = format!("{} ({})", spec.file.file_name(), atomics.name());
+            let label = format!("{} ({})", spec.file.file_name(), nodes.name());
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(&label),
-                source: wgpu::ShaderSource::Wgsl(module_source(spec.file, atomics).into()),
+                source: wgpu::ShaderSource::Wgsl(module_source(spec.file, nodes).into()),
             });
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Shader {
@@ -302,7 +350,7 @@ impl KernelCache {
             }
             slot.insert(module);
         }
-        let module = &self.modules[&(spec.file, native)];
+        let module = &self.modules[&(spec.file, nodes)];
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&key),

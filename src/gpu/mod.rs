@@ -239,13 +239,13 @@ impl GpuSolver {
         let spec = if compact { spec } else { full_grid(spec) };
         let max_dim = self.ctx.device.limits().max_compute_workgroups_per_dimension;
         let mut kernels = self.ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
-        let pipeline = kernels.pipeline(&self.ctx.device, self.ctx.atomics, &spec)?;
+        let pipeline = kernels.pipeline(&self.ctx.device, &spec)?;
         let groups = dispatch_size(self.threads(spec.threads), max_dim)?;
         let compaction = match compaction_kernels(&self.model.config, self.contact_rows) {
             Some([nodes, args]) if compact => Some(Compaction {
-                nodes: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &nodes)?,
+                nodes: kernels.pipeline(&self.ctx.device, &nodes)?,
                 nodes_groups: dispatch_size(self.threads(nodes.threads), max_dim)?,
-                args: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &args)?,
+                args: kernels.pipeline(&self.ctx.device, &args)?,
             }),
             _ => None,
         };

@@ -1,0 +1,15 @@
+// nodes_plain.wgsl: the node buffer as plain f32, for the files whose kernels
+// never add into it from several threads at once (gpu::kernels::ShaderFile::scatters):
+// the gathers read it, the node kernels read and write their own words. Plain
+// loads and stores need no atomic instruction (which lavapipe scalarises) and
+// no float atomics. No f32 tallies here: a kernel that adds to them scatters.
+
+@group(0) @binding(4) var<storage, read_write> nodes: array<f32>;
+
+fn load_node(idx: u32) -> f32 {
+    return nodes[idx];
+}
+
+fn store_node(idx: u32, v: f32) {
+    nodes[idx] = v;
+}
