@@ -338,10 +338,21 @@ impl KernelCache {
         if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry((spec.file, nodes)) {
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
             let label = format!("{} ({})", spec.file.file_name(), nodes.name());
-            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            let desc = wgpu::ShaderModuleDescriptor {
                 label: Some(&label),
                 source: wgpu::ShaderSource::Wgsl(module_source(spec.file, nodes).into()),
-            });
+            };
+            // SAFETY: our own kernels, not user code. Every index they form is
+            // in range by construction — particle indices below n_particles,
+            // node indices from stencils inside the grid (`stencil` refuses a
+            // particle outside it, NaN included) or below n_nodes, table indices
+            // from validated materials and fields — every loop is bounded or is
+            // a compare-exchange retry that ends, and no divisor is zero (the
+            // grid has nodes). naga's injected bounds checks and loop counters
+            // would otherwise guard every access (lavapipe: measured in
+            // docs/benchmarks.md); the driver's own robust buffer access, where
+            // it has one, still applies.
+            let module = unsafe { device.create_shader_module_trusted(desc, wgpu::ShaderRuntimeChecks::unchecked()) };
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Shader {
                     kernel: label,
