@@ -23,9 +23,12 @@
 // fallback nodes. The friction work and the interface energy are f32 sums of
 // their own (`ftally`, binding 8, in the atomics file).
 //
-// Contact node list (binding 7, gpu::buffers::LIST_*): [LIST_COUNTER] the
-// append counter of `contact_nodes`, [LIST_LEN] the length of the last list
-// built, then node indices from LIST_NODES.
+// Node list buffer (binding 7, gpu::buffers::LIST_*, REGION_*): [LIST_COUNTER]
+// the append counter of `contact_nodes`, [LIST_LEN] the length of the last
+// list built, the box of nodes the scatters touched since the last reset
+// (REGION_TOUCHED: i0, i1, j0, j1, half-open, grown by `note_touched`), the box
+// the node kernels sweep (REGION_SWEPT, frozen from it by `region_args`), then
+// the contact list's node indices from LIST_NODES.
 
 // Options fixed per pipeline (PipelineCompilationOptions::constants), so a
 // kernel is built for exactly the scene's options.
@@ -43,6 +46,8 @@ override PASS: u32 = PASS_POST_EXTRAPOLATION; // contact correction PASS_*
 override COMPACT: bool = false;      // contact_correct: one thread per listed node (indirect dispatch)
 override MAX_GROUPS: u32 = 65535u;   // contact_args: workgroups per dispatch dimension
 override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
+override REGION: bool = false;       // node kernels: over the swept box (indirect dispatch), not the whole grid
+override RESET: bool = false;        // region_args: for reset_grid (and empty the touched box)
 
 // model::Particle (80 bytes).
 struct Particle {
@@ -136,6 +141,72 @@ struct Tables {
 @group(0) @binding(6) var<storage, read_write> tally: array<atomic<u32>>;
 @group(0) @binding(7) var<storage, read_write> contact_list: array<atomic<u32>>;
 // @group(0) @binding(8): ftally, in the atomics file.
+
+// The indirect dispatch arguments (DISPATCH_*: x, y, z, pad each), bound
+// (group 1) only to `contact_args` and `region_args`: a buffer may not be
+// written as storage in the dispatch that reads it as INDIRECT.
+@group(1) @binding(0) var<storage, read_write> dispatch_args: array<u32>;
+
+// The dispatch of `threads` threads in WORKGROUP_SIZE-wide workgroups at word
+// `at` of dispatch_args, folded into rows of MAX_GROUPS as
+// gpu::kernels::dispatch_size does.
+fn write_dispatch(at: u32, threads: u32) {
+    let groups = (threads + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
+    var x = groups;
+    var y = 1u;
+    if groups > MAX_GROUPS {
+        x = MAX_GROUPS;
+        y = (groups + MAX_GROUPS - 1u) / MAX_GROUPS;
+    }
+    dispatch_args[at] = x;
+    dispatch_args[at + 1u] = y;
+    dispatch_args[at + 2u] = 1u;
+}
+
+// Grow the touched box to hold an n × n stencil from grid index `base`
+// (cpu::grid::Region::add). The box only grows between resets, so a word that
+// already holds the value needs no read-modify-write: one load each, and an
+// atomic only while the box is still growing (few per P2G), not one per thread.
+fn note_touched(base: vec2<u32>, n: u32) {
+    let t = REGION_TOUCHED;
+    if base.x < atomicLoad(&contact_list[t]) {
+        atomicMin(&contact_list[t], base.x);
+    }
+    if base.x + n > atomicLoad(&contact_list[t + 1u]) {
+        atomicMax(&contact_list[t + 1u], base.x + n);
+    }
+    if base.y < atomicLoad(&contact_list[t + 2u]) {
+        atomicMin(&contact_list[t + 2u], base.y);
+    }
+    if base.y + n > atomicLoad(&contact_list[t + 3u]) {
+        atomicMax(&contact_list[t + 3u], base.y + n);
+    }
+}
+
+// What thread k of a node kernel works on, in units of `per` consecutive
+// values a node (its words, its fields, or 1: the node): k itself over the
+// whole grid, or with REGION the k-th of the swept box, row by row.
+struct Swept {
+    index: u32,
+    ok: bool,
+}
+
+fn node_sweep(k: u32, per: u32) -> Swept {
+    if !REGION {
+        return Swept(k, k < params.n_nodes * per);
+    }
+    let s = REGION_SWEPT;
+    let i0 = atomicLoad(&contact_list[s]);
+    let i1 = atomicLoad(&contact_list[s + 1u]);
+    let j0 = atomicLoad(&contact_list[s + 2u]);
+    let j1 = atomicLoad(&contact_list[s + 3u]);
+    if i1 <= i0 || j1 <= j0 {
+        return Swept(0u, false);
+    }
+    let row = (i1 - i0) * per;
+    let r = k / row;
+    return Swept(((j0 + r) * params.nodes_x + i0) * per + (k - r * row), r < j1 - j0);
+}
 
 // The flat thread index of a 1D or 2D dispatch of WORKGROUP_SIZE-wide workgroups (the host
 // folds dispatches over 65535 workgroups into rows).

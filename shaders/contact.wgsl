@@ -8,8 +8,9 @@
 // more fields are present (the first test of `correct_node`), `contact_args`
 // turns the list's length into the indirect dispatch of `contact_correct`
 // (COMPACT), which then runs one thread per listed node instead of per grid
-// node. Without COMPACT (adapters without indirect dispatch) it runs over the
-// whole grid, as the CPU does.
+// node. Without COMPACT (adapters without indirect dispatch, or on request) it
+// runs over every node: of the swept box with REGION, as the CPU loops over its
+// active region, else of the whole grid. `contact_nodes` sweeps the same way.
 
 // One (field, node) as the contact code reads it (physics::contact::Side).
 struct Side {
@@ -489,7 +490,7 @@ fn correct_node(n: u32) {
 }
 
 // One thread per listed contact node (COMPACT, dispatched indirectly with the
-// arguments `contact_args` wrote), or per grid node.
+// arguments `contact_args` wrote), or per grid node (of the swept box with REGION).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn contact_correct(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = thread_index(gid, nwg);
@@ -499,19 +500,15 @@ fn contact_correct(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
         }
         correct_node(atomicLoad(&contact_list[LIST_NODES + i]));
     } else {
-        if i >= params.n_nodes {
+        let w = node_sweep(i, 1u);
+        if !w.ok {
             return;
         }
-        correct_node(i);
+        correct_node(w.index);
     }
 }
 
 // ---------------------------------------------------------------- compaction
-
-// The indirect dispatch arguments (x, y, z) of the compacted `contact_correct`.
-// Bound (group 1) only to `contact_args`: a buffer may not be written as
-// storage in the dispatch that reads it as INDIRECT.
-@group(1) @binding(0) var<storage, read_write> dispatch_args: array<u32>;
 
 // The first test of `correct_node`: two or more fields above their floor
 // (mass_floor for deformable fields, volume_floor for rigid ones).
@@ -527,14 +524,15 @@ fn is_contact_node(n: u32) -> bool {
     return count >= 2u;
 }
 
-// One thread per grid node: append the contact nodes to the list (in no
-// particular order; each node is corrected independently).
+// One thread per grid node (of the swept box with REGION): append the contact
+// nodes to the list (in no particular order; each node is corrected independently).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn contact_nodes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let n = thread_index(gid, nwg);
-    if n >= params.n_nodes {
+    let w = node_sweep(thread_index(gid, nwg), 1u);
+    if !w.ok {
         return;
     }
+    let n = w.index;
     if is_contact_node(n) {
         let k = atomicAdd(&contact_list[LIST_COUNTER], 1u);
         atomicStore(&contact_list[LIST_NODES + k], n);
@@ -542,21 +540,11 @@ fn contact_nodes(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
 }
 
 // One thread, after `contact_nodes`: freeze the list's length, rearm the
-// counter for the next list, and write the dispatch of WORKGROUP_SIZE-wide
-// workgroups, folded into rows of MAX_GROUPS as gpu::kernels::dispatch_size does.
+// counter for the next list, and write the dispatch of `contact_correct` over it.
 @compute @workgroup_size(1)
 fn contact_args() {
     let count = atomicLoad(&contact_list[LIST_COUNTER]);
     atomicStore(&contact_list[LIST_LEN], count);
     atomicStore(&contact_list[LIST_COUNTER], 0u);
-    let groups = (count + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
-    var x = groups;
-    var y = 1u;
-    if groups > MAX_GROUPS {
-        x = MAX_GROUPS;
-        y = (groups + MAX_GROUPS - 1u) / MAX_GROUPS;
-    }
-    dispatch_args[0] = x;
-    dispatch_args[1] = y;
-    dispatch_args[2] = 1u;
+    write_dispatch(DISPATCH_CONTACT, count);
 }

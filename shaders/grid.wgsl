@@ -1,24 +1,90 @@
 // grid.wgsl: node stages, mirroring src/cpu/grid.rs: `reset_grid`,
-// `update_momenta`, `grid_bc`.
+// `update_momenta`, `grid_bc`; and `region_args`, which sizes them to the box
+// of nodes the scatters touched (cpu::grid::Region).
+//
+// With REGION (adapters with indirect dispatch) the node kernels run over the
+// swept box (`node_sweep`), dispatched indirectly with the arguments
+// `region_args` wrote from it; every node outside the box is zero, so the
+// result is that of the whole grid. Without REGION they run over the whole grid.
 
-// One thread per node buffer word.
+// One thread, before a node kernel that follows a scatter: freeze the touched
+// box into the swept one and write the dispatches over it, per node word, per
+// (node, field) and per node. With RESET (before `reset_grid`) also empty the
+// touched box: the next scatters grow it from nothing, and the reset clears the
+// box the previous ones touched.
+@compute @workgroup_size(1)
+fn region_args() {
+    let t = REGION_TOUCHED;
+    let i0 = atomicLoad(&contact_list[t]);
+    let i1 = atomicLoad(&contact_list[t + 1u]);
+    let j0 = atomicLoad(&contact_list[t + 2u]);
+    let j1 = atomicLoad(&contact_list[t + 3u]);
+    let s = REGION_SWEPT;
+    atomicStore(&contact_list[s], i0);
+    atomicStore(&contact_list[s + 1u], i1);
+    atomicStore(&contact_list[s + 2u], j0);
+    atomicStore(&contact_list[s + 3u], j1);
+    if RESET {
+        atomicStore(&contact_list[t], BOX_EMPTY_LO);
+        atomicStore(&contact_list[t + 1u], BOX_EMPTY_HI);
+        atomicStore(&contact_list[t + 2u], BOX_EMPTY_LO);
+        atomicStore(&contact_list[t + 3u], BOX_EMPTY_HI);
+    }
+    var nodes = 0u;
+    if i1 > i0 && j1 > j0 {
+        nodes = (i1 - i0) * (j1 - j0);
+    }
+    var rows = 0u;
+    if nodes > 0u {
+        rows = j1 - j0;
+    }
+    let chunks = ((i1 - i0) * N_FIELDS * NODE_STRIDE + RESET_WORDS - 1u) / RESET_WORDS;
+    write_dispatch(DISPATCH_WORDS, rows * chunks);
+    write_dispatch(DISPATCH_FIELDS, nodes * N_FIELDS);
+    write_dispatch(DISPATCH_NODES, nodes);
+}
+
+// One thread per RESET_WORDS consecutive words of the node buffer (of each row
+// of the swept box with REGION): fewer threads to find their place in the box.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let i = thread_index(gid, nwg);
-    if i >= params.n_nodes * N_FIELDS * NODE_STRIDE {
-        return;
+    let k = thread_index(gid, nwg);
+    let len = N_FIELDS * NODE_STRIDE;
+    var first = k * RESET_WORDS;
+    var end = params.n_nodes * len;
+    if REGION {
+        let s = REGION_SWEPT;
+        let i0 = atomicLoad(&contact_list[s]);
+        let i1 = atomicLoad(&contact_list[s + 1u]);
+        let j0 = atomicLoad(&contact_list[s + 2u]);
+        let j1 = atomicLoad(&contact_list[s + 3u]);
+        if i1 <= i0 || j1 <= j0 {
+            return;
+        }
+        let row_words = (i1 - i0) * len;
+        let chunks = (row_words + RESET_WORDS - 1u) / RESET_WORDS;
+        let r = k / chunks;
+        if r >= j1 - j0 {
+            return;
+        }
+        let row = ((j0 + r) * params.nodes_x + i0) * len;
+        first = row + (k - r * chunks) * RESET_WORDS;
+        end = row + row_words;
     }
-    store_node(i, 0.0);
+    for (var i = first; i < min(first + RESET_WORDS, end); i++) {
+        store_node(i, 0.0);
+    }
 }
 
 // One thread per (node, field): p <- p + (f + m g) dt; rigid fields move as
 // prescribed (their "mass" is volume) and carry no force.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn update_momenta(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let k = thread_index(gid, nwg);
-    if k >= params.n_nodes * N_FIELDS {
+    let w = node_sweep(thread_index(gid, nwg), N_FIELDS);
+    if !w.ok {
         return;
     }
+    let k = w.index;
     let f = k % N_FIELDS;
     let o = k * NODE_STRIDE;
     let m = load_node(o + Q_MASS);
@@ -47,10 +113,11 @@ fn update_momenta(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
 // acceleration the grid did.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn grid_bc(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let n = thread_index(gid, nwg);
-    if n >= params.n_nodes {
+    let w = node_sweep(thread_index(gid, nwg), 1u);
+    if !w.ok {
         return;
     }
+    let n = w.index;
     let h = bc_mask(n);
     if !(h.x || h.y) {
         return;

@@ -15,6 +15,7 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     if !st.ok {
         return;
     }
+    note_touched(st.base, st.n);
     let mat = tables.materials[p.material];
     let rigid = mat.kind == KIND_RIGID;
     let vol = jacobian(p.disp_grad) * p.vol0;
@@ -76,6 +77,7 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     if !st.ok {
         return;
     }
+    note_touched(st.base, st.n);
     let vol = jacobian(p.disp_grad) * p.vol0;
     let s = p.stress;
     for (var b = 0u; b < st.n; b++) {

@@ -1495,6 +1495,93 @@ shape = { rect = { min = [0.99, 0.99], max = [0.998, 0.998] } }
     assert_nodes_close("large grid P2G", &compare_nodes(&m, &a, &b), NODE_TOL);
 }
 
+/// Where the node kernels sweep the box the scatters touched: a small block
+/// flying across a large grid, two fields (two bodies side by side) and every
+/// method (USL+ and USAVG+ scatter twice a step): the whole node buffer read
+/// back matches the CPU's after every few steps (zero outside the box, and no
+/// mass left behind where the block was), and so do the particles.
+#[test]
+fn node_kernels_sweep_the_touched_box() {
+    for ctx in contexts() {
+        for method in Method::ALL {
+            let text = format!(
+                r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.3
+method = "{}"
+shape = "uGIMP"
+
+[grid]
+origin = [0.0, 0.0]
+size = [2.0, 1.5]
+cell = 0.02
+bc = {{ bottom = "fixed", left = "slip" }}
+
+[[material]]
+name = "a"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "b"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[multimaterial]
+normals = "avggrad"
+
+[[contact]]
+law = "stick"
+
+[[body]]
+material = "a"
+shape = {{ rect = {{ min = [0.3, 0.3], max = [0.42, 0.4] }} }}
+velocity = [25.0, 15.0]
+velocity_sine = {{ amplitude = [2.0, 2.0], direction = [1.0, 0.0], wavelength = 0.24 }}
+
+[[body]]
+material = "b"
+shape = {{ rect = {{ min = [0.42, 0.3], max = [0.5, 0.4] }} }}
+velocity = [25.0, 15.0]
+"#,
+                method_name(method)
+            );
+            let m = model(&text, "flying_block.toml");
+            let mut cpu = CpuSolver::new(&m);
+            let mut gpu = gpu_solver(&ctx, &m);
+            let tag = format!("{} [{}]", method.name(), ctx.describe());
+            if !ctx.is_gl() {
+                assert!(gpu.sweeps_region(), "{tag}: the node kernels sweep the whole grid");
+            }
+            for round in 0..4 {
+                let (a, b) = run_both(&mut cpu, &mut gpu, 20);
+                let what = format!("flying block {tag} after {} steps", 20 * (round + 1));
+                assert_particles_close(&what, compare_particles(&m, &a, &b));
+                let (na, nb) = (cpu.nodes().unwrap(), gpu.nodes().unwrap());
+                // Nodes the CPU holds no value at are zero on the GPU, exactly.
+                let len = m.fields.len() * m.config.node_stride();
+                let stale = na
+                    .chunks(len)
+                    .zip(nb.chunks(len))
+                    .filter(|(x, y)| x.iter().all(|v| *v == 0.0) && y.iter().any(|v| *v != 0.0))
+                    .count();
+                assert_eq!(stale, 0, "{what}: GPU values at nodes the CPU holds none at");
+                // Steps apart, round-off from the atomics' order has grown past NODE_TOL.
+                assert_nodes_close(&what, &compare_nodes(&m, &na, &nb), 1e-3);
+            }
+            // The block crossed many cells, so stale boxes would show.
+            let p = gpu.particles().unwrap();
+            assert!(p.iter().all(|q| q.u[0] > 5.0 * m.params.cell_x), "{tag}: the block did not move far");
+        }
+    }
+}
+
 /// Errors name what was wanted and what exists, instead of panicking.
 #[test]
 fn adapter_errors_are_clear() {
@@ -1676,7 +1763,8 @@ fn stage_timings_cover_the_step() {
 /// Pipelines are built per distinct (kernel, constants): USAVG+ with contact
 /// runs 13 stages on 12 kernels (reset_grid, p2g and update_stress twice; three
 /// contact passes, and the two list builders of the compacted contact pass),
-/// and a second solver on the device builds none.
+/// 14 with the two variants of region_args where the node kernels sweep the
+/// touched box, and a second solver on the device builds none.
 #[test]
 fn one_pipeline_per_distinct_kernel() {
     let Some(ctx) = gpu_or_skip(&GpuOptions::default()) else {
@@ -1685,7 +1773,7 @@ fn one_pipeline_per_distinct_kernel() {
     let m = two_disks(Method::UsavgPlus, "uGIMP");
     assert_eq!(stages(&m.config).len(), 13);
     let a = gpu_solver(&ctx, &m);
-    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 12 } else { 10 };
+    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 12 } else { 10 } + if a.sweeps_region() { 2 } else { 0 };
     assert_eq!(ctx.pipelines_built(), n);
     let _b = gpu_solver(&ctx, &m);
     assert_eq!(ctx.pipelines_built(), n);

@@ -11,7 +11,7 @@
 //! reads each generated declaration back as the Rust value.
 
 use mmpm::gpu::buffers::TablesGpu;
-use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, stage_kernel, KernelSpec, ShaderFile};
+use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, over_region, region_kernels, stage_kernel, KernelSpec, ShaderFile};
 use mmpm::gpu::prelude::{wgsl_constants, wgsl_prelude, WgslValue};
 use mmpm::gpu::AtomicsMode;
 use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, StepConfig, StepParams};
@@ -158,11 +158,14 @@ fn every_pipeline_constant_combination_validates() {
                 continue;
             };
             // A compacted contact pass also runs the list builders; the
-            // full-grid variant is the fallback without indirect dispatch.
+            // full-grid variant is the fallback without indirect dispatch. Node
+            // kernels also run over the swept box (REGION), sized by region_args.
             let mut specs: Vec<KernelSpec> = vec![spec.clone(), full_grid(spec)];
             if matches!(stage, mmpm::step::Stage::ContactCorrect(_)) {
                 specs.extend(compaction_kernels(&config, 65535).expect("contact mode has compaction kernels"));
             }
+            specs.extend(specs.clone().into_iter().map(over_region).collect::<Vec<_>>());
+            specs.extend(region_kernels(&config, 65535));
             for spec in specs {
                 for mode in MODES {
                     if !seen.insert(spec.key(mode)) {
@@ -184,7 +187,7 @@ fn every_pipeline_constant_combination_validates() {
             }
         }
     }
-    // Both atomics modes of: 3 grid kernels, p2g (shape × contact × forces ×
+    // Both atomics modes of: 3 grid kernels (whole grid and swept box), region_args, p2g (shape × contact × forces ×
     // position), grid_forces, contact (normals × dcheck × pass × fields ×
     // compacted or not), contact_nodes, contact_args, stress, g2p.
     assert!(seen.len() > 100, "only {} kernel variants checked", seen.len());

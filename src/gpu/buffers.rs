@@ -2,11 +2,13 @@
 //!
 //! Bindings (group 0), shared by every kernel (shaders/common.wgsl):
 //! 0 `Params` (uniform), 1 `StepParams` (uniform), 2 `Tables` (uniform),
-//! 3 particles, 4 nodes, 5 status, 6 tally, 7 contact node list, 8 f32 tally
-//! (storage). Group 1, bound only by `contact_args`: 0 the indirect dispatch
-//! arguments of the compacted contact pass (a buffer cannot be storage and
-//! INDIRECT in one dispatch, so it stays out of group 0). Six storage buffers
-//! per kernel, seven for `contact_args`: within the 8 that GL adapters offer
+//! 3 particles, 4 nodes, 5 status, 6 tally, 7 node list (the touched and swept
+//! boxes of nodes, and the contact node list), 8 f32 tally (storage). Group 1,
+//! bound only by `contact_args` and `region_args`: 0 the indirect dispatch
+//! arguments of the compacted contact pass and of the node kernels over the
+//! swept box (a buffer cannot be storage and INDIRECT in one dispatch, so it
+//! stays out of group 0). Six storage buffers
+//! per kernel, seven for `contact_args` and `region_args`: within the 8 that GL adapters offer
 //! (wgpu's default limit), above the bare GL ES 3.1 minimum of 4.
 
 use super::GpuError;
@@ -53,12 +55,32 @@ pub const TALLY_INTERFACE_FALLBACK: usize = TALLY_REACTION + 2 * MAX_FIELDS;
 pub const FTALLY_WORDS: usize = 4;
 pub const FTALLY_FRICTION_WORK: usize = 0;
 pub const FTALLY_INTERFACE_ENERGY: usize = 1;
-/// Contact node list: [LIST_COUNTER] the append counter, [LIST_LEN] the length
-/// of the last list, then node indices from LIST_NODES.
+/// Node list buffer (binding 7): [LIST_COUNTER] the append counter of the
+/// contact list, [LIST_LEN] the length of the last list, the two boxes of nodes
+/// from REGION_TOUCHED and REGION_SWEPT, then the contact list's node indices
+/// from LIST_NODES (contact mode only).
 pub const LIST_COUNTER: usize = 0;
 pub const LIST_LEN: usize = 1;
-pub const LIST_NODES: usize = 2;
-/// The indirect dispatch arguments before any list is built: no workgroups.
+/// The box of nodes the scatters touched since the last reset: i0, i1, j0, j1
+/// (grid indices with the ghost layer, half-open), grown by atomicMin/Max
+/// (`note_touched` in shaders/common.wgsl); [`EMPTY_BOX`] after a reset.
+pub const REGION_TOUCHED: usize = 2;
+/// The box the node kernels sweep, as `region_args` last froze it from
+/// REGION_TOUCHED, in the same layout.
+pub const REGION_SWEPT: usize = 6;
+pub const LIST_NODES: usize = 10;
+/// A box holding no node (i0 > i1, j0 > j1): what atomicMin/Max grow from.
+pub const EMPTY_BOX: [u32; 4] = [u32::MAX, 0, u32::MAX, 0];
+/// Indirect dispatch arguments (x, y, z, pad) in the `dispatch_args` buffer,
+/// as word offsets: the compacted `contact_correct` (written by
+/// `contact_args`), then the node kernels over the swept box, one thread per
+/// node word, per (node, field) and per node (written by `region_args`).
+pub const DISPATCH_CONTACT: usize = 0;
+pub const DISPATCH_WORDS: usize = 4;
+pub const DISPATCH_FIELDS: usize = 8;
+pub const DISPATCH_NODES: usize = 12;
+pub const DISPATCH_ARGS_WORDS: usize = 16;
+/// The indirect dispatch arguments before any list or box is frozen: no workgroups.
 pub const NO_DISPATCH: [u32; 4] = [0, 1, 1, 0];
 /// Words in the status buffer: [0] first faulty particle (or u32::MAX).
 pub const STATUS_WORDS: usize = 4;
@@ -72,10 +94,12 @@ pub struct GpuBuffers {
     pub nodes: wgpu::Buffer,
     pub status: wgpu::Buffer,
     pub tally: wgpu::Buffer,
-    /// The contact node list (contact mode; one word otherwise).
+    /// The node list buffer: the touched and swept boxes, and the contact node
+    /// list (contact mode; the header alone otherwise).
     pub contact_list: wgpu::Buffer,
     pub ftally: wgpu::Buffer,
-    /// Indirect dispatch arguments of the compacted `contact_correct`.
+    /// Indirect dispatch arguments of the compacted `contact_correct` and of
+    /// the node kernels over the swept box (DISPATCH_*).
     pub dispatch_args: wgpu::Buffer,
     pub layout: wgpu::BindGroupLayout,
     pub bind_group: wgpu::BindGroup,
@@ -189,11 +213,14 @@ impl GpuBuffers {
         } else {
             LIST_NODES
         };
-        let contact_list = init("contact list", bytemuck::cast_slice(&vec![0u32; list_words]), storage);
+        let mut list = vec![0u32; list_words];
+        list[REGION_TOUCHED..REGION_TOUCHED + 4].copy_from_slice(&EMPTY_BOX);
+        list[REGION_SWEPT..REGION_SWEPT + 4].copy_from_slice(&EMPTY_BOX);
+        let contact_list = init("node list", bytemuck::cast_slice(&list), storage);
         let ftally = init("f32 tally", bytemuck::cast_slice(&[0u32; FTALLY_WORDS]), storage);
         let dispatch_args = init(
-            "contact dispatch args",
-            bytemuck::cast_slice(&NO_DISPATCH),
+            "dispatch args",
+            bytemuck::cast_slice(&NO_DISPATCH.repeat(DISPATCH_ARGS_WORDS / 4)),
             storage | wgpu::BufferUsages::INDIRECT,
         );
         fn entry(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {

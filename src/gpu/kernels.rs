@@ -10,9 +10,13 @@ use crate::scene::ShapeFunction;
 use crate::step::Stage;
 use std::collections::HashMap;
 
-/// Threads per workgroup of every kernel but `contact_args` (WORKGROUP_SIZE in
+/// Threads per workgroup of every kernel but `contact_args` and `region_args` (WORKGROUP_SIZE in
 /// the WGSL prelude), and the unit of the dispatch sizes.
 pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Consecutive node words each `reset_grid` thread zeroes (RESET_WORDS in the
+/// WGSL prelude).
+pub const RESET_WORDS: u32 = 4;
 
 pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 pub const MATERIALS_WGSL: &str = include_str!("../../shaders/materials.wgsl");
@@ -70,9 +74,16 @@ impl ShaderFile {
         if self == ShaderFile::Contact {
             names.extend([CONTACT_NODES, CONTACT_ARGS]);
         }
+        if self == ShaderFile::Grid {
+            names.push(REGION_ARGS);
+        }
         names
     }
 }
+
+/// The kernel of no stage of its own that sizes the node kernels to the box of
+/// nodes the scatters touched (see `region_kernels`).
+pub const REGION_ARGS: &str = "region_args";
 
 /// The two kernels of no stage of their own that build the contact list (see
 /// `compaction_kernels`).
@@ -97,7 +108,7 @@ pub enum Threads {
     Nodes,
     /// (node, field) pairs.
     NodeFields,
-    /// Every word of the node buffer.
+    /// The words of the node buffer, `RESET_WORDS` consecutive ones a thread.
     NodeWords,
     /// The nodes of the contact list: an indirect dispatch whose size the GPU
     /// wrote (`contact_args`); the whole grid where it falls back to a direct one.
@@ -230,6 +241,52 @@ pub fn compaction_kernels(config: &StepConfig, max_groups: u32) -> Option<[Kerne
             dispatch_args: true,
         },
     ])
+}
+
+/// A node kernel (one thread per node, (node, field) or node word) over the
+/// box of nodes the scatters touched instead of the whole grid (the REGION
+/// pipeline constant): dispatched indirectly with the arguments `region_args`
+/// wrote, at the word of `dispatch_args` that `region_slot` gives. Other
+/// kernels are returned as they are.
+pub fn over_region(mut spec: KernelSpec) -> KernelSpec {
+    if region_slot(spec.threads).is_some() {
+        spec.constants.push(("REGION", 1.0));
+    }
+    spec
+}
+
+/// The word of `dispatch_args` (gpu::buffers::DISPATCH_*) holding the
+/// dispatch over the swept box of a node kernel that runs `threads`; `None`
+/// for kernels that are not per node.
+pub fn region_slot(threads: Threads) -> Option<usize> {
+    use super::buffers::{DISPATCH_FIELDS, DISPATCH_NODES, DISPATCH_WORDS};
+    match threads {
+        Threads::NodeWords => Some(DISPATCH_WORDS),
+        Threads::NodeFields => Some(DISPATCH_FIELDS),
+        Threads::Nodes => Some(DISPATCH_NODES),
+        _ => None,
+    }
+}
+
+/// The two variants of `region_args` (one thread; rows of at most
+/// `max_groups` workgroups): `[freeze, reset]`. The first, before the first node
+/// kernel after a scatter, copies the touched box into the swept one and writes
+/// the dispatches over it; the second, before `reset_grid`, also empties the
+/// touched box.
+pub fn region_kernels(config: &StepConfig, max_groups: u32) -> [KernelSpec; 2] {
+    let spec = |reset: bool| KernelSpec {
+        file: ShaderFile::Grid,
+        entry: REGION_ARGS,
+        constants: vec![
+            ("N_FIELDS", config.n_fields as f64),
+            ("NODE_STRIDE", config.node_stride() as f64),
+            ("MAX_GROUPS", max_groups as f64),
+            ("RESET", b(reset)),
+        ],
+        threads: Threads::One,
+        dispatch_args: true,
+    };
+    [spec(false), spec(true)]
 }
 
 /// Workgroups for `threads` threads: one row while it fits the per-dimension

@@ -17,6 +17,16 @@
 //! post-extrapolation pass's list (masses do not change in between), the
 //! re-extrapolation pass after the second P2G builds a new one. The stages and
 //! their order are still those of [`crate::step::stages`].
+//!
+//! The node kernels follow the particles, not the grid box, likewise: where
+//! the adapter has indirect dispatch, the scatters grow a box of the nodes they
+//! touch (`note_touched`, a few words on the device), `region_args` freezes it
+//! and writes the dispatches over it, and `reset_grid`, `update_momenta`,
+//! `grid_bc` and `contact_nodes` run over that box only (as the CPU path's
+//! `cpu::grid::Region`). The reset clears the box of every scatter since the
+//! previous reset; everything outside it stays zero, so [`Solver::nodes`]
+//! reads the whole grid as before. Without indirect dispatch they run over the
+//! whole grid.
 
 pub mod buffers;
 pub mod context;
@@ -32,10 +42,10 @@ use crate::physics::ContactTally;
 use crate::solver::Solver;
 use crate::step::{stages, Stage};
 use buffers::{
-    read_buffer, read_buffers, GpuBuffers, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT, STATUS_WORDS,
-    TALLY_CONTACT, TALLY_INTERFACE_FALLBACK, TALLY_LOW_MASS, TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
+    read_buffer, read_buffers, GpuBuffers, DISPATCH_CONTACT, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT,
+    STATUS_WORDS, TALLY_CONTACT, TALLY_INTERFACE_FALLBACK, TALLY_LOW_MASS, TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
 };
-use kernels::{compaction_kernels, dispatch_size, full_grid, stage_kernel, KernelSpec, Threads};
+use kernels::{compaction_kernels, dispatch_size, full_grid, over_region, region_slot, stage_kernel, KernelSpec, Threads};
 use std::sync::Arc;
 
 /// How `contact_correct` is dispatched.
@@ -45,7 +55,8 @@ pub enum ContactDispatch {
     /// dispatch whose size the device wrote.
     Compacted,
     /// Over every grid node, as the CPU loops (adapters without indirect
-    /// dispatch; also on request, for comparisons).
+    /// dispatch; also on request, for comparisons): of the box the scatters
+    /// touched where the node kernels run over it (see the module doc).
     FullGrid,
 }
 
@@ -53,6 +64,8 @@ pub enum ContactDispatch {
 struct Compaction {
     nodes: wgpu::ComputePipeline,
     nodes_groups: (u32, u32),
+    /// `contact_nodes` over the swept box: the byte offset of its indirect dispatch.
+    nodes_indirect: Option<u64>,
     args: wgpu::ComputePipeline,
 }
 
@@ -63,6 +76,18 @@ struct Planned {
     groups: (u32, u32),
     /// A compacted contact pass: dispatched indirectly after (maybe) building its list.
     compaction: Option<Compaction>,
+    /// A node kernel over the swept box: the byte offset of its indirect
+    /// dispatch in `dispatch_args`.
+    indirect: Option<u64>,
+}
+
+/// What a stage's pass runs before its kernel.
+#[derive(Debug, Clone, Copy, Default)]
+struct Prep {
+    /// Build the contact list (`contact_nodes`, `contact_args`).
+    list: bool,
+    /// Run `region_args`: 0 freezes the touched box, 1 (before the reset) also empties it.
+    region: Option<usize>,
 }
 
 struct Timestamps {
@@ -92,6 +117,12 @@ pub struct GpuSolver {
     list_valid: bool,
     /// Contact lists built so far.
     lists_built: u64,
+    /// `region_args` as [freeze, reset] where the node kernels run over the
+    /// box the scatters touched (adapters with indirect dispatch).
+    region: Option<[wgpu::ComputePipeline; 2]>,
+    /// The swept box and its dispatches hold every node written since the
+    /// last reset (no scatter encoded since `region_args` last ran).
+    region_valid: bool,
 }
 
 impl GpuSolver {
@@ -152,7 +183,17 @@ impl GpuSolver {
             contact_rows: max_groups,
             list_valid: false,
             lists_built: 0,
+            region: None,
+            region_valid: false,
         };
+        if indirect {
+            let [freeze, reset] = kernels::region_kernels(&model.config, max_groups);
+            let mut k = s.ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
+            s.region = Some([
+                k.pipeline(&s.ctx.device, s.ctx.atomics, &freeze)?,
+                k.pipeline(&s.ctx.device, s.ctx.atomics, &reset)?,
+            ]);
+        }
         for stage in stages(&model.config) {
             if let Some(p) = s.plan_stage(stage)? {
                 s.plan.push(p);
@@ -196,6 +237,12 @@ impl GpuSolver {
         self.contact_dispatch
     }
 
+    /// Whether the node kernels run over the box of nodes the scatters touched
+    /// (adapters with indirect dispatch) rather than the whole grid.
+    pub fn sweeps_region(&self) -> bool {
+        self.region.is_some()
+    }
+
     /// Contact node lists built (encoded) so far: one per P2G that a contact
     /// pass follows, 0 without compaction.
     pub fn contact_lists_built(&self) -> u64 {
@@ -224,7 +271,7 @@ impl GpuSolver {
             Threads::Particles => p.n_particles,
             Threads::Nodes => p.n_nodes,
             Threads::NodeFields => p.n_nodes * p.n_fields,
-            Threads::NodeWords => self.buffers.node_words as u32,
+            Threads::NodeWords => (self.buffers.node_words as u32).div_ceil(kernels::RESET_WORDS),
             // The direct dispatch of a contact pass over the whole grid.
             Threads::ContactList => p.n_nodes,
             Threads::One => 1,
@@ -237,16 +284,29 @@ impl GpuSolver {
         };
         let compact = spec.threads == Threads::ContactList && self.contact_dispatch == ContactDispatch::Compacted;
         let spec = if compact { spec } else { full_grid(spec) };
+        // A node kernel over the swept box, where the adapter dispatches indirectly.
+        let region = |spec: KernelSpec| -> (KernelSpec, Option<u64>) {
+            match region_slot(spec.threads) {
+                Some(slot) if self.region.is_some() => (over_region(spec), Some(4 * slot as u64)),
+                _ => (spec, None),
+            }
+        };
+        let (spec, indirect) = region(spec);
         let max_dim = self.ctx.device.limits().max_compute_workgroups_per_dimension;
         let mut kernels = self.ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
         let pipeline = kernels.pipeline(&self.ctx.device, self.ctx.atomics, &spec)?;
         let groups = dispatch_size(self.threads(spec.threads), max_dim)?;
         let compaction = match compaction_kernels(&self.model.config, self.contact_rows) {
-            Some([nodes, args]) if compact => Some(Compaction {
-                nodes: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &nodes)?,
-                nodes_groups: dispatch_size(self.threads(nodes.threads), max_dim)?,
-                args: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &args)?,
-            }),
+            Some([nodes, args]) if compact => {
+                let nodes_groups = dispatch_size(self.threads(nodes.threads), max_dim)?;
+                let (nodes, nodes_indirect) = region(nodes);
+                Some(Compaction {
+                    nodes: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &nodes)?,
+                    nodes_groups,
+                    nodes_indirect,
+                    args: kernels.pipeline(&self.ctx.device, self.ctx.atomics, &args)?,
+                })
+            }
             _ => None,
         };
         Ok(Some(Planned {
@@ -254,32 +314,52 @@ impl GpuSolver {
             pipeline,
             groups,
             compaction,
+            indirect,
         }))
     }
 
-    /// For each stage about to be encoded, whether its contact pass must build
-    /// a new list: the first contact pass after a reset or P2G does, the next
-    /// ones reuse it (the masses it tests do not change in between).
-    fn list_builds(&mut self, stages: &[Stage]) -> Vec<bool> {
-        stages
+    /// For each planned stage about to be encoded, what its pass runs first.
+    /// The first contact pass after a reset or P2G builds a new list, the next
+    /// ones reuse it (the masses it tests do not change in between). Over the
+    /// swept box, the reset runs `region_args` (reset), and the first other node
+    /// kernel after a scatter runs it too (freeze); the next ones reuse its box
+    /// (the node kernels write no node outside it).
+    fn prepare(&mut self, planned: &[usize]) -> Vec<Prep> {
+        planned
             .iter()
-            .map(|s| match s {
-                Stage::ResetGrid | Stage::P2g { .. } => {
-                    self.list_valid = false;
-                    false
+            .map(|&i| {
+                let p = &self.plan[i];
+                let mut prep = Prep::default();
+                match p.stage {
+                    Stage::ResetGrid | Stage::P2g { .. } => self.list_valid = false,
+                    Stage::ContactCorrect(_) if p.compaction.is_some() => {
+                        prep.list = !self.list_valid;
+                        self.list_valid = true;
+                        self.lists_built += prep.list as u64;
+                    }
+                    _ => {}
                 }
-                Stage::ContactCorrect(_) if self.contact_dispatch == ContactDispatch::Compacted && self.model.config.contact.is_some() => {
-                    let build = !self.list_valid;
-                    self.list_valid = true;
-                    self.lists_built += build as u64;
-                    build
+                if self.region.is_some() {
+                    let sweeps = p.indirect.is_some() || (prep.list && p.compaction.as_ref().is_some_and(|c| c.nodes_indirect.is_some()));
+                    match p.stage {
+                        Stage::ResetGrid => {
+                            prep.region = Some(1);
+                            self.region_valid = true;
+                        }
+                        Stage::P2g { .. } | Stage::GridForces => self.region_valid = false,
+                        _ if sweeps && !self.region_valid => {
+                            prep.region = Some(0);
+                            self.region_valid = true;
+                        }
+                        _ => {}
+                    }
                 }
-                _ => false,
+                prep
             })
             .collect()
     }
 
-    fn encode(&self, encoder: &mut wgpu::CommandEncoder, planned: &[&Planned], builds: &[bool], timed: bool) {
+    fn encode(&self, encoder: &mut wgpu::CommandEncoder, planned: &[&Planned], preps: &[Prep], timed: bool) {
         for (i, p) in planned.iter().enumerate() {
             if p.groups.0 == 0 {
                 continue;
@@ -297,24 +377,37 @@ impl GpuSolver {
                 timestamp_writes,
             });
             pass.set_bind_group(0, &self.buffers.bind_group, &[]);
+            // All in the stage's one pass (one timestamp pair); wgpu orders the
+            // dispatches with barriers where they share buffers. The kernels
+            // dispatched indirectly have a layout of group 0 only: the
+            // arguments are not bound as storage in their dispatches.
+            let args = &self.buffers.dispatch_args;
+            if let (Some(r), Some(k)) = (preps[i].region, &self.region) {
+                pass.set_pipeline(&k[r]);
+                pass.set_bind_group(1, &self.buffers.args_bind_group, &[]);
+                pass.dispatch_workgroups(1, 1, 1);
+            }
             match &p.compaction {
                 Some(c) => {
-                    // All in the stage's one pass (one timestamp pair); wgpu
-                    // orders the dispatches with barriers where they share buffers.
-                    if builds[i] {
+                    if preps[i].list {
                         pass.set_pipeline(&c.nodes);
-                        pass.dispatch_workgroups(c.nodes_groups.0, c.nodes_groups.1, 1);
+                        match c.nodes_indirect {
+                            Some(offset) => pass.dispatch_workgroups_indirect(args, offset),
+                            None => pass.dispatch_workgroups(c.nodes_groups.0, c.nodes_groups.1, 1),
+                        }
                         pass.set_pipeline(&c.args);
                         pass.set_bind_group(1, &self.buffers.args_bind_group, &[]);
                         pass.dispatch_workgroups(1, 1, 1);
                     }
-                    // Its layout has group 0 only: the arguments are not bound as storage here.
                     pass.set_pipeline(&p.pipeline);
-                    pass.dispatch_workgroups_indirect(&self.buffers.dispatch_args, 0);
+                    pass.dispatch_workgroups_indirect(args, (4 * DISPATCH_CONTACT) as u64);
                 }
                 None => {
                     pass.set_pipeline(&p.pipeline);
-                    pass.dispatch_workgroups(p.groups.0, p.groups.1, 1);
+                    match p.indirect {
+                        Some(offset) => pass.dispatch_workgroups_indirect(args, offset),
+                        None => pass.dispatch_workgroups(p.groups.0, p.groups.1, 1),
+                    }
                 }
             }
         }
@@ -383,12 +476,12 @@ impl Solver for GpuSolver {
                 None => return Ok(()),
             },
         };
-        let builds = self.list_builds(&[stage]);
+        let preps = self.prepare(&[planned]);
         let mut encoder = self
             .ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(stage.name()) });
-        self.encode(&mut encoder, &[&self.plan[planned]], &builds, false);
+        self.encode(&mut encoder, &[&self.plan[planned]], &preps, false);
         self.ctx.queue.submit([encoder.finish()]);
         Ok(())
     }
@@ -396,13 +489,12 @@ impl Solver for GpuSolver {
     fn step(&mut self) -> Result<(), SolverError> {
         self.check()?;
         self.set_time(self.step as f64 * self.model.dt);
-        let stages: Vec<Stage> = self.plan[..self.n_step].iter().map(|p| p.stage).collect();
-        let builds = self.list_builds(&stages);
+        let preps = self.prepare(&(0..self.n_step).collect::<Vec<_>>());
         let mut encoder = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("step") });
         {
             // The step's stages are the first `n_step` entries of the plan, in order.
             let planned: Vec<&Planned> = self.plan[..self.n_step].iter().collect();
-            self.encode(&mut encoder, &planned, &builds, true);
+            self.encode(&mut encoder, &planned, &preps, true);
             if let Some(t) = &self.timestamps {
                 let n = 2 * planned.len() as u32;
                 if n > 0 {

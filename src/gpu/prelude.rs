@@ -4,7 +4,7 @@
 //! spells such a value itself and the two sides cannot differ.
 
 use super::buffers as buf;
-use super::kernels::{shape_code, WORKGROUP_SIZE};
+use super::kernels::{shape_code, RESET_WORDS, WORKGROUP_SIZE};
 use crate::model::{self, node};
 use crate::scene::{Normals, ShapeFunction};
 use crate::step::ContactPass;
@@ -42,6 +42,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
     use WgslValue::U32;
     vec![
         ("WORKGROUP_SIZE", U32(WORKGROUP_SIZE)),
+        ("RESET_WORDS", U32(RESET_WORDS)),
         ("MAX_MATERIALS", index(model::MAX_MATERIALS)),
         ("MAX_FIELDS", index(model::MAX_FIELDS)),
         // Node quantities of one (node, field) (model::node).
@@ -80,7 +81,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("PASS_POST_UPDATE", U32(ContactPass::PostUpdate as u32)),
         ("PASS_REEXTRAPOLATION", U32(ContactPass::Reextrapolation as u32)),
         ("LOW_MASS_FRACTION", WgslValue::F32(crate::physics::contact::LOW_MASS_FRACTION)),
-        // Words of the status, tally and contact-list buffers (gpu::buffers).
+        // Words of the status, tally, node-list and dispatch-args buffers (gpu::buffers).
         ("NO_FAULT", U32(buf::NO_FAULT)),
         ("TALLY_CONTACT", index(buf::TALLY_CONTACT)),
         ("TALLY_NO_NORMAL", index(buf::TALLY_NO_NORMAL)),
@@ -93,6 +94,14 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("LIST_COUNTER", index(buf::LIST_COUNTER)),
         ("LIST_LEN", index(buf::LIST_LEN)),
         ("LIST_NODES", index(buf::LIST_NODES)),
+        ("REGION_TOUCHED", index(buf::REGION_TOUCHED)),
+        ("REGION_SWEPT", index(buf::REGION_SWEPT)),
+        ("BOX_EMPTY_LO", U32(buf::EMPTY_BOX[0])),
+        ("BOX_EMPTY_HI", U32(buf::EMPTY_BOX[1])),
+        ("DISPATCH_CONTACT", index(buf::DISPATCH_CONTACT)),
+        ("DISPATCH_WORDS", index(buf::DISPATCH_WORDS)),
+        ("DISPATCH_FIELDS", index(buf::DISPATCH_FIELDS)),
+        ("DISPATCH_NODES", index(buf::DISPATCH_NODES)),
     ]
 }
 
