@@ -10,32 +10,43 @@ use glam::Vec4;
 use rayon::prelude::*;
 
 impl CpuSolver {
-    /// Each thread scatters a fixed slice of particles into its own copy of the
-    /// grid, then the copies are summed node by node in thread order, so the
-    /// result is the same for a given thread count. Each copy is zero outside
-    /// the box its last scatter touched, so only that box is cleared and summed.
+    /// Each thread scatters a fixed slice of particles: the first into the
+    /// grid itself, thread t > 0 into scratch copy t (copy 0 holds the gathers'
+    /// node rates), which is zero outside the box its last scatter touched; then
+    /// the copies are added to the grid node by node in thread order. The sums
+    /// are therefore the same for a given thread count, and with one thread
+    /// there is nothing to clear or add.
     fn scatter(&mut self, add: impl Fn(&Particle, &mut [f32], &mut Region) + Sync) {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         let n_threads = self.scratch.len();
         let chunk = self.particles.len().div_ceil(n_threads).max(1);
         let particles = &self.particles;
-        self.scratch
-            .par_iter_mut()
-            .zip(self.dirty.par_iter_mut())
+        let slice = |t: usize| &particles[(t * chunk).min(particles.len())..((t + 1) * chunk).min(particles.len())];
+        let own = self.scratch[1..]
+            .iter_mut()
+            .zip(self.dirty[1..].iter_mut())
+            .map(|(b, d)| (b.as_mut_slice(), Some(d)));
+        let targets: Vec<(&mut [f32], Option<&mut Region>)> = std::iter::once((self.nodes.as_mut_slice(), None)).chain(own).collect();
+        let regions: Vec<Region> = targets
+            .into_par_iter()
             .enumerate()
-            .for_each(|(t, (buf, dirty))| {
-                dirty.zero(buf, nx, len);
+            .map(|(t, (buf, dirty))| {
+                if let Some(d) = &dirty {
+                    d.zero(buf, nx, len);
+                }
                 let mut region = Region::EMPTY;
-                let lo = (t * chunk).min(particles.len());
-                let hi = ((t + 1) * chunk).min(particles.len());
-                for p in &particles[lo..hi] {
+                for p in slice(t) {
                     add(p, buf, &mut region);
                 }
-                *dirty = region;
-            });
-        let touched = self.dirty.iter().fold(Region::EMPTY, |a, &b| a.union(b));
-        let scratch = &self.scratch;
-        touched.rows(&mut self.nodes, nx, len).for_each(|(first, out)| {
+                if let Some(d) = dirty {
+                    *d = region;
+                }
+                region
+            })
+            .collect();
+        let copies = regions[1..].iter().fold(Region::EMPTY, |a, &b| a.union(b));
+        let scratch = &self.scratch[1..];
+        copies.rows(&mut self.nodes, nx, len).for_each(|(first, out)| {
             let base = first * len;
             for (k, o) in out.iter_mut().enumerate() {
                 let mut s = *o;
@@ -45,7 +56,7 @@ impl CpuSolver {
                 *o = s;
             }
         });
-        self.active = self.active.union(touched);
+        self.active = self.active.union(copies).union(regions[0]);
     }
 
     pub fn p2g(&mut self, forces: bool) {

@@ -189,10 +189,7 @@ impl GpuSolver {
         if indirect {
             let [freeze, reset] = kernels::region_kernels(&model.config, max_groups);
             let mut k = s.ctx.kernels.lock().unwrap_or_else(|e| e.into_inner());
-            s.region = Some([
-                k.pipeline(&s.ctx.device, &freeze)?,
-                k.pipeline(&s.ctx.device, &reset)?,
-            ]);
+            s.region = Some([k.pipeline(&s.ctx.device, &freeze)?, k.pipeline(&s.ctx.device, &reset)?]);
         }
         for stage in stages(&model.config) {
             if let Some(p) = s.plan_stage(stage)? {
