@@ -5,6 +5,8 @@ use super::cases::{case_model, Case, CaseSpec};
 use super::report::fmt_rate;
 use super::timing::{bench, BenchOptions, BenchResult, Target};
 use super::BenchError;
+use mmpm::error::SolverError;
+use mmpm::gpu::GpuError;
 use mmpm::scene::Method;
 
 /// One point of a scaling sweep.
@@ -90,7 +92,16 @@ pub fn scaling(cases: &[Case], method: Method, targets: &[Target], opts: &Scalin
         };
         let model = case_model(&spec, bo.warmup + bo.steps * bo.repeats as u64 + bo.profile_steps)?;
         for b in targets {
-            let r = bench(&model, b, spec.case.name(), &bo)?;
+            let r = match bench(&model, b, spec.case.name(), &bo) {
+                Ok(r) => r,
+                // An adapter that cannot hold this size (a storage-buffer
+                // limit) leaves the point out; the sweep goes on.
+                Err(BenchError::Gpu(GpuError::Unsupported(why))) | Err(BenchError::Solver { source: SolverError::Gpu(GpuError::Unsupported(why)), .. }) => {
+                    log(&format!("{sweep} sweep: {} on {}: {} particles left out: {why}", spec.case.name(), b.label(), model.particles.len()));
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
             log(&format!(
                 "{sweep} sweep: {} on {}: {} particles, {} grid nodes ({} active), {} steps: {} particle-steps/s",
                 r.case,
