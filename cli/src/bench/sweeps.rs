@@ -96,8 +96,17 @@ pub fn scaling(cases: &[Case], method: Method, targets: &[Target], opts: &Scalin
                 Ok(r) => r,
                 // An adapter that cannot hold this size (a storage-buffer
                 // limit) leaves the point out; the sweep goes on.
-                Err(BenchError::Gpu(GpuError::Unsupported(why))) | Err(BenchError::Solver { source: SolverError::Gpu(GpuError::Unsupported(why)), .. }) => {
-                    log(&format!("{sweep} sweep: {} on {}: {} particles left out: {why}", spec.case.name(), b.label(), model.particles.len()));
+                Err(BenchError::Gpu(GpuError::Unsupported(why)))
+                | Err(BenchError::Solver {
+                    source: SolverError::Gpu(GpuError::Unsupported(why)),
+                    ..
+                }) => {
+                    log(&format!(
+                        "{sweep} sweep: {} on {}: {} particles left out: {why}",
+                        spec.case.name(),
+                        b.label(),
+                        model.particles.len()
+                    ));
                     continue;
                 }
                 Err(e) => return Err(e),
