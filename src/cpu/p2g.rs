@@ -5,7 +5,7 @@ use super::grid::{NodeBox, Region};
 use super::CpuSolver;
 use crate::model::{node, Particle, KIND_RIGID};
 use crate::physics::materials::jacobian;
-use crate::physics::shape::{stencil_n, with_stencil_size, GridFrame};
+use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::Vec4;
 use rayon::prelude::*;
 
@@ -143,6 +143,7 @@ impl CpuSolver {
 
     fn grid_forces_n<const N: usize>(&mut self) {
         let params = self.model.params;
+        let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let materials = self.model.materials.clone();
@@ -151,7 +152,7 @@ impl CpuSolver {
             if materials[p.material as usize].kind == KIND_RIGID {
                 return;
             }
-            let Some(st) = stencil_n::<N>(&params, p) else {
+            let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
             region.add(st.base, N);

@@ -5,7 +5,7 @@ use super::grid::node_velocity;
 use super::CpuSolver;
 use crate::model::KIND_RIGID;
 use crate::physics::materials::{advance_disp_grad, stress};
-use crate::physics::shape::{stencil_n, with_stencil_size};
+use crate::physics::shape::{with_stencil_size, GridFrame};
 use rayon::prelude::*;
 
 impl CpuSolver {
@@ -15,6 +15,7 @@ impl CpuSolver {
 
     fn update_stress_n<const N: usize>(&mut self, fraction: f32) {
         let params = self.model.params;
+        let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let dt = self.step_params.dt * fraction;
@@ -25,7 +26,7 @@ impl CpuSolver {
             if mat.kind == KIND_RIGID {
                 return;
             }
-            let Some(st) = stencil_n::<N>(&params, p) else {
+            let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
             let mut l = [0.0f32; 4];

@@ -167,33 +167,46 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(
         for &(i, c) in contacts {
             at[i] = Some(c);
         }
-        let mut count = Vec::with_capacity(particles.len());
-        let mut normal = Vec::with_capacity(particles.len() * 3);
-        for p in particles {
-            let (mut k, mut n) = (0i32, [0.0f32; 2]);
-            if let Some(st) = shape::stencil(model.config.shape, &model.params, p) {
-                st.for_each(&model.params, |i, s, _, _| {
-                    if let Some(c) = at[i] {
-                        if c.present[p.field as usize] {
-                            k += 1;
-                            if let Some(m) = c.normal[p.field as usize] {
-                                n = [n[0] + s * m[0], n[1] + s * m[1]];
-                            }
-                        }
-                    }
-                });
-            }
-            let l = (n[0] * n[0] + n[1] * n[1]).sqrt();
-            if l > 0.0 {
-                n = [n[0] / l, n[1] / l];
-            }
-            count.push(k);
-            normal.extend([n[0], n[1], 0.0]);
-        }
+        let frame = shape::GridFrame::new(&model.params);
+        let (count, normal) = shape::with_stencil_size!(model.config.shape, N => contact_view::<N>(&frame, &model.params, particles, &at));
         pd.int("contact_nodes", count);
         pd.float("contact_normal", 3, normal);
     }
     pd.to_bytes(time)
+}
+
+/// Per particle, the contact nodes of its field in its stencil and the
+/// stencil-weighted unit normal there (zero where none).
+fn contact_view<const N: usize>(
+    frame: &shape::GridFrame,
+    params: &crate::model::Params,
+    particles: &[Particle],
+    at: &[Option<NodeContact>],
+) -> (Vec<i32>, Vec<f32>) {
+    let mut count = Vec::with_capacity(particles.len());
+    let mut normal = Vec::with_capacity(particles.len() * 3);
+    for p in particles {
+        let (mut k, mut n) = (0i32, [0.0f32; 2]);
+        if let Some(st) = frame.stencil::<N>(p) {
+            st.for_each(params, |i, s, _, _| {
+                if let Some(c) = at[i] {
+                    if c.present[p.field as usize] {
+                        k += 1;
+                        if let Some(m) = c.normal[p.field as usize] {
+                            n = [n[0] + s * m[0], n[1] + s * m[1]];
+                        }
+                    }
+                }
+            });
+        }
+        let l = (n[0] * n[0] + n[1] * n[1]).sqrt();
+        if l > 0.0 {
+            n = [n[0] / l, n[1] / l];
+        }
+        count.push(k);
+        normal.extend([n[0], n[1], 0.0]);
+    }
+    (count, normal)
 }
 
 /// The contact nodes' file: the nodes where two or more fields meet, with the

@@ -2,13 +2,12 @@
 //! same arithmetic as `stencil` in shaders/common.wgsl.
 
 use crate::model::{Params, Particle};
-use crate::scene::ShapeFunction;
 use glam::Vec4;
 
 /// The nodes a particle touches, `N` × `N` from grid index `base` (ghost layer
 /// included, so index 0 is the node left of the origin), with 1D weights and
 /// their derivatives per direction. `N` is the shape function: 2 linear, 3 uGIMP
-/// (see [`stencil_n`]); a constant so that the hot loops unroll.
+/// (see [`GridFrame::stencil`]); a constant so that the hot loops unroll.
 #[derive(Debug, Clone, Copy)]
 pub struct StencilN<const N: usize> {
     pub base: [i32; 2],
@@ -52,46 +51,6 @@ impl<const N: usize> StencilN<N> {
                 f(node, s, self.dw[0][a] * self.w[1][b], self.w[0][a] * self.dw[1][b]);
             }
         }
-    }
-}
-
-/// A stencil of either shape, for the code off the hot path (outputs).
-#[derive(Debug, Clone, Copy)]
-pub struct Stencil {
-    pub base: [i32; 2],
-    pub n: usize,
-    pub w: [[f32; 3]; 2],
-    pub dw: [[f32; 3]; 2],
-}
-
-impl Stencil {
-    /// Linear node index and (S, ∂S/∂x, ∂S/∂y) for each touched node.
-    pub fn for_each(&self, params: &Params, mut f: impl FnMut(usize, f32, f32, f32)) {
-        let nx = params.nodes_x as usize;
-        for b in 0..self.n {
-            let row = (self.base[1] as usize + b) * nx;
-            for a in 0..self.n {
-                let node = row + self.base[0] as usize + a;
-                let s = self.w[0][a] * self.w[1][b];
-                f(node, s, self.dw[0][a] * self.w[1][b], self.w[0][a] * self.dw[1][b]);
-            }
-        }
-    }
-}
-
-impl<const N: usize> From<StencilN<N>> for Stencil {
-    fn from(st: StencilN<N>) -> Stencil {
-        let mut out = Stencil {
-            base: st.base,
-            n: N,
-            w: [[0.0; 3]; 2],
-            dw: [[0.0; 3]; 2],
-        };
-        for k in 0..2 {
-            out.w[k][..N].copy_from_slice(&st.w[k]);
-            out.dw[k][..N].copy_from_slice(&st.dw[k]);
-        }
-        out
     }
 }
 
@@ -210,20 +169,6 @@ fn ugimp_weights(xi: [f32; 2], half: [f32; 2], inv_h: [f32; 2]) -> ([i32; 2], [[
         [[ws.x, wc.x, ws.z], [ws.y, wc.y, ws.w]],
         [[ds.x, dc.x, ds.z], [ds.y, dc.y, ds.w]],
     )
-}
-
-/// [`GridFrame::stencil`] for one particle.
-#[inline(always)]
-pub fn stencil_n<const N: usize>(params: &Params, p: &Particle) -> Option<StencilN<N>> {
-    GridFrame::new(params).stencil::<N>(p)
-}
-
-/// `stencil_n` for a shape chosen at run time.
-pub fn stencil(shape: ShapeFunction, params: &Params, p: &Particle) -> Option<Stencil> {
-    match shape {
-        ShapeFunction::Linear => stencil_n::<2>(params, p).map(Stencil::from),
-        ShapeFunction::Ugimp => stencil_n::<3>(params, p).map(Stencil::from),
-    }
 }
 
 /// uGIMP weight and derivative (per cell) of a node `xi` cells from the
