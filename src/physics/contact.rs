@@ -368,13 +368,11 @@ pub fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_r
     let (mut count, mut total_vol) = (0, 0.0f32);
     for f in 0..nf {
         n.side[f] = Side::read(&fields[f * stride..(f + 1) * stride]);
-        let rigid = is_rigid(f);
-        let floor = if rigid { params.volume_floor } else { params.mass_floor };
-        n.present[f] = n.side[f].m > floor;
+        n.present[f] = n.side[f].m > floor(f);
         if n.present[f] {
             count += 1;
             total_vol += n.side[f].vol;
-            if rigid && n.rigid.is_none_or(|r| n.side[f].vol > n.side[r].vol) {
+            if is_rigid(f) && n.rigid.is_none_or(|r| n.side[f].vol > n.side[r].vol) {
                 n.rigid = Some(f);
             }
         }
