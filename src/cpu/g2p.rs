@@ -84,7 +84,6 @@ impl CpuSolver {
             })
             .min()
             .unwrap_or(usize::MAX);
-        self.clear_rates();
         if outside != usize::MAX && self.fault.is_none() {
             self.fault = Some(outside as u32);
         }

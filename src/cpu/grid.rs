@@ -206,9 +206,11 @@ impl CpuSolver {
 
     /// The velocity and acceleration (p/m, f/m) of every node and field of the
     /// active region, packed as [`RATES`] values per node and field (node-major,
-    /// as the node buffer) into the first scatter buffer, which is free between
-    /// scatters (`clear_rates` zeroes it again); nodes at or below the mass floor
-    /// are at rest. The gathers read these 16 bytes instead of a node's whole
+    /// as the node buffer) into scratch copy 0, which no scatter uses (the first
+    /// thread scatters into the grid itself) and whose other words nothing
+    /// reads: a gather reads only nodes its particle's own P2G touched at the
+    /// same position, all inside the active region. Nodes at or below the mass
+    /// floor are at rest. The gathers read these 16 bytes instead of a node's whole
     /// record and a division at each of their N² nodes; the arithmetic is the
     /// GPU's (inv_m = 1/m, p·inv_m), done once per node.
     pub(crate) fn node_rates(&mut self) {
@@ -228,14 +230,6 @@ impl CpuSolver {
                 }
             }
         });
-    }
-
-    /// Zero what `node_rates` wrote, so that the first scatter buffer is zero
-    /// outside its dirty region again, as `scatter` assumes.
-    pub(crate) fn clear_rates(&mut self) {
-        let nx = self.model.params.nodes_x as usize;
-        let nf = self.model.params.n_fields as usize;
-        self.active.rows(&mut self.scratch[0], nx, nf * RATES).for_each(|(_, row)| row.fill(0.0));
     }
 
     pub fn reset_grid(&mut self) {

@@ -18,7 +18,10 @@ pub struct CpuSolver {
     pub(crate) particles: Vec<Particle>,
     /// (node × field × quantity), node-major: all fields of a node are adjacent.
     pub(crate) nodes: Vec<f32>,
-    /// One grid per thread for the scatters, and the box each last wrote.
+    /// One grid-sized buffer per thread: copy t > 0 takes thread t's
+    /// scatters (the first thread adds into `nodes`), copy 0 the gathers'
+    /// packed node rates (`node_rates`); and the box each copy's last scatter
+    /// wrote (`dirty[0]` stays empty).
     pub(crate) scratch: Vec<Vec<f32>>,
     pub(crate) dirty: Vec<grid::Region>,
     /// The nodes touched since the last reset (everything outside is zero).
