@@ -32,6 +32,10 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
         c = position(p);
     }
     let s = p.stress;
+    let mv = m * v;
+    // -V sigma by rows: (xx, xy) and (xy, yy).
+    let fx = vec2<f32>(-vol * s.x, -vol * s.z);
+    let fy = vec2<f32>(-vol * s.z, -vol * s.y);
     for (var b = 0u; b < STENCIL_N; b++) {
         for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);
@@ -41,12 +45,13 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
             let gy = wg.z;
             let o = node_offset(n, p.field);
             let wm = w * m;
+            // The CPU's lanes: w (m, m v) and gx fx + gy fy with f = -V sigma.
             add_node(o + Q_MASS, wm);
-            add_node(o + Q_PX, wm * v.x);
-            add_node(o + Q_PY, wm * v.y);
+            add_node(o + Q_PX, w * mv.x);
+            add_node(o + Q_PY, w * mv.y);
             if FORCES && !rigid {
-                add_node(o + Q_FX, -(vol * (s.x * gx + s.z * gy)));
-                add_node(o + Q_FY, -(vol * (s.z * gx + s.y * gy)));
+                add_node(o + Q_FX, gx * fx.x + gy * fx.y);
+                add_node(o + Q_FY, gx * fy.x + gy * fy.y);
             }
             if SCATTER_VOL {
                 add_node(o + Q_VOL, w * vol);
