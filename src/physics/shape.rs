@@ -171,16 +171,6 @@ fn ugimp_weights(xi: [f32; 2], half: [f32; 2], inv_h: [f32; 2]) -> ([i32; 2], [[
     )
 }
 
-/// uGIMP weight and derivative (per cell) of a node `xi` cells from the
-/// particle (particle minus node), for a particle half-width of `lam` cells
-/// (λ ≤ 1/2) and `inv_lam` = 1/λ: the node the particle is nearest
-/// (|ξ| ≤ 1/2) or one of its two neighbours (1/2 ≤ |ξ| ≤ 3/2).
-pub fn ugimp_1d(xi: f32, lam: f32, inv_lam: f32) -> (f32, f32) {
-    let (x, l, il) = (Vec4::splat(xi), Vec4::splat(lam), Vec4::splat(inv_lam));
-    let (w, dw) = if xi.abs() <= 0.5 { ugimp_centre(x, l, il) } else { ugimp_side(x, l, il) };
-    (w.x, dw.x)
-}
-
 /// |ξ| ≤ 1/2, per lane: inside the particle's domain (quadratic) or past it
 /// (linear). Both pieces are computed and one is selected: no branch.
 #[inline(always)]
@@ -211,6 +201,9 @@ fn ugimp_side(xi: Vec4, lam: Vec4, inv_lam: Vec4) -> (Vec4, Vec4) {
 mod tests {
     use super::*;
 
+    /// The weights the stencils use (`ugimp_weights`, both axes at once) sum
+    /// to one and their derivatives to zero, wherever the particle is and
+    /// whatever its size.
     #[test]
     fn ugimp_partition_of_unity_and_zero_gradient_sum() {
         let h = 0.1f32;
@@ -219,17 +212,14 @@ mod tests {
             for k in 0..200 {
                 let x = 0.05 + k as f32 * 0.00173;
                 let xi = x / h;
-                let i = (xi + 0.5).floor() - 1.0;
-                let (mut s, mut ds) = (0.0f32, 0.0f32);
-                for a in 0..3 {
-                    let lam = lp / h;
-                    let (w, dw) = ugimp_1d(xi - (i + a as f32), lam, 1.0 / lam);
-                    let dw = dw / h;
-                    s += w;
-                    ds += dw;
+                // The y axis sees the same particle shifted by a third of a cell.
+                let (_, w, dw) = ugimp_weights([xi, xi + 0.33], [lp, lp], [1.0 / h, 1.0 / h]);
+                for axis in 0..2 {
+                    let s: f32 = w[axis].iter().sum();
+                    let ds: f32 = dw[axis].iter().sum();
+                    assert!((s - 1.0).abs() < 1e-5, "sum {s} at x={x} ppc={ppc} axis {axis}");
+                    assert!(ds.abs() < 1e-3, "grad sum {ds} at x={x} ppc={ppc} axis {axis}");
                 }
-                assert!((s - 1.0).abs() < 1e-5, "sum {s} at x={x} ppc={ppc}");
-                assert!(ds.abs() < 1e-3, "grad sum {ds} at x={x} ppc={ppc}");
             }
         }
     }
