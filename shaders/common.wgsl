@@ -45,6 +45,7 @@ override SCATTER_CVEC: bool = false; // p2g: scatter CX, CY
 override FORCES: bool = false;       // p2g: scatter internal forces (USL)
 override POSITION_VECTOR: bool = false; // contact vector: x (true) or x - x0
 override NORMALS: u32 = NORMALS_AVGGRAD; // contact normals, NORMALS_*
+override RIGID_GEOMETRY: bool = false; // contact: rigid partners' normals and gaps from their exact shapes (geometry.wgsl)
 override DCHECK: bool = false;       // contact gap check
 override PASS: u32 = PASS_POST_EXTRAPOLATION; // contact correction PASS_*
 override COMPACT: bool = false;      // contact_correct: one thread per listed node (indirect dispatch)
@@ -103,13 +104,14 @@ struct Params {
     dcheck: u32,
 }
 
-// model::StepParams (144 bytes).
+// model::StepParams (272 bytes).
 struct StepParams {
     time: f32,
     dt: f32,
     gravity_x: f32,
     gravity_y: f32,
     field_velocity: array<vec4<f32>, MAX_FIELDS>,  // (vx, vy, 1 if rigid, 0)
+    field_shift: array<vec4<f32>, MAX_FIELDS>,     // rigid displacement since t = 0 (dx, dy, 0, 0)
 }
 
 // model::PairLaw (48 bytes): the contact law of one ordered field pair (a, b).
@@ -145,6 +147,7 @@ struct Tables {
 @group(0) @binding(6) var<storage, read_write> tally: array<atomic<u32>>;
 @group(0) @binding(7) var<storage, read_write> contact_list: array<atomic<u32>>;
 // @group(0) @binding(8): ftally, in the atomics file.
+// @group(0) @binding(9): the rigid surfaces, in geometry.wgsl (contact module only).
 
 // The indirect dispatch arguments (DISPATCH_*: x, y, z, pad each), bound
 // (group 1) only to `contact_args` and `region_args`: a buffer may not be

@@ -163,9 +163,63 @@ fn pair_apply(d: vec2<f32>, friction_work: f32, penetration: f32) -> PairResult 
     return PairResult(PAIR_APPLY, d, friction_work, penetration, vec2<f32>(0.0, 0.0), 0.0, false);
 }
 
+// Position of grid node n (index 0 is the ghost node left of and below the origin).
+fn node_position(n: u32) -> vec2<f32> {
+    let i = f32(n % params.nodes_x) - 1.0;
+    let j = f32(n / params.nodes_x) - 1.0;
+    return vec2<f32>(params.origin_x + i * params.cell_x, params.origin_y + j * params.cell_y);
+}
+
+// physics::contact::RigidFace: a rigid partner's exact surface seen from one
+// node, the normal from a into it and (position check) a's gap to it.
+struct RigidFace {
+    has_normal: bool,
+    normal: vec2<f32>,
+    has_gap: bool,
+    gap: f32,
+}
+
+fn no_face() -> RigidFace {
+    return RigidFace(false, vec2<f32>(0.0, 0.0), false, 0.0);
+}
+
+fn rigid_face(r: u32, x: vec2<f32>, a: Side) -> RigidFace {
+    var face = no_face();
+    let sh = step_params.field_shift[r];
+    let shift = vec2<f32>(sh.x, sh.y);
+    let at = rigid_surface(r, shift, x);
+    if !at.ok {
+        return face;
+    }
+    face.has_normal = true;
+    face.normal = -at.s.normal;
+    if params.dcheck != 0u && params.contact_position > 0.0 && a.m > 0.0 {
+        let ca = rigid_surface(r, shift, vec2<f32>(a.c.x / a.m, a.c.y / a.m));
+        if ca.ok {
+            face.has_gap = true;
+            face.gap = ca.s.distance - 0.5 * params.contact_position * perp_spacing(face.normal);
+        }
+    }
+    return face;
+}
+
+// The gap along n between a and its partner (negative: overlap): a rigid
+// face's exact one where it has one, else the jump in contact vectors less
+// the cutoff of the position check.
+fn contact_gap(a: Side, b: Side, n: vec2<f32>, face: RigidFace) -> f32 {
+    if face.has_gap {
+        return face.gap;
+    }
+    var gap = dot2(contact_jump(a, b), n);
+    if params.contact_position > 0.0 {
+        gap -= params.contact_position * perp_spacing(n);
+    }
+    return gap;
+}
+
 // The momentum change of `a` against partner `b` (a rigid field moving at vr,
 // or the lumped rest of the deformable fields) under the pair's law.
-fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> PairResult {
+fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: RigidFace, pl: PairLaw) -> PairResult {
     var dp: vec2<f32>;
     var m_red: f32;
     var df: vec2<f32>;
@@ -189,6 +243,8 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
     var nn: MaybeUnit;
     if pl.specified != 0u {
         nn = MaybeUnit(pl.normal, true);
+    } else if RIGID_GEOMETRY && b_rigid {
+        nn = MaybeUnit(face.normal, face.has_normal);
     } else {
         nn = contact_normals(a, b, b_rigid);
     }
@@ -212,10 +268,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, pl: PairLaw) -> 
                 return pair_result(PAIR_LOW_MASS);
             }
         }
-        var gap = dot2(contact_jump(a, b), n);
-        if params.contact_position > 0.0 {
-            gap -= params.contact_position * perp_spacing(n);
-        }
+        var gap = contact_gap(a, b, n, face);
         if PASS == PASS_POST_UPDATE {
             let dt = step_params.dt;
             gap += dt * (dn - 0.5 * dot2(df, n) * dt) / m_red;
@@ -386,7 +439,11 @@ fn correct_node(n: u32) {
         let vr = step_params.field_velocity[r];
         for (var k = 0u; k < nd; k++) {
             let a = deformable[k];
-            let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), law(a, r));
+            var face = no_face();
+            if RIGID_GEOMETRY {
+                face = rigid_face(r, node_position(n), side[a]);
+            }
+            let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(a, r));
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;
@@ -400,7 +457,7 @@ fn correct_node(n: u32) {
         let b = deformable[1];
         var d = vec2<f32>(0.0, 0.0);
         var fa = vec2<f32>(0.0, 0.0);
-        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), law(a, b));
+        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), no_face(), law(a, b));
         rec = record(rec, res);
         if pair_changes(res) {
             d = res.d;
@@ -425,7 +482,7 @@ fn correct_node(n: u32) {
                     }
                 }
             }
-            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), law(a, main_b));
+            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), no_face(), law(a, main_b));
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;

@@ -72,7 +72,7 @@ use mmpm::gpu::kernels::dispatch_size;
 use mmpm::gpu::{AtomicsMode, BackendChoice, ContactDispatch, GpuContext, GpuError, GpuOptions, GpuSolver};
 use mmpm::model::{node, Particle};
 use mmpm::physics::ContactTally;
-use mmpm::scene::{Method, MultimaterialSpec, Normals};
+use mmpm::scene::{Method, MultimaterialSpec, Normals, RigidNormals};
 use mmpm::step::{stages, Stage};
 use mmpm::{Model, Scene, Solver, SolverError};
 use skip::gpu_or_skip;
@@ -1183,9 +1183,100 @@ fn maxvol_normals_match_cpu() {
         ("frictionless oblique disks", frictionless_disks(), 80),
         ("slide, coulomb 0.3", slide(COULOMB, AVGGRAD), 150),
     ] {
+        // The rigid floor's normal from its particles, where maxvol weighs it.
+        let base = with_multimaterial(&base, |mm| mm.rigid_normals = RigidNormals::Particles);
         let m = with_multimaterial(&base, |mm| mm.normals = Normals::MaxVol);
         option_matches_cpu(&format!("{name}, maxvol"), &base, &m, steps);
     }
+}
+
+/// `rigid_normals = "geometry"` (the default) against `"particles"`: a block
+/// driven into rigid bodies of every surface kind (a rotated rect, a polygon,
+/// a disk, an ellipse), each moving, with the position check (the exact gap)
+/// and without, and the rigid plate frictionless. The GPU's geometry.wgsl must
+/// give the CPU's normals and gaps.
+#[test]
+fn rigid_geometry_matches_cpu() {
+    let shapes = rigid_shapes();
+    for (name, base, steps) in [
+        ("rigid shapes, coulomb", shapes.clone(), 80),
+        (
+            "rigid shapes, coulomb, position check",
+            with_multimaterial(&shapes, |mm| {
+                mm.dcheck = true;
+                mm.contact_position = Some(0.8);
+            }),
+            80,
+        ),
+        ("rigid plate, frictionless", rigid_plate("frictionless"), 60),
+    ] {
+        assert!(base.config.rigid_geometry, "{name}: geometry is the default");
+        let particles = with_multimaterial(&base, |mm| mm.rigid_normals = RigidNormals::Particles);
+        option_matches_cpu(&format!("{name}, rigid_normals geometry"), &particles, &base, steps);
+    }
+}
+
+/// An elastic block falling onto four rigid bodies, one of each surface kind,
+/// each moving up into it: a rotated rect, a triangle, a disk, an ellipse.
+fn rigid_shapes() -> Model {
+    let text = r#"
+[run]
+end_time = 1.0
+output_interval = 0.1
+cfl = 0.25
+method = "USAVG+"
+shape = "uGIMP"
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 0.6]
+cell = 0.025
+
+[[material]]
+name = "block"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "tools"
+kind = "rigid"
+velocity = [0.1, 1.5]
+
+[[material]]
+name = "round"
+kind = "rigid"
+velocity = { table = [[0.0, 0.0, 1.0], [0.01, -0.2, 2.0]] }
+
+[[body]]
+material = "block"
+shape = { rect = { min = [0.05, 0.3], max = [0.95, 0.5] } }
+velocity = [0.0, -1.0]
+
+[[body]]
+material = "tools"
+shape = { rect = { min = [0.08, 0.15], max = [0.22, 0.25], angle = 25.0 } }
+
+[[body]]
+material = "tools"
+shape = { polygon = [[0.3, 0.1], [0.45, 0.1], [0.36, 0.27]] }
+
+[[body]]
+material = "round"
+shape = { disk = { center = [0.58, 0.19], radius = 0.08 } }
+
+[[body]]
+material = "round"
+shape = { ellipse = { center = [0.82, 0.2], radii = [0.1, 0.05], angle = -20.0 } }
+
+[multimaterial]
+
+[[contact]]
+law = "coulomb"
+friction = 0.3
+"#;
+    model(text, "rigid_shapes.toml")
 }
 
 /// `rigid_bias` 2 and 0.5 (default 1) against a rigid partner, the only place
@@ -1196,7 +1287,10 @@ fn maxvol_normals_match_cpu() {
 #[test]
 fn rigid_bias_matches_cpu() {
     for normals in [Normals::AvgGrad, Normals::MaxGrad, Normals::MaxVol] {
-        let base = with_multimaterial(&rigid_plate("frictionless"), |mm| mm.normals = normals);
+        let base = with_multimaterial(&rigid_plate("frictionless"), |mm| {
+            mm.normals = normals;
+            mm.rigid_normals = RigidNormals::Particles;
+        });
         for bias in [2.0, 0.5] {
             let m = with_multimaterial(&base, |mm| mm.rigid_bias = bias);
             option_matches_cpu(&format!("rigid plate, frictionless, {}, rigid_bias {bias}", normals.name()), &base, &m, 60);

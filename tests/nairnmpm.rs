@@ -259,6 +259,7 @@ fn the_other_supported_elements() {
     assert_eq!(s.bodies[0].particles_per_cell, 3);
     let mm = s.multimaterial.unwrap();
     assert_eq!((mm.vmin, mm.dcheck, mm.rigid_bias, mm.contact_position), (0.1, true, 1.5, None));
+    assert_eq!(mm.rigid_normals, mmpm::scene::RigidNormals::Particles);
     assert_eq!(mm.normals, mmpm::scene::Normals::AvgGrad);
     assert_eq!(
         s.contacts[0].law,

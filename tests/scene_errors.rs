@@ -164,6 +164,17 @@ fn other_checks() {
         Some("contact[0].law"),
         &["displacements"],
     );
+    // rigid_bias weighs particle normals: with the default exact geometry it would be ignored.
+    check(
+        &format!("{GOOD}\n[multimaterial]\nrigid_bias = 2.0\n[[contact]]\nlaw = \"stick\"\n"),
+        Some("multimaterial.rigid_bias"),
+        &["rigid_normals", "geometry", "set rigid_normals = \"particles\""],
+    );
+    check(
+        &format!("{GOOD}\n[multimaterial]\nrigid_normals = \"exact\"\n[[contact]]\nlaw = \"stick\"\n"),
+        Some("multimaterial.rigid_normals"),
+        &["unknown rigid normal source 'exact'", "\"geometry\""],
+    );
     check(
         &format!("{GOOD}\n[multimaterial]\n[[contact]]\nlaw = \"stick\"\ndt = 1.0\n"),
         Some("contact[0].dt"),

@@ -10,12 +10,12 @@
 //! checked is that no shader file declares one of them itself, and that naga
 //! reads each generated declaration back as the Rust value.
 
-use mmpm::gpu::buffers::TablesGpu;
+use mmpm::gpu::buffers::{GeometryGpu, TablesGpu};
 use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, over_region, region_kernels, stage_kernel, KernelSpec, NodeAccess, ShaderFile};
 use mmpm::gpu::prelude::{wgsl_constants, wgsl_prelude, WgslValue};
 use mmpm::gpu::AtomicsMode;
-use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, StepConfig, StepParams};
-use mmpm::scene::{Method, MultimaterialSpec, Normals, ShapeFunction};
+use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, RigidSurface, StepConfig, StepParams};
+use mmpm::scene::{Method, MultimaterialSpec, Normals, RigidNormals, ShapeFunction};
 use mmpm::step::{stages, Stage};
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::mem::{offset_of, size_of};
@@ -137,15 +137,17 @@ fn configs() -> Vec<StepConfig> {
                 n_fields: 1,
                 contact: None,
                 has_rigid: false,
+                rigid_geometry: false,
                 scatter: Default::default(),
             });
             for normals in [Normals::MaxGrad, Normals::MaxVol, Normals::AvgGrad, Normals::OwnGrad, Normals::Specified] {
                 for (dcheck, position) in [(false, None), (true, None), (true, Some(0.8))] {
-                    for (n_fields, has_rigid) in [(2, false), (3, true)] {
+                    for (n_fields, has_rigid, rigid_geometry) in [(2, false, false), (3, true, false), (3, true, true)] {
                         let contact = Some(MultimaterialSpec {
                             vmin: 0.0,
                             dcheck,
                             normals,
+                            rigid_normals: if rigid_geometry { RigidNormals::Geometry } else { RigidNormals::Particles },
                             rigid_bias: 1.0,
                             contact_position: position,
                         });
@@ -155,6 +157,7 @@ fn configs() -> Vec<StepConfig> {
                             n_fields,
                             contact,
                             has_rigid,
+                            rigid_geometry,
                             scatter: mmpm::model::ContactScatter::ALL,
                         });
                     }
@@ -276,6 +279,16 @@ fn check_layout(module: &naga::Module, wgsl: &str, rust_size: usize, rust: &[(&s
     }
 }
 
+/// A WGSL struct that ends in a runtime-sized array: its fixed members mirror
+/// `rust`, and the array starts at `last.1`.
+fn check_layout_prefix(module: &naga::Module, wgsl: &str, rust: &[(&str, usize)], last: (&str, usize)) {
+    let (_, members) = wgsl_layout(module, wgsl);
+    let mut expect: Vec<(&str, usize)> = rust.to_vec();
+    expect.push(last);
+    let got: Vec<(&str, usize)> = members.iter().map(|(n, o)| (n.as_str(), *o as usize)).collect();
+    assert_eq!(got, expect, "members and offsets of WGSL {wgsl}");
+}
+
 macro_rules! fields {
     ($t:ty: $($f:ident),*) => { &[$((stringify!($f), offset_of!($t, $f))),*] };
 }
@@ -301,8 +314,20 @@ fn wgsl_structs_mirror_the_rust_layouts() {
         &module,
         "StepParams",
         size_of::<StepParams>(),
-        fields!(StepParams: time, dt, gravity_x, gravity_y, field_velocity),
+        fields!(StepParams: time, dt, gravity_x, gravity_y, field_velocity, field_shift),
     );
+    // The rigid surfaces exist in the contact module only (geometry.wgsl).
+    let contact = parse(ShaderFile::Contact, NodeAccess::Cas);
+    check_layout(
+        &contact,
+        "RigidSurface",
+        size_of::<RigidSurface>(),
+        fields!(RigidSurface: kind, field, first, count, center, radii, rot, _pad),
+    );
+    // Geometry's runtime vertex array follows GeometryGpu (its size is that of the fixed part).
+    let geometry = fields!(GeometryGpu: surfaces, n_surfaces, _pad).to_vec();
+    let vertices = size_of::<GeometryGpu>();
+    check_layout_prefix(&contact, "Geometry", &geometry, ("vertices", vertices));
     // Rust's `_pad: [f32; 3]` is three scalars in WGSL (an array<f32, 3> would
     // need a 16-byte stride in a uniform).
     let pad = offset_of!(PairLaw, _pad);

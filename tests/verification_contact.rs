@@ -138,13 +138,13 @@ fn v1_sticking_block_both_poses() {
 ///
 /// Two of these are short at this resolution for known reasons, and their
 /// bounds say so: they are the measured shortfall ± a margin, not a loose
-/// bound that hides it. Rolling a is 3.74% low, a discretisation error that
-/// converges at about first order in the cell (+22%, −7.8%, −3.7% at R = 5,
-/// 10, 20 cells, p = 1.28, docs/accuracy.md; its mechanism is not pinned
-/// down); the slipping
-/// spin-up is 10.6% short (nodes just ahead of the contact point still carry
-/// normal force, whose off-centre moment opposes the friction torque; 39% at
-/// R = 10 cells). Measured the same on both paths.
+/// bound that hides it. With the floor's exact gap (rigid_normals =
+/// "geometry", the default) rolling a is 1.48% low and the slipping spin-up
+/// 4.04% short; with the rigid particles' gap they were 3.74% and 10.6% (the
+/// first converging at about first order in the cell, +22%, −7.8%, −3.7% at
+/// R = 5, 10, 20 cells, docs/accuracy.md; the spin-up short because nodes just
+/// ahead of the contact point still carry normal force, whose off-centre
+/// moment opposes the friction torque). Measured the same on both paths.
 #[test]
 fn v2_disk_rolls_or_slips() {
     let th = 30f64.to_radians();
@@ -173,10 +173,11 @@ fn v2_disk_rolls_or_slips() {
             );
             let (e_a, e_alpha) = ((a - a_th) / a_th, (alpha - alpha_th) / alpha_th);
             if rolls {
-                // a: measured −3.74%; bound −3.74% ± 1% (was |error| < 5%).
+                // a: measured −1.48% with the floor's exact gap (−3.74% with
+                // the particles'); bound −1.48% ± 1%.
                 assert!(
-                    (e_a + 0.0374).abs() < 0.01,
-                    "rolling acceleration error {:+.2}%, expected −3.74 ± 1%",
+                    (e_a + 0.0148).abs() < 0.01,
+                    "rolling acceleration error {:+.2}%, expected −1.48 ± 1%",
                     100.0 * e_a
                 );
                 // Spin against roll: measured −1.53%; bound −1.53% ± 1% (was 5%).
@@ -188,12 +189,13 @@ fn v2_disk_rolls_or_slips() {
                     100.0 * keep_up
                 );
             } else {
-                // a: measured +0.09%; bound 0.4% ≈ 4× (was 5%).
-                assert!(e_a.abs() < 4e-3, "slipping acceleration error {:+.3}%", 100.0 * e_a);
-                // dω/dt: measured −10.6%; bound −10.6% ± 1.5% (was |error| < 15%).
+                // a: measured +0.30% (+0.09% with the particles' gap); bound 0.6%.
+                assert!(e_a.abs() < 6e-3, "slipping acceleration error {:+.3}%", 100.0 * e_a);
+                // dω/dt: measured −4.04% with the floor's exact gap (−10.6% with
+                // the particles'); bound −4.04% ± 1.5%.
                 assert!(
-                    (e_alpha + 0.106).abs() < 0.015,
-                    "slipping spin-up error {:+.2}%, expected −10.6 ± 1.5%",
+                    (e_alpha + 0.0404).abs() < 0.015,
+                    "slipping spin-up error {:+.2}%, expected −4.04 ± 1.5%",
                     100.0 * e_alpha
                 );
                 assert!(-wl * r < 0.9 * vl, "a slipping disk spins slower than it would roll");

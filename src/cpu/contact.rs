@@ -4,13 +4,13 @@
 
 use super::CpuSolver;
 use crate::model::{node, MAX_FIELDS};
-use crate::physics::contact::{contact_pair, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFields, PairResult};
+use crate::physics::contact::{contact_pair, lumped_rest, neg, node_position, read_node, rigid_face, ContactCtx, ContactTally, NodeFields, PairResult};
 use crate::scene::Normals;
 use crate::step::ContactPass;
 use rayon::prelude::*;
 
 /// Correct one node's fields in place.
-fn correct_node(ctx: &ContactCtx, fields: &mut [f32], tally: &mut ContactTally) {
+fn correct_node(ctx: &ContactCtx, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
     let nf = ctx.nf;
     let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
         return;
@@ -60,7 +60,10 @@ fn correct_node(ctx: &ContactCtx, fields: &mut [f32], tally: &mut ContactTally) 
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
         for &a in deformable {
-            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), &ctx.laws[a * nf + r]);
+            let face = ctx
+                .geometry
+                .map(|g| rigid_face(ctx.params, ctx.step, g, r, node_position(ctx.params, node), &side[a]));
+            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[a * nf + r]);
             record(res, &mut change[a], &mut force[a]);
         }
     } else if deformable.len() == 2 && ctx.spec.normals != Normals::OwnGrad {
@@ -68,7 +71,7 @@ fn correct_node(ctx: &ContactCtx, fields: &mut [f32], tally: &mut ContactTally) 
         // conserved to round-off.
         let (a, b) = (deformable[0], deformable[1]);
         let (mut d, mut fa) = ([0.0f32; 2], [0.0f32; 2]);
-        record(contact_pair(ctx, &side[a], &side[b], None, &ctx.laws[a * nf + b]), &mut d, &mut fa);
+        record(contact_pair(ctx, &side[a], &side[b], None, None, &ctx.laws[a * nf + b]), &mut d, &mut fa);
         change[a] = d;
         change[b] = neg(d);
         force[a] = fa;
@@ -77,7 +80,7 @@ fn correct_node(ctx: &ContactCtx, fields: &mut [f32], tally: &mut ContactTally) 
         // Each against the lumped rest, from the uncorrected momenta.
         for &a in deformable {
             let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
-            let res = contact_pair(ctx, &side[a], &rest, None, &ctx.laws[a * nf + main]);
+            let res = contact_pair(ctx, &side[a], &rest, None, None, &ctx.laws[a * nf + main]);
             record(res, &mut change[a], &mut force[a]);
         }
     }
@@ -135,6 +138,7 @@ impl CpuSolver {
             stride: params.node_stride as usize,
             pass,
             step: &self.step_params,
+            geometry: ContactCtx::geometry_of(&self.model),
         };
         let node_len = ctx.nf * ctx.stride;
         // One tally per row of the active region, summed in row order: the
@@ -142,10 +146,10 @@ impl CpuSolver {
         let parts: Vec<ContactTally> = self
             .active
             .rows(&mut self.nodes, params.nodes_x as usize, node_len)
-            .map(|(_, row)| {
+            .map(|(first, row)| {
                 let mut t = ContactTally::default();
-                for fields in row.chunks_mut(node_len) {
-                    correct_node(&ctx, fields, &mut t);
+                for (k, fields) in row.chunks_mut(node_len).enumerate() {
+                    correct_node(&ctx, first + k, fields, &mut t);
                 }
                 t
             })

@@ -13,6 +13,7 @@
 
 use super::GpuError;
 use crate::model::{MaterialGpu, Model, PairLaw, Params, Particle, StepParams, MAX_FIELDS, MAX_MATERIALS};
+use crate::model::{RigidGeometry, RigidSurface, MAX_RIGID_SURFACES};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
@@ -37,6 +38,32 @@ impl TablesGpu {
             t.laws[k] = *l;
         }
         t
+    }
+}
+
+/// The rigid surfaces as geometry.wgsl reads them (binding 9): the table,
+/// then the polygons' vertices (`struct Geometry`).
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+pub struct GeometryGpu {
+    pub surfaces: [RigidSurface; MAX_RIGID_SURFACES],
+    pub n_surfaces: u32,
+    pub _pad: u32,
+}
+
+impl GeometryGpu {
+    /// The whole buffer: the table and the vertices after it (one, unused,
+    /// where there are none: a binding cannot be empty).
+    pub fn bytes(g: &RigidGeometry) -> Vec<u8> {
+        let mut t = GeometryGpu::zeroed();
+        for (k, s) in g.surfaces.iter().enumerate().take(MAX_RIGID_SURFACES) {
+            t.surfaces[k] = *s;
+        }
+        t.n_surfaces = g.surfaces.len().min(MAX_RIGID_SURFACES) as u32;
+        let mut out = bytemuck::bytes_of(&t).to_vec();
+        let none = [[0.0f32; 2]];
+        out.extend_from_slice(bytemuck::cast_slice(if g.vertices.is_empty() { &none[..] } else { &g.vertices[..] }));
+        out
     }
 }
 
@@ -98,6 +125,7 @@ pub struct GpuBuffers {
     /// list (contact mode; the header alone otherwise).
     pub contact_list: wgpu::Buffer,
     pub ftally: wgpu::Buffer,
+    pub geometry: wgpu::Buffer,
     /// Indirect dispatch arguments of the compacted `contact_correct` and of
     /// the node kernels over the swept box (DISPATCH_*).
     pub dispatch_args: wgpu::Buffer,
@@ -136,6 +164,16 @@ fn storage_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
     }
 }
 
+fn read_only_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    let mut e = storage_entry(binding);
+    e.ty = wgpu::BindingType::Buffer {
+        ty: wgpu::BufferBindingType::Storage { read_only: true },
+        has_dynamic_offset: false,
+        min_binding_size: None,
+    };
+    e
+}
+
 /// The bind group layout every kernel uses (group 0).
 pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
     device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -150,6 +188,7 @@ pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             storage_entry(6),
             storage_entry(7),
             storage_entry(8),
+            read_only_entry(9),
         ],
     })
 }
@@ -218,6 +257,7 @@ impl GpuBuffers {
         list[REGION_SWEPT..REGION_SWEPT + 4].copy_from_slice(&EMPTY_BOX);
         let contact_list = init("node list", bytemuck::cast_slice(&list), storage);
         let ftally = init("f32 tally", bytemuck::cast_slice(&[0u32; FTALLY_WORDS]), storage);
+        let geometry = init("rigid surfaces", &GeometryGpu::bytes(&model.geometry), storage);
         let dispatch_args = init(
             "dispatch args",
             bytemuck::cast_slice(&NO_DISPATCH.repeat(DISPATCH_ARGS_WORDS / 4)),
@@ -242,6 +282,7 @@ impl GpuBuffers {
                 entry(6, &tally),
                 entry(7, &contact_list),
                 entry(8, &ftally),
+                entry(9, &geometry),
             ],
         });
         let args_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -259,6 +300,7 @@ impl GpuBuffers {
             tally,
             contact_list,
             ftally,
+            geometry,
             dispatch_args,
             layout: layout.clone(),
             bind_group,

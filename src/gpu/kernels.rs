@@ -20,6 +20,8 @@ pub const RESET_WORDS: u32 = 4;
 
 pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 pub const MATERIALS_WGSL: &str = include_str!("../../shaders/materials.wgsl");
+/// The rigid surfaces (binding 9): only the contact module reads them.
+pub const GEOMETRY_WGSL: &str = include_str!("../../shaders/geometry.wgsl");
 pub const ATOMICS_NATIVE_WGSL: &str = include_str!("../../shaders/atomics_native.wgsl");
 pub const ATOMICS_CAS_WGSL: &str = include_str!("../../shaders/atomics_cas.wgsl");
 pub const NODES_PLAIN_WGSL: &str = include_str!("../../shaders/nodes_plain.wgsl");
@@ -143,7 +145,12 @@ pub fn module_source(file: ShaderFile, nodes: NodeAccess) -> String {
         NodeAccess::Cas => ATOMICS_CAS_WGSL,
         NodeAccess::Plain => NODES_PLAIN_WGSL,
     };
-    format!("{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{}", wgsl_prelude(), file.source())
+    let geometry = if file == ShaderFile::Contact { GEOMETRY_WGSL } else { "" };
+    format!(
+        "{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{geometry}\n{}",
+        wgsl_prelude(),
+        file.source()
+    )
 }
 
 /// What a stage's kernel loops over, one thread each.
@@ -231,6 +238,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             let c = config.contact?;
             let options = [
                 ("NORMALS", c.normals.index() as f64),
+                ("RIGID_GEOMETRY", b(config.rigid_geometry)),
                 ("DCHECK", b(c.dcheck)),
                 ("PASS", pass as u32 as f64),
                 ("COMPACT", 1.0),

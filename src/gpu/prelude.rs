@@ -45,6 +45,10 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("RESET_WORDS", U32(RESET_WORDS)),
         ("MAX_MATERIALS", index(model::MAX_MATERIALS)),
         ("MAX_FIELDS", index(model::MAX_FIELDS)),
+        ("MAX_RIGID_SURFACES", index(model::MAX_RIGID_SURFACES)),
+        ("SURFACE_POLYGON", U32(model::SURFACE_POLYGON)),
+        ("SURFACE_DISK", U32(model::SURFACE_DISK)),
+        ("SURFACE_ELLIPSE", U32(model::SURFACE_ELLIPSE)),
         // Node quantities of one (node, field) (model::node).
         ("Q_MASS", index(node::MASS)),
         ("Q_PX", index(node::PX)),

@@ -2,10 +2,12 @@
 //! the `#[repr(C)]` layouts that cross the CPU/GPU boundary (each mirrored by one
 //! WGSL struct in `shaders/common.wgsl`).
 
-use crate::scene::{Bc, BodySpec, ContactLaw, Lattice, MaterialKind, Method, MultimaterialSpec, Scene, SceneError, ShapeFunction};
+use crate::scene::{Bc, BodySpec, ContactLaw, Lattice, MaterialKind, Method, MultimaterialSpec, RigidNormals, Scene, SceneError, ShapeFunction};
 use bytemuck::{Pod, Zeroable};
 
+mod geometry;
 mod memory;
+pub use geometry::*;
 pub use memory::*;
 
 /// Most materials and fields the kernels' fixed-size tables hold.
@@ -153,6 +155,9 @@ pub struct StepParams {
     pub gravity_y: f32,
     /// Per field: (vx, vy, 1 if rigid else 0, 0).
     pub field_velocity: [[f32; 4]; MAX_FIELDS],
+    /// Per rigid field: its displacement since time 0 (dx, dy, 0, 0), which
+    /// moves its exact surfaces (physics::geometry).
+    pub field_shift: [[f32; 4]; MAX_FIELDS],
 }
 
 /// One velocity field: the materials that move as one body on the grid.
@@ -174,6 +179,9 @@ pub struct StepConfig {
     /// Multimaterial mode with contact between fields.
     pub contact: Option<MultimaterialSpec>,
     pub has_rigid: bool,
+    /// Contact against rigid partners takes normals (and position-check gaps)
+    /// from their exact surfaces (`Model::geometry`).
+    pub rigid_geometry: bool,
     /// Which contact quantities P2G scatters (none without contact).
     pub scatter: ContactScatter,
 }
@@ -237,6 +245,8 @@ pub struct Model {
     pub fields: Vec<Field>,
     /// Contact law for each ordered field pair, `n_fields × n_fields`.
     pub laws: Vec<PairLaw>,
+    /// The rigid bodies' exact surfaces (empty without rigid bodies).
+    pub geometry: RigidGeometry,
     pub params: Params,
     pub config: StepConfig,
     pub dt: f64,
@@ -275,9 +285,15 @@ impl Model {
             n_fields: nf as u32,
             contact,
             has_rigid: fields.iter().any(|f| f.rigid),
+            rigid_geometry: false,
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),
+        };
+        let geometry = rigid_geometry(scene, &material_field)?;
+        let config = StepConfig {
+            rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
+            ..config
         };
         let params = grid_params(scene, &config, particles.len());
         let dt = scene.dt();
@@ -287,6 +303,7 @@ impl Model {
             materials,
             fields,
             laws,
+            geometry,
             params,
             config,
             dt,
@@ -304,6 +321,7 @@ impl Model {
             materials: self.materials.clone(),
             fields: self.fields.clone(),
             laws: self.laws.clone(),
+            geometry: self.geometry.clone(),
             params: self.params,
             config: self.config,
             dt: self.dt,
@@ -350,6 +368,8 @@ impl Model {
                 if let MaterialKind::Rigid { velocity } = &self.scene.materials[mi].kind {
                     let v = velocity.at(t);
                     p.field_velocity[fi] = [v[0] as f32, v[1] as f32, 1.0, 0.0];
+                    let d = velocity.displacement(t);
+                    p.field_shift[fi] = [d[0] as f32, d[1] as f32, 0.0, 0.0];
                 }
             }
         }
@@ -375,6 +395,30 @@ fn invalid(scene: &Scene, key: &str, problem: String, fix: &str) -> SceneError {
         problem,
         fix: fix.to_string(),
     }
+}
+
+/// Each rigid body's exact surface, for contact normals and gaps against it.
+fn rigid_geometry(scene: &Scene, material_field: &[u32]) -> Result<RigidGeometry, SceneError> {
+    let mut g = RigidGeometry::default();
+    let rigid: Vec<&BodySpec> = scene.bodies.iter().filter(|b| scene.materials[b.material].is_rigid()).collect();
+    let uses_geometry = scene.multimaterial.is_some_and(|m| m.rigid_normals == RigidNormals::Geometry);
+    if uses_geometry && rigid.len() > MAX_RIGID_SURFACES {
+        return Err(invalid(
+            scene,
+            "multimaterial.rigid_normals",
+            format!(
+                "{} rigid bodies, more than the {MAX_RIGID_SURFACES} exact surfaces the kernels hold",
+                rigid.len()
+            ),
+            "merge rigid bodies into polygons, or set rigid_normals = \"particles\"",
+        ));
+    }
+    if uses_geometry {
+        for b in rigid {
+            g.push(&b.shape, material_field[b.material]);
+        }
+    }
+    Ok(g)
 }
 
 /// The velocity fields, in order of first appearance, and each material's

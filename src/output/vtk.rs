@@ -128,12 +128,13 @@ pub fn green_strain(h: [f32; 4]) -> [f32; 6] {
 
 /// The contact diagnostics of every node that `contact_correct` looks at
 /// (node index, diagnostics), for both files of one output time.
-pub fn contact_nodes(model: &Model, nodes: &[f32]) -> Vec<(usize, NodeContact)> {
+pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32]) -> Vec<(usize, NodeContact)> {
     let len = model.params.n_fields as usize * model.params.node_stride as usize;
+    let step = model.step_params(time);
     nodes
         .chunks_exact(len)
         .enumerate()
-        .filter_map(|(i, q)| node_contact(model, q).map(|c| (i, c)))
+        .filter_map(|(i, q)| node_contact(model, &step, i, q).map(|c| (i, c)))
         .collect()
 }
 

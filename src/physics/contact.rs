@@ -3,7 +3,8 @@
 //! them, and the tally. shaders/contact.wgsl has the same functions under the
 //! same names (docs/physics.md §2–4).
 
-use crate::model::{node, Model, PairLaw, Params, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
+use super::geometry::rigid_surface;
+use crate::model::{node, Model, PairLaw, Params, RigidGeometry, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
 
@@ -62,6 +63,47 @@ pub struct ContactCtx<'a> {
     pub stride: usize,
     pub pass: ContactPass,
     pub step: &'a StepParams,
+    /// The rigid bodies' exact surfaces, when rigid normals come from them.
+    pub geometry: Option<&'a RigidGeometry>,
+}
+
+impl<'a> ContactCtx<'a> {
+    /// The exact surfaces of a model whose rigid normals come from geometry.
+    pub fn geometry_of(model: &'a Model) -> Option<&'a RigidGeometry> {
+        model.config.rigid_geometry.then_some(&model.geometry)
+    }
+}
+
+/// Position of grid node `node` (index 0 is the ghost node left of and below the origin).
+pub fn node_position(params: &Params, node: usize) -> [f32; 2] {
+    let nx = params.nodes_x as usize;
+    let (i, j) = ((node % nx) as f32 - 1.0, (node / nx) as f32 - 1.0);
+    [params.origin_x + i * params.cell_x, params.origin_y + j * params.cell_y]
+}
+
+/// A rigid partner's exact surface as seen from one node: the normal from
+/// the deformable field into the rigid body (its outward normal nearest the
+/// node, reversed) and, with the position check, the deformable field's gap
+/// to it: the signed distance of its centre of mass at the node from the
+/// surface, less half the cutoff (the cutoff spans both fields' centres of
+/// mass, of which only the deformable one is not on the surface here).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidFace {
+    pub normal: Option<[f32; 2]>,
+    pub gap: Option<f32>,
+}
+
+pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, r: usize, x: [f32; 2], a: &Side) -> RigidFace {
+    let shift = [step.field_shift[r][0], step.field_shift[r][1]];
+    let at = |p: [f32; 2]| rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, p);
+    let normal = at(x).map(|sp| neg(sp.normal));
+    let gap = match normal {
+        Some(n) if params.dcheck != 0 && params.contact_position > 0.0 && a.m > 0.0 => {
+            at([a.c[0] / a.m, a.c[1] / a.m]).map(|sp| sp.distance - 0.5 * params.contact_position * perp_spacing(params, n))
+        }
+        _ => None,
+    };
+    RigidFace { normal, gap }
 }
 
 /// One (field, node) as the contact code reads it.
@@ -120,6 +162,20 @@ pub fn neg(a: [f32; 2]) -> [f32; 2] {
 /// displacement (or position) across the interface, [u] = Δx_b − Δx_a.
 pub fn contact_jump(a: &Side, b: &Side) -> [f32; 2] {
     [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m]
+}
+
+/// The gap along n between a and its partner (negative: overlap): a rigid
+/// face's exact one where it has one, else the jump in contact vectors less
+/// the cutoff of the position check.
+pub fn contact_gap(params: &Params, a: &Side, b: &Side, n: [f32; 2], face: Option<RigidFace>) -> f32 {
+    if let Some(g) = face.and_then(|f| f.gap) {
+        return g;
+    }
+    let mut gap = dot(contact_jump(a, b), n);
+    if params.contact_position > 0.0 {
+        gap -= params.contact_position * perp_spacing(params, n);
+    }
+    gap
 }
 
 /// The grid spacing along the normal, h⊥.
@@ -203,7 +259,7 @@ pub enum PairResult {
 
 /// The momentum change of `a` against partner `b` (a rigid field, or the lumped
 /// rest of the deformable fields) under the pair's law.
-pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, law: &PairLaw) -> PairResult {
+pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, face: Option<RigidFace>, law: &PairLaw) -> PairResult {
     let (dp, m_red, df, big_m) = match b_rigid {
         Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
         None => {
@@ -228,6 +284,8 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
     }
     let normal = if law.specified != 0 {
         Some(law.normal)
+    } else if let Some(f) = face {
+        f.normal
     } else {
         contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some())
     };
@@ -250,10 +308,7 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
                 return PairResult::LowMass;
             }
         }
-        let mut gap = dot(contact_jump(a, b), n);
-        if ctx.params.contact_position > 0.0 {
-            gap -= ctx.params.contact_position * perp_spacing(ctx.params, n);
-        }
+        let mut gap = contact_gap(ctx.params, a, b, n, face);
         if ctx.pass == ContactPass::PostUpdate {
             let dt = ctx.step.dt;
             gap += dt * (dn - 0.5 * dot(df, n) * dt) / m_red;
@@ -409,9 +464,10 @@ pub struct NodeContact {
 
 /// `None` unless the node holds two or more fields above the emptiness floors
 /// and the Vmin volume, i.e. unless `contact_correct` would look at it.
-pub fn node_contact(model: &Model, fields: &[f32]) -> Option<NodeContact> {
+pub fn node_contact(model: &Model, step: &StepParams, node: usize, fields: &[f32]) -> Option<NodeContact> {
     let spec = model.config.contact?;
     let params = &model.params;
+    let geometry = ContactCtx::geometry_of(model);
     let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
     let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
     let mut out = NodeContact { present, ..Default::default() };
@@ -422,18 +478,20 @@ pub fn node_contact(model: &Model, fields: &[f32]) -> Option<NodeContact> {
             None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
         };
         let law = &model.laws[a * nf + main];
+        let face = match (rigid, geometry) {
+            (Some(r), Some(g)) => Some(rigid_face(params, step, g, r, node_position(params, node), &side[a])),
+            _ => None,
+        };
         let n = if law.specified != 0 {
             Some(law.normal)
+        } else if let Some(f) = face {
+            f.normal
         } else {
             contact_normals(spec.normals, params.rigid_bias, &side[a], &partner, rigid.is_some())
         };
         out.normal[a] = n;
         if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {
-            let mut gap = dot(contact_jump(&side[a], &partner), n);
-            if params.contact_position > 0.0 {
-                gap -= params.contact_position * perp_spacing(params, n);
-            }
-            out.gap[a] = Some(gap);
+            out.gap[a] = Some(contact_gap(params, &side[a], &partner, n, face));
         }
     }
     Some(out)

@@ -4,6 +4,7 @@
 //! other. Each function has a WGSL twin of the same name in shaders/.
 
 pub mod contact;
+pub mod geometry;
 pub mod materials;
 pub mod shape;
 

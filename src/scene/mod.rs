@@ -181,6 +181,30 @@ pub enum RigidVelocity {
 }
 
 impl RigidVelocity {
+    /// The displacement since time 0: the exact integral of `at` (piecewise
+    /// linear, held at the table's ends).
+    pub fn displacement(&self, t: f64) -> [f64; 2] {
+        match self {
+            RigidVelocity::Constant(v) => [v[0] * t, v[1] * t],
+            RigidVelocity::Table(_) => {
+                // Breakpoints up to t, with the velocity held before the first.
+                let mut knots: Vec<f64> = vec![0.0];
+                if let RigidVelocity::Table(rows) = self {
+                    knots.extend(rows.iter().map(|r| r[0]).filter(|&k| k > 0.0 && k < t));
+                }
+                knots.push(t.max(0.0));
+                let mut d = [0.0; 2];
+                for w in knots.windows(2) {
+                    let (a, b) = (self.at(w[0]), self.at(w[1]));
+                    let h = w[1] - w[0];
+                    d[0] += 0.5 * h * (a[0] + b[0]);
+                    d[1] += 0.5 * h * (a[1] + b[1]);
+                }
+                d
+            }
+        }
+    }
+
     pub fn at(&self, t: f64) -> [f64; 2] {
         match self {
             RigidVelocity::Constant(v) => *v,
@@ -308,11 +332,32 @@ impl Normals {
     }
 }
 
+/// How contact against a rigid partner finds the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RigidNormals {
+    /// From the rigid bodies' exact shapes, moved with them (physics::geometry).
+    Geometry,
+    /// From the rigid particles' volume gradients with `rigid_bias` (NairnMPM's way).
+    Particles,
+}
+
+impl RigidNormals {
+    pub fn name(self) -> &'static str {
+        match self {
+            RigidNormals::Geometry => "geometry",
+            RigidNormals::Particles => "particles",
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MultimaterialSpec {
     pub vmin: f64,
     pub dcheck: bool,
     pub normals: Normals,
+    /// Where a rigid partner's normal (and position-check gap) comes from.
+    pub rigid_normals: RigidNormals,
+    /// Only with `RigidNormals::Particles`.
     pub rigid_bias: f64,
     /// `None`: gaps from displacements; `Some(r)`: from positions with cutoff r.
     pub contact_position: Option<f64>,
@@ -1182,6 +1227,24 @@ impl Validator<'_> {
                 }
             },
         };
+        let rigid_normals = match m.rigid_normals.as_deref() {
+            None | Some("geometry") => RigidNormals::Geometry,
+            Some("particles") => RigidNormals::Particles,
+            Some(other) => {
+                return Err(self.err(
+                    "multimaterial.rigid_normals",
+                    format!("unknown rigid normal source '{other}'"),
+                    "use \"geometry\" (the rigid bodies' exact shapes, the default) or \"particles\" (their particles' gradients, with rigid_bias)",
+                ))
+            }
+        };
+        if m.rigid_bias.is_some() && rigid_normals == RigidNormals::Geometry {
+            return Err(self.err(
+                "multimaterial.rigid_bias",
+                "only applies when rigid normals come from the rigid particles, but rigid_normals is \"geometry\" (the default: a rigid partner's normal comes from its exact shape)",
+                "remove rigid_bias, or set rigid_normals = \"particles\" to weigh particle normals with it",
+            ));
+        }
         let rigid_bias = m.rigid_bias.unwrap_or(1.0);
         if !(rigid_bias.is_finite() && rigid_bias >= 0.0) {
             return Err(self.err(
@@ -1213,6 +1276,7 @@ impl Validator<'_> {
             vmin,
             dcheck,
             normals,
+            rigid_normals,
             rigid_bias,
             contact_position,
         })

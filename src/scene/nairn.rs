@@ -991,6 +991,12 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             }
         }
         mm.rigid_bias = self.attr_num(c, "RigidBias")?;
+        // A rigid partner's normal: NairnMPM weighs its particles' gradient
+        // with RigidBias; mmpm takes it from the body's exact shape unless the
+        // file asks for that weighing (then it does as NairnMPM does).
+        if mm.rigid_bias.is_some() {
+            mm.rigid_normals = Some("particles".into());
+        }
         let mut law = None;
         for k in self.kids(c)? {
             match k.tag_name().name() {

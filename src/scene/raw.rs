@@ -233,6 +233,8 @@ pub struct RawMultimaterial {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rigid_bias: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub rigid_normals: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_position: Option<f64>,
 }
 

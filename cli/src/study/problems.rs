@@ -379,6 +379,9 @@ pub fn raw_scene(problem: Problem, variant: &Variant, h: f64) -> Result<RawScene
     if let NormalChoice::Method(m, rb) = variant.normals {
         let mm = e.multimaterial("normals")?;
         mm.normals = Some(NormalsValue::Name(m.into()));
+        // These series measure the particle-gradient normals, the rigid
+        // partner's included (weighed by rigid_bias), not its exact shape.
+        mm.rigid_normals = Some("particles".into());
         mm.rigid_bias = Some(rb);
         // A gradient method instead of the pair's specified normal.
         e.scene.contact.iter_mut().for_each(|c| c.normal = None);

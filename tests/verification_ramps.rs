@@ -1,0 +1,146 @@
+//! V9 (docs/verification.md): elastic blocks on rigid ramps drawn at 15°, 25°,
+//! 35° and 45° to the grid, with the settings a user writes: `[multimaterial]`
+//! with only the Coulomb law, default lattices (grid-aligned: both faces are
+//! staircases), default normals. 1 mm cells, 10 cells across the block, 2 × 2
+//! particles per cell, uGIMP, USAVG+, gravity ramped in over 10 ms. The rigid
+//! ramp's normal comes from its exact shape (`rigid_normals = "geometry"`, the
+//! default), which is what lets the staircases slide.
+//!
+//! Sliding (μ < tan θ): a = g (sin θ − μ cos θ) within 0.5% (the issue asks 3%;
+//! measured 0.000–0.003% over 15–40 ms on both paths, printed; up to 0.42% over
+//! 15–50 ms, 35° at μ = 0.5, where the block has slid further). Sticking (μ ≥ tan θ): the final
+//! speed under 2% of the free-sliding speed. The CPU runs every case, the GPU
+//! one sliding and one sticking case per pair of angles, within 0.5% of the CPU.
+
+mod common;
+use common::*;
+use mmpm::output::history::HistoryRow;
+
+const G: f64 = 9.80665;
+const RAMP: f64 = 0.01;
+
+/// The ramp (70 × 4 mm rigid rect) and a 10 mm elastic block resting on it
+/// 8 mm up the slope, both drawn at `deg`, in an 80 × 70 mm grid of 1 mm cells.
+fn ramp_scene(deg: f64, mu: f64, end: f64) -> String {
+    let (s, c) = deg.to_radians().sin_cos();
+    let rc = [0.04, 0.03];
+    let (len, thick, half) = (0.06, 0.004, 0.005);
+    let top = [rc[0] - s * thick / 2.0, rc[1] + c * thick / 2.0];
+    let bc = [top[0] - s * half + c * 0.008, top[1] + c * half + s * 0.008];
+    format!(
+        r#"
+[run]
+end_time = {end}
+output_interval = 0.001
+cfl = 0.25
+gravity = [0.0, -9.80665]
+gravity_ramp = {RAMP}
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.08, 0.07]
+cell = 0.001
+
+[[material]]
+name = "block"
+kind = "elastic"
+E = 1.0e6
+nu = 0.33
+rho = 1000.0
+
+[[material]]
+name = "ramp"
+kind = "rigid"
+
+[[body]]
+material = "ramp"
+shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }} }}
+
+[[body]]
+material = "block"
+shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }} }}
+
+[multimaterial]
+
+[[contact]]
+materials = ["block", "ramp"]
+law = "coulomb"
+friction = {mu}
+"#,
+        rc[0] - len / 2.0,
+        rc[1] - thick / 2.0,
+        rc[0] + len / 2.0,
+        rc[1] + thick / 2.0,
+        bc[0] - half,
+        bc[1] - half,
+        bc[0] + half,
+        bc[1] + half,
+    )
+}
+
+/// Least-squares slope of y(t).
+fn slope(t: &[f64], y: &[f64]) -> f64 {
+    let n = t.len() as f64;
+    let (tm, ym) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum::<f64>() / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
+}
+
+/// (acceleration down the slope after the ramp's transient, final speed down it).
+fn measure(rows: &[&HistoryRow], deg: f64) -> (f64, f64) {
+    let (s, c) = deg.to_radians().sin_cos();
+    let (t, v): (Vec<f64>, Vec<f64>) = rows.iter().filter(|r| r.time >= 0.015).map(|r| (r.time, -(r.v[0] * c + r.v[1] * s))).unzip();
+    (slope(&t, &v), v[v.len() - 1])
+}
+
+/// Free-sliding speed at t under gravity ramped in as (1 − cos(πt/T))/2.
+fn free_speed(deg: f64, t: f64) -> f64 {
+    G * deg.to_radians().sin() * (t - RAMP / 2.0)
+}
+
+fn check(path: Path, deg: f64, mu: f64, end: f64) -> Option<(f64, f64)> {
+    let m = model(&parse(&ramp_scene(deg, mu, end)));
+    let out = run_on(path, &m)?;
+    let (a, v) = measure(&out.material_rows(0), deg);
+    let th = deg.to_radians();
+    if mu >= th.tan() {
+        let free = free_speed(deg, end);
+        eprintln!(
+            "V9 {path:?} {deg}° mu={mu}: sticks, final speed {v:.3e} m/s = {:.3}% of free sliding",
+            100.0 * v.abs() / free
+        );
+        assert!(
+            v.abs() < 0.02 * free,
+            "{deg}° mu={mu} on {path:?}: moves at {v} m/s, {:.2}% of free sliding",
+            100.0 * v.abs() / free
+        );
+    } else {
+        let exact = G * (th.sin() - mu * th.cos());
+        let e = (a - exact) / exact;
+        eprintln!("V9 {path:?} {deg}° mu={mu}: a = {a:.5} m/s², exact {exact:.5} ({:+.3}%)", 100.0 * e);
+        assert!(e.abs() < 0.005, "{deg}° mu={mu} on {path:?}: a = {a}, exact {exact} ({:+.2}%)", 100.0 * e);
+    }
+    Some((a, v))
+}
+
+#[test]
+fn v9_blocks_on_drawn_ramps_cpu() {
+    for deg in [15.0, 25.0, 35.0, 45.0] {
+        for mu in [0.0, 0.2, 0.5] {
+            check(Path::Cpu, deg, mu, 0.04);
+        }
+    }
+}
+
+#[test]
+fn v9_blocks_on_drawn_ramps_gpu_matches_cpu() {
+    for (deg, mu) in [(25.0, 0.2), (15.0, 0.5), (45.0, 0.5), (35.0, 0.0)] {
+        let end = 0.03;
+        let cpu = check(Path::Cpu, deg, mu, end).unwrap();
+        let Some(gpu) = check(Path::Gpu, deg, mu, end) else {
+            return;
+        };
+        let scale = if mu >= f64::tan(deg.to_radians()) { free_speed(deg, end) } else { cpu.1 };
+        eprintln!("V9 {deg}° mu={mu}: final speed CPU {:.6}, GPU {:.6}", cpu.1, gpu.1);
+        assert!((cpu.1 - gpu.1).abs() <= 0.005 * scale, "{deg}° mu={mu}: CPU {cpu:?}, GPU {gpu:?}");
+    }
+}
