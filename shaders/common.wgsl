@@ -190,6 +190,23 @@ fn note_touched(base: vec2<u32>, n: u32) {
     }
 }
 
+// A box of nodes (i0, i1, j0, j1), half-open, kept at word `at` of the node
+// list buffer (REGION_TOUCHED or REGION_SWEPT).
+fn load_box(at: u32) -> vec4<u32> {
+    return vec4<u32>(atomicLoad(&contact_list[at]), atomicLoad(&contact_list[at + 1u]), atomicLoad(&contact_list[at + 2u]), atomicLoad(&contact_list[at + 3u]));
+}
+
+fn store_box(at: u32, b: vec4<u32>) {
+    atomicStore(&contact_list[at], b.x);
+    atomicStore(&contact_list[at + 1u], b.y);
+    atomicStore(&contact_list[at + 2u], b.z);
+    atomicStore(&contact_list[at + 3u], b.w);
+}
+
+fn box_is_empty(b: vec4<u32>) -> bool {
+    return b.y <= b.x || b.w <= b.z;
+}
+
 // What thread k of a node kernel works on, in units of `per` consecutive
 // values a node (its words, its fields, or 1: the node): k itself over the
 // whole grid, or with REGION the k-th of the swept box, row by row.
@@ -202,17 +219,13 @@ fn node_sweep(k: u32, per: u32) -> Swept {
     if !REGION {
         return Swept(k, k < params.n_nodes * per);
     }
-    let s = REGION_SWEPT;
-    let i0 = atomicLoad(&contact_list[s]);
-    let i1 = atomicLoad(&contact_list[s + 1u]);
-    let j0 = atomicLoad(&contact_list[s + 2u]);
-    let j1 = atomicLoad(&contact_list[s + 3u]);
-    if i1 <= i0 || j1 <= j0 {
+    let b = load_box(REGION_SWEPT);
+    if box_is_empty(b) {
         return Swept(0u, false);
     }
-    let row = (i1 - i0) * per;
+    let row = (b.y - b.x) * per;
     let r = k / row;
-    return Swept(((j0 + r) * params.nodes_x + i0) * per + (k - r * row), r < j1 - j0);
+    return Swept(((b.z + r) * params.nodes_x + b.x) * per + (k - r * row), r < b.w - b.z);
 }
 
 // The flat thread index of a 1D or 2D dispatch of WORKGROUP_SIZE-wide workgroups (the host

@@ -14,31 +14,18 @@
 // box the previous ones touched.
 @compute @workgroup_size(1)
 fn region_args() {
-    let t = REGION_TOUCHED;
-    let i0 = atomicLoad(&contact_list[t]);
-    let i1 = atomicLoad(&contact_list[t + 1u]);
-    let j0 = atomicLoad(&contact_list[t + 2u]);
-    let j1 = atomicLoad(&contact_list[t + 3u]);
-    let s = REGION_SWEPT;
-    atomicStore(&contact_list[s], i0);
-    atomicStore(&contact_list[s + 1u], i1);
-    atomicStore(&contact_list[s + 2u], j0);
-    atomicStore(&contact_list[s + 3u], j1);
+    let b = load_box(REGION_TOUCHED);
+    store_box(REGION_SWEPT, b);
     if RESET {
-        atomicStore(&contact_list[t], BOX_EMPTY_LO);
-        atomicStore(&contact_list[t + 1u], BOX_EMPTY_HI);
-        atomicStore(&contact_list[t + 2u], BOX_EMPTY_LO);
-        atomicStore(&contact_list[t + 3u], BOX_EMPTY_HI);
+        store_box(REGION_TOUCHED, vec4<u32>(BOX_EMPTY_LO, BOX_EMPTY_HI, BOX_EMPTY_LO, BOX_EMPTY_HI));
     }
     var nodes = 0u;
-    if i1 > i0 && j1 > j0 {
-        nodes = (i1 - i0) * (j1 - j0);
-    }
     var rows = 0u;
-    if nodes > 0u {
-        rows = j1 - j0;
+    if !box_is_empty(b) {
+        rows = b.w - b.z;
+        nodes = (b.y - b.x) * rows;
     }
-    let chunks = ((i1 - i0) * N_FIELDS * NODE_STRIDE + RESET_WORDS - 1u) / RESET_WORDS;
+    let chunks = ((b.y - b.x) * N_FIELDS * NODE_STRIDE + RESET_WORDS - 1u) / RESET_WORDS;
     write_dispatch(DISPATCH_WORDS, rows * chunks);
     write_dispatch(DISPATCH_FIELDS, nodes * N_FIELDS);
     write_dispatch(DISPATCH_NODES, nodes);
@@ -53,21 +40,17 @@ fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     var first = k * RESET_WORDS;
     var end = params.n_nodes * len;
     if REGION {
-        let s = REGION_SWEPT;
-        let i0 = atomicLoad(&contact_list[s]);
-        let i1 = atomicLoad(&contact_list[s + 1u]);
-        let j0 = atomicLoad(&contact_list[s + 2u]);
-        let j1 = atomicLoad(&contact_list[s + 3u]);
-        if i1 <= i0 || j1 <= j0 {
+        let b = load_box(REGION_SWEPT);
+        if box_is_empty(b) {
             return;
         }
-        let row_words = (i1 - i0) * len;
+        let row_words = (b.y - b.x) * len;
         let chunks = (row_words + RESET_WORDS - 1u) / RESET_WORDS;
         let r = k / chunks;
-        if r >= j1 - j0 {
+        if r >= b.w - b.z {
             return;
         }
-        let row = ((j0 + r) * params.nodes_x + i0) * len;
+        let row = ((b.z + r) * params.nodes_x + b.x) * len;
         first = row + (k - r * chunks) * RESET_WORDS;
         end = row + row_words;
     }
