@@ -125,28 +125,57 @@ impl Region {
 /// (`node_rates`): vx, vy, ax, ay.
 pub(crate) const RATES: usize = 4;
 
-/// One field's quantities at the `N` × `N` nodes of a stencil from grid index
-/// `base`, in a node-major buffer of `nf` fields × `S` quantities per node and
-/// `nx` nodes per row: the whole span is bounds-checked once, so the stencil
-/// loops index without checks.
-pub(crate) struct NodeBox<'a, const N: usize, const S: usize> {
-    ptr: *mut f32,
+/// Where one field's quantities at the `N` × `N` nodes of a stencil from grid
+/// index `base` lie in a node-major buffer of `len` values (`nf` fields × `S`
+/// quantities per node, `nx` nodes per row): the whole span is bounds-checked
+/// once, so the stencil loops index without checks.
+#[derive(Clone, Copy)]
+struct BoxLayout<const N: usize, const S: usize> {
+    /// Buffer index of node (0, 0)'s first quantity.
+    start: usize,
     /// Offsets of the next node in a row and of the next row.
     node: usize,
     row: usize,
+}
+
+impl<const N: usize, const S: usize> BoxLayout<N, S> {
+    #[inline(always)]
+    fn new(len: usize, base: [i32; 2], nx: usize, nf: usize, field: usize) -> Self {
+        let first = base[1] as usize * nx + base[0] as usize;
+        let last = first + (N - 1) * nx + (N - 1);
+        let (start, end) = ((first * nf + field) * S, (last * nf + field) * S + S);
+        assert!(field < nf && end <= len, "stencil outside the node buffer");
+        BoxLayout {
+            start,
+            node: nf * S,
+            row: nx * nf * S,
+        }
+    }
+
+    /// Offset from `start` of node (a, b)'s quantities, both < N: b·row + a·node
+    /// + S ≤ end − start, inside the span `new` checked.
+    #[inline(always)]
+    fn offset(&self, a: usize, b: usize) -> usize {
+        assert!(a < N && b < N);
+        b * self.row + a * self.node
+    }
+}
+
+/// The quantities of a stencil's nodes, for writing ([`BoxLayout`]).
+pub(crate) struct NodeBox<'a, const N: usize, const S: usize> {
+    ptr: *mut f32,
+    layout: BoxLayout<N, S>,
     _buf: std::marker::PhantomData<&'a mut [f32]>,
 }
 
 impl<'a, const N: usize, const S: usize> NodeBox<'a, N, S> {
     #[inline(always)]
     pub fn new(buf: &'a mut [f32], base: [i32; 2], nx: usize, nf: usize, field: usize) -> Self {
-        let (start, end) = box_span::<N, S>(base, nx, nf, field);
-        assert!(field < nf && end <= buf.len(), "stencil outside the node buffer");
+        let layout = BoxLayout::new(buf.len(), base, nx, nf, field);
         NodeBox {
-            // SAFETY: start ≤ end ≤ len, checked above.
-            ptr: unsafe { buf.as_mut_ptr().add(start) },
-            node: nf * S,
-            row: nx * nf * S,
+            // SAFETY: start ≤ end ≤ len, checked by BoxLayout::new.
+            ptr: unsafe { buf.as_mut_ptr().add(layout.start) },
+            layout,
             _buf: std::marker::PhantomData,
         }
     }
@@ -154,49 +183,36 @@ impl<'a, const N: usize, const S: usize> NodeBox<'a, N, S> {
     /// The quantities of the stencil's node (a, b), both < N.
     #[inline(always)]
     pub fn get_mut(&mut self, a: usize, b: usize) -> &mut [f32; S] {
-        assert!(a < N && b < N);
-        // SAFETY: b·row + a·node + S ≤ end − start (box_span), in the span
-        // checked in `new`, which `self` borrows exclusively.
-        unsafe { &mut *(self.ptr.add(b * self.row + a * self.node) as *mut [f32; S]) }
+        // SAFETY: the offset is inside the span checked in `new`, which
+        // `self` borrows exclusively.
+        unsafe { &mut *(self.ptr.add(self.layout.offset(a, b)) as *mut [f32; S]) }
     }
 }
 
 /// [`NodeBox`] for reading.
 pub(crate) struct NodeBoxRef<'a, const N: usize, const S: usize> {
     ptr: *const f32,
-    node: usize,
-    row: usize,
+    layout: BoxLayout<N, S>,
     _buf: std::marker::PhantomData<&'a [f32]>,
 }
 
 impl<'a, const N: usize, const S: usize> NodeBoxRef<'a, N, S> {
     #[inline(always)]
     pub fn new(buf: &'a [f32], base: [i32; 2], nx: usize, nf: usize, field: usize) -> Self {
-        let (start, end) = box_span::<N, S>(base, nx, nf, field);
-        assert!(field < nf && end <= buf.len(), "stencil outside the node buffer");
+        let layout = BoxLayout::new(buf.len(), base, nx, nf, field);
         NodeBoxRef {
-            // SAFETY: start ≤ end ≤ len, checked above.
-            ptr: unsafe { buf.as_ptr().add(start) },
-            node: nf * S,
-            row: nx * nf * S,
+            // SAFETY: start ≤ end ≤ len, checked by BoxLayout::new.
+            ptr: unsafe { buf.as_ptr().add(layout.start) },
+            layout,
             _buf: std::marker::PhantomData,
         }
     }
 
     #[inline(always)]
     pub fn get(&self, a: usize, b: usize) -> &[f32; S] {
-        assert!(a < N && b < N);
         // SAFETY: as NodeBox::get_mut.
-        unsafe { &*(self.ptr.add(b * self.row + a * self.node) as *const [f32; S]) }
+        unsafe { &*(self.ptr.add(self.layout.offset(a, b)) as *const [f32; S]) }
     }
-}
-
-/// First and one-past-last buffer index of a stencil box's quantities.
-#[inline(always)]
-fn box_span<const N: usize, const S: usize>(base: [i32; 2], nx: usize, nf: usize, field: usize) -> (usize, usize) {
-    let first = base[1] as usize * nx + base[0] as usize;
-    let last = first + (N - 1) * nx + (N - 1);
-    ((first * nf + field) * S, (last * nf + field) * S + S)
 }
 
 impl CpuSolver {
