@@ -170,8 +170,16 @@ fn node_position(n: u32) -> vec2<f32> {
     return vec2<f32>(params.origin_x + i * params.cell_x, params.origin_y + j * params.cell_y);
 }
 
-// physics::contact::RigidFace: a rigid partner's exact surface seen from one
-// node, the normal from a into it and (position check) a's gap to it.
+// physics::contact::rigid_normal: the normal from the deformable fields into
+// rigid field r at node position x, once per node.
+fn rigid_normal(r: u32, x: vec2<f32>) -> MaybeUnit {
+    let sh = step_params.field_shift[r];
+    let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), x);
+    return MaybeUnit(-at.s.normal, at.ok);
+}
+
+// physics::contact::RigidFace: one deformable field's face against a rigid
+// partner, the node's normal and (position check) the field's gap.
 struct RigidFace {
     has_normal: bool,
     normal: vec2<f32>,
@@ -183,21 +191,14 @@ fn no_face() -> RigidFace {
     return RigidFace(false, vec2<f32>(0.0, 0.0), false, 0.0);
 }
 
-fn rigid_face(r: u32, x: vec2<f32>, a: Side) -> RigidFace {
-    var face = no_face();
-    let sh = step_params.field_shift[r];
-    let shift = vec2<f32>(sh.x, sh.y);
-    let at = rigid_surface(r, shift, x);
-    if !at.ok {
-        return face;
-    }
-    face.has_normal = true;
-    face.normal = -at.s.normal;
-    if params.dcheck != 0u && params.contact_position > 0.0 && a.m > 0.0 {
-        let ca = rigid_surface(r, shift, vec2<f32>(a.c.x / a.m, a.c.y / a.m));
+fn rigid_face(r: u32, nn: MaybeUnit, a: Side) -> RigidFace {
+    var face = RigidFace(nn.ok, nn.v, false, 0.0);
+    if nn.ok && params.dcheck != 0u && params.contact_position > 0.0 && a.m > 0.0 {
+        let sh = step_params.field_shift[r];
+        let ca = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(a.c.x / a.m, a.c.y / a.m));
         if ca.ok {
             face.has_gap = true;
-            face.gap = ca.s.distance - 0.5 * params.contact_position * perp_spacing(face.normal);
+            face.gap = ca.s.distance - 0.5 * params.contact_position * perp_spacing(nn.v);
         }
     }
     return face;
@@ -215,6 +216,18 @@ fn contact_gap(a: Side, b: Side, n: vec2<f32>, face: RigidFace) -> f32 {
         gap -= params.contact_position * perp_spacing(n);
     }
     return gap;
+}
+
+// The normal a pair's correction uses: the law's specified one, else a rigid
+// partner's exact face, else the normal method's.
+fn pair_normal(pl: PairLaw, face: RigidFace, a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
+    if pl.specified != 0u {
+        return MaybeUnit(pl.normal, true);
+    }
+    if RIGID_GEOMETRY && b_rigid {
+        return MaybeUnit(face.normal, face.has_normal);
+    }
+    return contact_normals(a, b, b_rigid);
 }
 
 // The momentum change of `a` against partner `b` (a rigid field moving at vr,
@@ -240,14 +253,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: RigidFace,
     if pl.law == LAW_SINGLE {
         return pair_apply(dp, 0.0, 0.0);
     }
-    var nn: MaybeUnit;
-    if pl.specified != 0u {
-        nn = MaybeUnit(pl.normal, true);
-    } else if RIGID_GEOMETRY && b_rigid {
-        nn = MaybeUnit(face.normal, face.has_normal);
-    } else {
-        nn = contact_normals(a, b, b_rigid);
-    }
+    let nn = pair_normal(pl, face, a, b, b_rigid);
     if !nn.ok {
         return pair_result(PAIR_NO_NORMAL);
     }
@@ -437,11 +443,15 @@ fn correct_node(n: u32) {
     if rigid >= 0 {
         let r = u32(rigid);
         let vr = step_params.field_velocity[r];
+        var normal = MaybeUnit(vec2<f32>(0.0, 0.0), false);
+        if RIGID_GEOMETRY {
+            normal = rigid_normal(r, node_position(n));
+        }
         for (var k = 0u; k < nd; k++) {
             let a = deformable[k];
             var face = no_face();
             if RIGID_GEOMETRY {
-                face = rigid_face(r, node_position(n), side[a]);
+                face = rigid_face(r, normal, side[a]);
             }
             let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(a, r));
             rec = record(rec, res);

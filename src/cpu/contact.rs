@@ -4,7 +4,9 @@
 
 use super::CpuSolver;
 use crate::model::{node, MAX_FIELDS};
-use crate::physics::contact::{contact_pair, lumped_rest, neg, node_position, read_node, rigid_face, ContactCtx, ContactTally, NodeFields, PairResult};
+use crate::physics::contact::{
+    contact_pair, lumped_rest, neg, node_position, read_node, rigid_face, rigid_normal, ContactCtx, ContactTally, NodeFields, PairResult,
+};
 use crate::scene::Normals;
 use crate::step::ContactPass;
 use rayon::prelude::*;
@@ -59,10 +61,9 @@ fn correct_node(ctx: &ContactCtx, node: usize, fields: &mut [f32], tally: &mut C
     };
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
+        let normal = ctx.geometry.map(|g| (g, rigid_normal(ctx.step, g, r, node_position(ctx.params, node))));
         for &a in deformable {
-            let face = ctx
-                .geometry
-                .map(|g| rigid_face(ctx.params, ctx.step, g, r, node_position(ctx.params, node), &side[a]));
+            let face = normal.map(|(g, n)| rigid_face(ctx.params, ctx.step, g, r, n, &side[a]));
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[a * nf + r]);
             record(res, &mut change[a], &mut force[a]);
         }

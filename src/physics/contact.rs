@@ -81,25 +81,31 @@ pub fn node_position(params: &Params, node: usize) -> [f32; 2] {
     [params.origin_x + i * params.cell_x, params.origin_y + j * params.cell_y]
 }
 
-/// A rigid partner's exact surface as seen from one node: the normal from
-/// the deformable field into the rigid body (its outward normal nearest the
-/// node, reversed) and, with the position check, the deformable field's gap
-/// to it: the signed distance of its centre of mass at the node from the
-/// surface, less half the cutoff (the cutoff spans both fields' centres of
-/// mass, of which only the deformable one is not on the surface here).
+/// A rigid field's exact surface seen from node x: the normal from the
+/// deformable fields into the rigid body, its outward normal nearest the
+/// node reversed. The same for every field at the node: evaluated once.
+pub fn rigid_normal(step: &StepParams, geometry: &RigidGeometry, r: usize, x: [f32; 2]) -> Option<[f32; 2]> {
+    let shift = [step.field_shift[r][0], step.field_shift[r][1]];
+    rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, x).map(|sp| neg(sp.normal))
+}
+
+/// One deformable field's face against a rigid partner: the node's
+/// `rigid_normal` and, with the position check, the field's gap to the
+/// surface: the signed distance of its centre of mass at the node, less half
+/// the cutoff (the cutoff spans both fields' centres of mass, of which only
+/// the deformable one is not on the surface here).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RigidFace {
     pub normal: Option<[f32; 2]>,
     pub gap: Option<f32>,
 }
 
-pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, r: usize, x: [f32; 2], a: &Side) -> RigidFace {
-    let shift = [step.field_shift[r][0], step.field_shift[r][1]];
-    let at = |p: [f32; 2]| rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, p);
-    let normal = at(x).map(|sp| neg(sp.normal));
+pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, r: usize, normal: Option<[f32; 2]>, a: &Side) -> RigidFace {
     let gap = match normal {
         Some(n) if params.dcheck != 0 && params.contact_position > 0.0 && a.m > 0.0 => {
-            at([a.c[0] / a.m, a.c[1] / a.m]).map(|sp| sp.distance - 0.5 * params.contact_position * perp_spacing(params, n))
+            let shift = [step.field_shift[r][0], step.field_shift[r][1]];
+            rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, [a.c[0] / a.m, a.c[1] / a.m])
+                .map(|sp| sp.distance - 0.5 * params.contact_position * perp_spacing(params, n))
         }
         _ => None,
     };
@@ -235,6 +241,18 @@ pub fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_r
     }
 }
 
+/// The normal a pair's correction uses: the law's specified one, else a
+/// rigid partner's exact face, else the normal method's.
+pub fn pair_normal(method: Normals, params: &Params, law: &PairLaw, face: Option<RigidFace>, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
+    if law.specified != 0 {
+        Some(law.normal)
+    } else if let Some(f) = face {
+        f.normal
+    } else {
+        contact_normals(method, params.rigid_bias, a, b, b_rigid)
+    }
+}
+
 pub enum PairResult {
     /// The momentum change of a, and the kinetic energy its tangential part removes.
     Apply {
@@ -282,14 +300,7 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
             penetration: 0.0,
         };
     }
-    let normal = if law.specified != 0 {
-        Some(law.normal)
-    } else if let Some(f) = face {
-        f.normal
-    } else {
-        contact_normals(ctx.spec.normals, ctx.params.rigid_bias, a, b, b_rigid.is_some())
-    };
-    let Some(n) = normal else {
+    let Some(n) = pair_normal(ctx.spec.normals, ctx.params, law, face, a, b, b_rigid.is_some()) else {
         return PairResult::NoNormal;
     };
     if law.law == LAW_INTERFACE {
@@ -471,6 +482,7 @@ pub fn node_contact(model: &Model, step: &StepParams, node: usize, fields: &[f32
     let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
     let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
     let mut out = NodeContact { present, ..Default::default() };
+    let rigid_n = rigid.zip(geometry).map(|(r, g)| (r, g, rigid_normal(step, g, r, node_position(params, node))));
     for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
@@ -478,17 +490,8 @@ pub fn node_contact(model: &Model, step: &StepParams, node: usize, fields: &[f32
             None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
         };
         let law = &model.laws[a * nf + main];
-        let face = match (rigid, geometry) {
-            (Some(r), Some(g)) => Some(rigid_face(params, step, g, r, node_position(params, node), &side[a])),
-            _ => None,
-        };
-        let n = if law.specified != 0 {
-            Some(law.normal)
-        } else if let Some(f) = face {
-            f.normal
-        } else {
-            contact_normals(spec.normals, params.rigid_bias, &side[a], &partner, rigid.is_some())
-        };
+        let face = rigid_n.map(|(r, g, n)| rigid_face(params, step, g, r, n, &side[a]));
+        let n = pair_normal(spec.normals, params, law, face, &side[a], &partner, rigid.is_some());
         out.normal[a] = n;
         if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {
             out.gap[a] = Some(contact_gap(params, &side[a], &partner, n, face));
