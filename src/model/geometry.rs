@@ -1,7 +1,7 @@
 //! The rigid bodies' exact surfaces as both paths read them (evaluated by
 //! physics::geometry and shaders/geometry.wgsl).
 
-use crate::scene::Shape;
+use crate::scene::{polygon_area, Shape};
 use bytemuck::{Pod, Zeroable};
 
 /// Most rigid bodies whose exact surfaces the kernels' table holds.
@@ -52,22 +52,10 @@ impl RigidGeometry {
             // zero-length edge has no direction.
             let n = pts.len();
             let mut pts: Vec<[f64; 2]> = (0..n).filter(|&i| pts[i] != pts[(i + 1) % n]).map(|i| pts[i]).collect();
-            let area2: f64 = (0..pts.len())
-                .map(|i| {
-                    let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
-                    a[0] * b[1] - b[0] * a[1]
-                })
-                .sum();
-            if area2 < 0.0 {
+            if polygon_area(&pts) < 0.0 {
                 pts.reverse();
             }
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in &pts {
-                for k in 0..2 {
-                    lo[k] = lo[k].min(p[k]);
-                    hi[k] = hi[k].max(p[k]);
-                }
-            }
+            let (lo, hi) = shape.bounds();
             let c = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
             s.kind = SURFACE_POLYGON;
             s.center = [f(c[0]), f(c[1])];
@@ -97,10 +85,5 @@ impl RigidGeometry {
             }
         }
         self.surfaces.push(s);
-    }
-
-    /// Whether rigid field `field` has any surface here.
-    pub fn has_field(&self, field: usize) -> bool {
-        self.surfaces.iter().any(|s| s.field as usize == field)
     }
 }

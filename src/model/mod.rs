@@ -272,6 +272,7 @@ impl Model {
         let nf = fields.len();
         let materials = material_table(scene, &material_field);
         let laws = law_table(scene, &fields, &material_field)?;
+        let geometry = rigid_geometry(scene, &material_field)?;
         crate::scene::check_step_count(scene)?;
         // Nothing large is allocated before the estimate is within the budget.
         let estimate = memory_estimate(scene);
@@ -285,15 +286,10 @@ impl Model {
             n_fields: nf as u32,
             contact,
             has_rigid: fields.iter().any(|f| f.rigid),
-            rigid_geometry: false,
+            rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),
-        };
-        let geometry = rigid_geometry(scene, &material_field)?;
-        let config = StepConfig {
-            rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
-            ..config
         };
         let params = grid_params(scene, &config, particles.len());
         let dt = scene.dt();

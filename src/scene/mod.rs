@@ -5,6 +5,7 @@ mod nairn;
 pub mod raw;
 mod shapes;
 
+pub(crate) use shapes::polygon_area;
 pub use shapes::Shape;
 
 use raw::*;
@@ -186,12 +187,10 @@ impl RigidVelocity {
     pub fn displacement(&self, t: f64) -> [f64; 2] {
         match self {
             RigidVelocity::Constant(v) => [v[0] * t, v[1] * t],
-            RigidVelocity::Table(_) => {
+            RigidVelocity::Table(rows) => {
                 // Breakpoints up to t, with the velocity held before the first.
                 let mut knots: Vec<f64> = vec![0.0];
-                if let RigidVelocity::Table(rows) = self {
-                    knots.extend(rows.iter().map(|r| r[0]).filter(|&k| k > 0.0 && k < t));
-                }
+                knots.extend(rows.iter().map(|r| r[0]).filter(|&k| k > 0.0 && k < t));
                 knots.push(t.max(0.0));
                 let mut d = [0.0; 2];
                 for w in knots.windows(2) {
@@ -339,15 +338,6 @@ pub enum RigidNormals {
     Geometry,
     /// From the rigid particles' volume gradients with `rigid_bias` (NairnMPM's way).
     Particles,
-}
-
-impl RigidNormals {
-    pub fn name(self) -> &'static str {
-        match self {
-            RigidNormals::Geometry => "geometry",
-            RigidNormals::Particles => "particles",
-        }
-    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

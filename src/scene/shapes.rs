@@ -264,7 +264,7 @@ fn to_local(p: [f64; 2], center: [f64; 2], angle: f64) -> [f64; 2] {
 }
 
 /// Signed area (shoelace; positive counter-clockwise).
-fn polygon_area(v: &[[f64; 2]]) -> f64 {
+pub(crate) fn polygon_area(v: &[[f64; 2]]) -> f64 {
     0.5 * (0..v.len())
         .map(|i| {
             let (a, b) = (v[i], v[(i + 1) % v.len()]);
