@@ -14,15 +14,6 @@ use common::*;
 use mmpm::model::Model;
 use mmpm::output::history::HistoryRow;
 
-const G: f64 = 9.80665;
-
-/// Least-squares slope of y(t).
-fn slope(t: &[f64], y: &[f64]) -> f64 {
-    let n = t.len() as f64;
-    let (tm, ym) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum::<f64>() / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
-}
-
 /// Velocity of material 0 along `dir` after `t0`, as (t, v).
 fn along(rows: &[&HistoryRow], dir: [f64; 2], t0: f64) -> (Vec<f64>, Vec<f64>) {
     rows.iter()
@@ -53,11 +44,6 @@ fn agree(what: &str, values: &[f64], rel: f64, scale: f64) {
             "{what}: CPU {cpu} and GPU {gpu} differ by more than {rel} of {scale}"
         );
     }
-}
-
-/// Free-sliding speed at time t under gravity ramped in as (1 − cos(πt/T))/2.
-fn free_speed(t: f64, ramp: f64) -> f64 {
-    G * 30f64.to_radians().sin() * (t - ramp / 2.0)
 }
 
 fn flat(mu: &str) -> Model {
@@ -121,7 +107,7 @@ fn v1_sliding_block_both_poses() {
 fn v1_sticking_block_both_poses() {
     for (name, m, dir) in [("flat", flat("0.7"), [1.0, 0.0]), ("ramp", ramp("0.7"), DOWN_RAMP)] {
         let end = m.n_steps as f64 * m.dt;
-        let free = free_speed(end, m.scene.run.gravity_ramp);
+        let free = free_speed(30.0, end, m.scene.run.gravity_ramp);
         for (_, v) in slide(&m, dir) {
             eprintln!(
                 "V1 sticking ({name}): v = {v:.3e} m/s after {end:.3} s, free sliding {free:.3} m/s ({:.3}%)",

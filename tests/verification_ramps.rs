@@ -16,7 +16,6 @@ mod common;
 use common::*;
 use mmpm::output::history::HistoryRow;
 
-const G: f64 = 9.80665;
 const RAMP: f64 = 0.01;
 
 /// The ramp (70 × 4 mm rigid rect) and a 10 mm elastic block resting on it
@@ -78,23 +77,11 @@ friction = {mu}
     )
 }
 
-/// Least-squares slope of y(t).
-fn slope(t: &[f64], y: &[f64]) -> f64 {
-    let n = t.len() as f64;
-    let (tm, ym) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum::<f64>() / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
-}
-
 /// (acceleration down the slope after the ramp's transient, final speed down it).
 fn measure(rows: &[&HistoryRow], deg: f64) -> (f64, f64) {
     let (s, c) = deg.to_radians().sin_cos();
     let (t, v): (Vec<f64>, Vec<f64>) = rows.iter().filter(|r| r.time >= 0.015).map(|r| (r.time, -(r.v[0] * c + r.v[1] * s))).unzip();
     (slope(&t, &v), v[v.len() - 1])
-}
-
-/// Free-sliding speed at t under gravity ramped in as (1 − cos(πt/T))/2.
-fn free_speed(deg: f64, t: f64) -> f64 {
-    G * deg.to_radians().sin() * (t - RAMP / 2.0)
 }
 
 fn check(path: Path, deg: f64, mu: f64, end: f64) -> Option<(f64, f64)> {
@@ -103,7 +90,7 @@ fn check(path: Path, deg: f64, mu: f64, end: f64) -> Option<(f64, f64)> {
     let (a, v) = measure(&out.material_rows(0), deg);
     let th = deg.to_radians();
     if mu >= th.tan() {
-        let free = free_speed(deg, end);
+        let free = free_speed(deg, end, RAMP);
         eprintln!(
             "V9 {path:?} {deg}° mu={mu}: sticks, final speed {v:.3e} m/s = {:.3}% of free sliding",
             100.0 * v.abs() / free
@@ -139,7 +126,11 @@ fn v9_blocks_on_drawn_ramps_gpu_matches_cpu() {
         let Some(gpu) = check(Path::Gpu, deg, mu, end) else {
             return;
         };
-        let scale = if mu >= f64::tan(deg.to_radians()) { free_speed(deg, end) } else { cpu.1 };
+        let scale = if mu >= f64::tan(deg.to_radians()) {
+            free_speed(deg, end, RAMP)
+        } else {
+            cpu.1
+        };
         eprintln!("V9 {deg}° mu={mu}: final speed CPU {:.6}, GPU {:.6}", cpu.1, gpu.1);
         assert!((cpu.1 - gpu.1).abs() <= 0.005 * scale, "{deg}° mu={mu}: CPU {cpu:?}, GPU {gpu:?}");
     }

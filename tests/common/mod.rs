@@ -32,6 +32,22 @@ material = "steel"
 shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
 "#;
 
+/// Standard gravity, m/s².
+pub const G: f64 = 9.80665;
+
+/// Least-squares slope of y(t).
+pub fn slope(t: &[f64], y: &[f64]) -> f64 {
+    let n = t.len() as f64;
+    let (tm, ym) = (t.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    t.iter().zip(y).map(|(a, b)| (a - tm) * (b - ym)).sum::<f64>() / t.iter().map(|a| (a - tm) * (a - tm)).sum::<f64>()
+}
+
+/// Free-sliding speed down a `deg` incline at time t under gravity ramped in
+/// as (1 − cos(πt/T))/2 over T = `ramp` (past the ramp).
+pub fn free_speed(deg: f64, t: f64, ramp: f64) -> f64 {
+    G * deg.to_radians().sin() * (t - ramp / 2.0)
+}
+
 pub fn scene_path(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
 }
