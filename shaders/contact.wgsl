@@ -1,8 +1,8 @@
 // contact.wgsl: `contact_correct` at nodes with several fields (physics.md
 // sections 2-3), mirroring src/cpu/contact.rs step for step: `contact_normals`,
 // `contact_pair`, `interface_pair`, `correct_node`. One thread per node; it owns every field of
-// its node, so only the tally needs atomics. NORMALS, DCHECK and PASS are
-// pipeline constants.
+// its node, so only the tally needs atomics. NORMALS, DCHECK, PASS,
+// RIGID_GEOMETRY and REGRESSION are pipeline constants.
 //
 // Stream compaction (GPU only): `contact_nodes` lists the nodes where two or
 // more fields are present (the first test of `correct_node`), `contact_args`
@@ -178,21 +178,24 @@ fn rigid_normal(r: u32, x: vec2<f32>) -> MaybeUnit {
     return MaybeUnit(-at.s.normal, at.ok);
 }
 
-// physics::contact::RigidFace: one deformable field's face against a rigid
-// partner, the node's normal and (position check) the field's gap.
-struct RigidFace {
+// physics::contact::Face: a field's face against its partner from geometry
+// (a rigid body's exact surface, `rigid_face`, or the particles' regression,
+// `regression_normal` in regression.wgsl); `present` is the Rust Option.
+struct Face {
+    present: bool,
     has_normal: bool,
     normal: vec2<f32>,
     has_gap: bool,
     gap: f32,
+    extrapolate: bool,
 }
 
-fn no_face() -> RigidFace {
-    return RigidFace(false, vec2<f32>(0.0, 0.0), false, 0.0);
+fn no_face() -> Face {
+    return Face(false, false, vec2<f32>(0.0, 0.0), false, 0.0, false);
 }
 
-fn rigid_face(r: u32, nn: MaybeUnit, a: Side) -> RigidFace {
-    var face = RigidFace(nn.ok, nn.v, false, 0.0);
+fn rigid_face(r: u32, nn: MaybeUnit, a: Side) -> Face {
+    var face = Face(true, nn.ok, nn.v, false, 0.0, true);
     if nn.ok && params.dcheck != 0u && params.contact_position > 0.0 && a.m > 0.0 {
         let sh = step_params.field_shift[r];
         let ca = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(a.c.x / a.m, a.c.y / a.m));
@@ -204,10 +207,10 @@ fn rigid_face(r: u32, nn: MaybeUnit, a: Side) -> RigidFace {
     return face;
 }
 
-// The gap along n between a and its partner (negative: overlap): a rigid
-// face's exact one where it has one, else the jump in contact vectors less
-// the cutoff of the position check.
-fn contact_gap(a: Side, b: Side, n: vec2<f32>, face: RigidFace) -> f32 {
+// The gap along n between a and its partner (negative: overlap): a face's
+// own where it has one, else the jump in contact vectors less the cutoff of
+// the position check.
+fn contact_gap(a: Side, b: Side, n: vec2<f32>, face: Face) -> f32 {
     if face.has_gap {
         return face.gap;
     }
@@ -218,13 +221,14 @@ fn contact_gap(a: Side, b: Side, n: vec2<f32>, face: RigidFace) -> f32 {
     return gap;
 }
 
-// The normal a pair's correction uses: the law's specified one, else a rigid
-// partner's exact face, else the normal method's.
-fn pair_normal(pl: PairLaw, face: RigidFace, a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
+// The normal a pair's correction uses: the law's specified one, else the
+// face's (a rigid partner's exact surface, or the particles' regression),
+// else the normal method's.
+fn pair_normal(pl: PairLaw, face: Face, a: Side, b: Side, b_rigid: bool) -> MaybeUnit {
     if pl.specified != 0u {
         return MaybeUnit(pl.normal, true);
     }
-    if RIGID_GEOMETRY && b_rigid {
+    if face.present {
         return MaybeUnit(face.normal, face.has_normal);
     }
     return contact_normals(a, b, b_rigid);
@@ -232,7 +236,7 @@ fn pair_normal(pl: PairLaw, face: RigidFace, a: Side, b: Side, b_rigid: bool) ->
 
 // The momentum change of `a` against partner `b` (a rigid field moving at vr,
 // or the lumped rest of the deformable fields) under the pair's law.
-fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: RigidFace, pl: PairLaw) -> PairResult {
+fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: PairLaw) -> PairResult {
     var dp: vec2<f32>;
     var m_red: f32;
     var df: vec2<f32>;
@@ -275,7 +279,8 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: RigidFace,
             }
         }
         var gap = contact_gap(a, b, n, face);
-        if PASS == PASS_POST_UPDATE {
+        let extrapolate = !face.present || !face.has_gap || face.extrapolate;
+        if PASS == PASS_POST_UPDATE && extrapolate {
             let dt = step_params.dt;
             gap += dt * (dn - 0.5 * dot2(df, n) * dt) / m_red;
         }
@@ -452,6 +457,8 @@ fn correct_node(n: u32) {
             var face = no_face();
             if RIGID_GEOMETRY {
                 face = rigid_face(r, normal, side[a]);
+            } else if REGRESSION {
+                face = regression_normal(n, a, 1u << r);
             }
             let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(a, r));
             rec = record(rec, res);
@@ -467,7 +474,11 @@ fn correct_node(n: u32) {
         let b = deformable[1];
         var d = vec2<f32>(0.0, 0.0);
         var fa = vec2<f32>(0.0, 0.0);
-        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), no_face(), law(a, b));
+        var face = no_face();
+        if REGRESSION {
+            face = regression_normal(n, a, 1u << b);
+        }
+        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), face, law(a, b));
         rec = record(rec, res);
         if pair_changes(res) {
             d = res.d;
@@ -483,16 +494,22 @@ fn correct_node(n: u32) {
             let a = deformable[k];
             var rest: Side;
             var main_b = a;
+            var others = 0u;
             for (var k2 = 0u; k2 < nd; k2++) {
                 let b = deformable[k2];
                 if b != a {
                     rest = side_add(rest, side[b]);
+                    others |= 1u << b;
                     if main_b == a || side[b].m > side[main_b].m {
                         main_b = b;
                     }
                 }
             }
-            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), no_face(), law(a, main_b));
+            var face = no_face();
+            if REGRESSION {
+                face = regression_normal(n, a, others);
+            }
+            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), face, law(a, main_b));
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;

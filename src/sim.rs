@@ -314,7 +314,7 @@ fn write_vtk(
     } else {
         None
     };
-    let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, time, n));
+    let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, time, n, particles));
     let name = format!("{}/particles_{frame:05}.vtp", vtk::VTK_DIR);
     let path = dir.join(&name);
     write_atomic(&path, &vtk::particles_vtp(model, particles, contacts.as_deref(), time)).map_err(|e| io(&path, &e))?;

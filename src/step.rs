@@ -23,6 +23,9 @@ pub enum Stage {
     /// Scatter mass, momentum (and volume, volume gradient, contact vector when in
     /// contact mode; and internal force when `forces`).
     P2g { forces: bool },
+    /// List each particle under its nearest node, for the regression normals
+    /// (physics::regression) of the contact passes until the next P2G.
+    BinParticles,
     /// Contact detection, normals and momentum correction at multi-field nodes.
     ContactCorrect(ContactPass),
     /// Strain and stress from the grid velocity gradient over `fraction`·Δt.
@@ -44,9 +47,10 @@ pub enum Stage {
 impl Stage {
     /// One stage of each kind (the parameters are arbitrary), for what is per
     /// kind: the kernels (gpu::kernels::ShaderFile::entry_points).
-    pub const EACH: [Stage; 9] = [
+    pub const EACH: [Stage; 10] = [
         Stage::ResetGrid,
         Stage::P2g { forces: false },
+        Stage::BinParticles,
         Stage::ContactCorrect(ContactPass::PostExtrapolation),
         Stage::UpdateStress { fraction: 1.0 },
         Stage::GridForces,
@@ -62,6 +66,7 @@ impl Stage {
         match self {
             Stage::ResetGrid => "reset_grid",
             Stage::P2g { .. } => "p2g",
+            Stage::BinParticles => "bin_particles",
             Stage::ContactCorrect(_) => "contact_correct",
             Stage::UpdateStress { .. } => "update_stress",
             Stage::GridForces => "grid_forces",
@@ -83,6 +88,9 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
             forces: config.forces_in_p2g(),
         },
     ];
+    if config.regression {
+        s.push(BinParticles);
+    }
     if contact {
         s.push(ContactCorrect(ContactPass::PostExtrapolation));
     }
@@ -103,6 +111,9 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
         Method::Usf => s.push(G2p),
         Method::UslPlus | Method::UsavgPlus => {
             s.extend([G2p, ResetGrid, P2g { forces: false }]);
+            if config.regression {
+                s.push(BinParticles);
+            }
             if contact {
                 s.push(ContactCorrect(ContactPass::Reextrapolation));
             }

@@ -138,9 +138,17 @@ fn configs() -> Vec<StepConfig> {
                 contact: None,
                 has_rigid: false,
                 rigid_geometry: false,
+                regression: false,
                 scatter: Default::default(),
             });
-            for normals in [Normals::MaxGrad, Normals::MaxVol, Normals::AvgGrad, Normals::OwnGrad, Normals::Specified] {
+            for normals in [
+                Normals::MaxGrad,
+                Normals::MaxVol,
+                Normals::AvgGrad,
+                Normals::OwnGrad,
+                Normals::Specified,
+                Normals::Logistic,
+            ] {
                 for (dcheck, position) in [(false, None), (true, None), (true, Some(0.8))] {
                     for (n_fields, has_rigid, rigid_geometry) in [(2, false, false), (3, true, false), (3, true, true)] {
                         let contact = Some(MultimaterialSpec {
@@ -158,6 +166,7 @@ fn configs() -> Vec<StepConfig> {
                             contact,
                             has_rigid,
                             rigid_geometry,
+                            regression: normals == Normals::Logistic,
                             scatter: mmpm::model::ContactScatter::ALL,
                         });
                     }

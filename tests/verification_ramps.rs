@@ -135,3 +135,92 @@ fn v9_blocks_on_drawn_ramps_gpu_matches_cpu() {
         assert!((cpu.1 - gpu.1).abs() <= 0.005 * scale, "{deg}° mu={mu}: CPU {cpu:?}, GPU {gpu:?}");
     }
 }
+
+/// A 10 mm elastic block (E = 1 MPa) sliding at μ = 0.2 down an elastic,
+/// not rigid, wedge (E = 5 MPa, a 50 mm right triangle resting on a fixed
+/// floor) whose face is drawn at 30° to the grid: the two deformable bodies
+/// meet along a face off the grid axes, so the normal and the gap come from
+/// the particles (`normals = "logistic"`, with the gap check). Both bodies use
+/// `lattice = "body"` (the wedge's first edge is its face): on grid-aligned
+/// lattices two staircase faces interlock and the block sticks with every
+/// normal method, regression included (docs/verification.md V9).
+fn wedge_scene() -> String {
+    let (s, c) = 30f64.to_radians().sin_cos();
+    let (x0, x1) = (0.005, 0.055);
+    let top = (x1 - x0) * 30f64.to_radians().tan();
+    let (half, d) = (0.005, 0.012);
+    let p = [x0 + d * c, top - d * s];
+    let bc = [p[0] + s * half, p[1] + c * half];
+    format!(
+        r#"
+[run]
+end_time = 0.03
+output_interval = 0.001
+gravity = [0.0, -9.80665]
+gravity_ramp = {RAMP}
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.06, 0.035]
+cell = 0.001
+bc = {{ bottom = "fixed" }}
+
+[[material]]
+name = "block"
+kind = "elastic"
+E = 1.0e6
+nu = 0.33
+rho = 1000.0
+
+[[material]]
+name = "wedge"
+kind = "elastic"
+E = 5.0e6
+nu = 0.33
+rho = 1000.0
+
+[[body]]
+material = "wedge"
+shape = {{ polygon = [[{x1}, 0.0], [{x0}, {top}], [{x0}, 0.0]] }}
+lattice = "body"
+
+[[body]]
+material = "block"
+shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = -30.0 }} }}
+lattice = "body"
+
+[multimaterial]
+dcheck = true
+normals = "logistic"
+
+[[contact]]
+materials = ["block", "wedge"]
+law = "coulomb"
+friction = 0.2
+"#,
+        bc[0] - half,
+        bc[1] - half,
+        bc[0] + half,
+        bc[1] + half,
+    )
+}
+
+#[test]
+fn v9_block_slides_on_an_elastic_wedge_cpu() {
+    let m = model(&parse(&wedge_scene()));
+    let out = run_on(Path::Cpu, &m).unwrap();
+    // Down the face: +x and −y.
+    let (s, c) = 30f64.to_radians().sin_cos();
+    let (t, v): (Vec<f64>, Vec<f64>) = out
+        .material_rows(0)
+        .iter()
+        .filter(|r| r.time >= 0.015)
+        .map(|r| (r.time, r.v[0] * c - r.v[1] * s))
+        .unzip();
+    let a = slope(&t, &v);
+    let exact = G * (0.5 - 0.2 * c);
+    let e = (a - exact) / exact;
+    eprintln!("V9 elastic wedge 30° mu=0.2: a = {a:.5} m/s², exact {exact:.5} ({:+.3}%)", 100.0 * e);
+    // Measured −4.1% (the wedge gives under the block; −3.8% at 0.5 mm cells).
+    assert!(e.abs() < 0.05, "a = {a}, exact {exact} ({:+.2}%)", 100.0 * e);
+}

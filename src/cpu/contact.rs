@@ -7,12 +7,13 @@ use crate::model::{node, MAX_FIELDS};
 use crate::physics::contact::{
     contact_pair, lumped_rest, neg, node_position, read_node, rigid_face, rigid_normal, ContactCtx, ContactTally, NodeFields, PairResult,
 };
-use crate::scene::Normals;
+use crate::physics::regression::{regression_normal, Linking};
+use crate::scene::{Normals, ShapeFunction};
 use crate::step::ContactPass;
 use rayon::prelude::*;
 
 /// Correct one node's fields in place.
-fn correct_node(ctx: &ContactCtx, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
+fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
     let nf = ctx.nf;
     let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
         return;
@@ -59,11 +60,16 @@ fn correct_node(ctx: &ContactCtx, node: usize, fields: &mut [f32], tally: &mut C
         PairResult::LowMass => low_mass = true,
         PairResult::Separate => {}
     };
+    // A regression face of a against the fields in `partner` (a bit each).
+    let regression = |a: usize, partner: u32| linking.and_then(|l| regression_normal(&l.query(ctx.params, node, a, partner)));
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
         let normal = ctx.geometry.map(|g| (g, rigid_normal(ctx.step, g, r, node_position(ctx.params, node))));
         for &a in deformable {
-            let face = normal.map(|(g, n)| rigid_face(ctx.params, ctx.step, g, r, n, &side[a]));
+            let face = match normal {
+                Some((g, n)) => Some(rigid_face(ctx.params, ctx.step, g, r, n, &side[a])),
+                None => regression(a, 1 << r),
+            };
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[a * nf + r]);
             record(res, &mut change[a], &mut force[a]);
         }
@@ -72,7 +78,8 @@ fn correct_node(ctx: &ContactCtx, node: usize, fields: &mut [f32], tally: &mut C
         // conserved to round-off.
         let (a, b) = (deformable[0], deformable[1]);
         let (mut d, mut fa) = ([0.0f32; 2], [0.0f32; 2]);
-        record(contact_pair(ctx, &side[a], &side[b], None, None, &ctx.laws[a * nf + b]), &mut d, &mut fa);
+        let face = regression(a, 1 << b);
+        record(contact_pair(ctx, &side[a], &side[b], None, face, &ctx.laws[a * nf + b]), &mut d, &mut fa);
         change[a] = d;
         change[b] = neg(d);
         force[a] = fa;
@@ -81,7 +88,9 @@ fn correct_node(ctx: &ContactCtx, node: usize, fields: &mut [f32], tally: &mut C
         // Each against the lumped rest, from the uncorrected momenta.
         for &a in deformable {
             let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
-            let res = contact_pair(ctx, &side[a], &rest, None, None, &ctx.laws[a * nf + main]);
+            let others = deformable.iter().filter(|&&b| b != a).fold(0u32, |m, &b| m | 1 << b);
+            let face = regression(a, others);
+            let res = contact_pair(ctx, &side[a], &rest, None, face, &ctx.laws[a * nf + main]);
             record(res, &mut change[a], &mut force[a]);
         }
     }
@@ -141,6 +150,11 @@ impl CpuSolver {
             step: &self.step_params,
             geometry: ContactCtx::geometry_of(&self.model),
         };
+        let linking = self.model.config.regression.then_some(Linking {
+            particles: &self.particles,
+            bins: &self.bins,
+            ugimp: self.model.config.shape == ShapeFunction::Ugimp,
+        });
         let node_len = ctx.nf * ctx.stride;
         // One tally per row of the active region, summed in row order: the
         // tally does not depend on threads.
@@ -150,7 +164,7 @@ impl CpuSolver {
             .map(|(first, row)| {
                 let mut t = ContactTally::default();
                 for (k, fields) in row.chunks_mut(node_len).enumerate() {
-                    correct_node(&ctx, first + k, fields, &mut t);
+                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut t);
                 }
                 t
             })

@@ -9,6 +9,7 @@ mod stress;
 
 use crate::error::SolverError;
 use crate::model::{Model, Particle, StepParams};
+use crate::physics::regression::ParticleBins;
 use crate::physics::ContactTally;
 use crate::solver::Solver;
 use crate::step::{stages, Stage};
@@ -28,6 +29,8 @@ pub struct CpuSolver {
     pub(crate) active: grid::Region,
     pub(crate) step_params: StepParams,
     pub(crate) tally: ContactTally,
+    /// The particles by nearest node, for regression normals (empty otherwise).
+    pub(crate) bins: ParticleBins,
     /// First particle found outside the grid, non-finite or inverted.
     pub(crate) fault: Option<u32>,
     stages: Vec<Stage>,
@@ -49,6 +52,7 @@ impl CpuSolver {
             active: grid::Region::EMPTY,
             step_params: model.step_params(0.0),
             tally: ContactTally::default(),
+            bins: ParticleBins::default(),
             fault: None,
             stages: stages(&model.config),
             step: 0,
@@ -75,6 +79,7 @@ impl Solver for CpuSolver {
         match stage {
             Stage::ResetGrid => self.reset_grid(),
             Stage::P2g { forces } => self.p2g(forces),
+            Stage::BinParticles => self.bins.build(&self.model.params, &self.particles),
             Stage::ContactCorrect(pass) => self.contact_correct(pass),
             Stage::UpdateStress { fraction } => self.update_stress(fraction),
             Stage::GridForces => self.grid_forces(),

@@ -96,6 +96,12 @@ pub const REGION_TOUCHED: usize = 2;
 /// REGION_TOUCHED, in the same layout.
 pub const REGION_SWEPT: usize = 6;
 pub const LIST_NODES: usize = 10;
+/// With regression normals, the particle bins follow the contact list
+/// (shaders/regression.wgsl): `n_nodes` heads from this word, then one word
+/// per particle.
+pub fn bins_head(n_nodes: usize) -> usize {
+    LIST_NODES + n_nodes
+}
 /// A box holding no node (i0 > i1, j0 > j1): what atomicMin/Max grow from.
 pub const EMPTY_BOX: [u32; 4] = [u32::MAX, 0, u32::MAX, 0];
 /// Indirect dispatch arguments (x, y, z, pad) in the `dispatch_args` buffer,
@@ -217,7 +223,16 @@ impl GpuBuffers {
             )));
         }
         let node_words = model.n_nodes() * model.fields.len() * model.config.node_stride();
-        let sizes = [("particle", model.particles.len() * std::mem::size_of::<Particle>()), ("node", node_words * 4)];
+        let list_words = match model.config.contact {
+            Some(_) if model.config.regression => bins_head(model.n_nodes()) + model.n_nodes() + model.particles.len(),
+            Some(_) => LIST_NODES + model.n_nodes(),
+            None => LIST_NODES,
+        };
+        let sizes = [
+            ("particle", model.particles.len() * std::mem::size_of::<Particle>()),
+            ("node", node_words * 4),
+            ("node list", list_words * 4),
+        ];
         for (what, bytes) in sizes {
             let max = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
             if bytes as u64 > max {
@@ -247,11 +262,6 @@ impl GpuBuffers {
         });
         let status = init("status", bytemuck::cast_slice(&[NO_FAULT; STATUS_WORDS]), storage);
         let tally = init("tally", bytemuck::cast_slice(&[0u32; TALLY_WORDS]), storage);
-        let list_words = if model.config.contact.is_some() {
-            LIST_NODES + model.n_nodes()
-        } else {
-            LIST_NODES
-        };
         let mut list = vec![0u32; list_words];
         list[REGION_TOUCHED..REGION_TOUCHED + 4].copy_from_slice(&EMPTY_BOX);
         list[REGION_SWEPT..REGION_SWEPT + 4].copy_from_slice(&EMPTY_BOX);

@@ -22,6 +22,8 @@ pub const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 pub const MATERIALS_WGSL: &str = include_str!("../../shaders/materials.wgsl");
 /// The rigid surfaces (binding 9): only the contact module reads them.
 pub const GEOMETRY_WGSL: &str = include_str!("../../shaders/geometry.wgsl");
+/// Regression normals and `bin_particles`: contact module only.
+pub const REGRESSION_WGSL: &str = include_str!("../../shaders/regression.wgsl");
 pub const ATOMICS_NATIVE_WGSL: &str = include_str!("../../shaders/atomics_native.wgsl");
 pub const ATOMICS_CAS_WGSL: &str = include_str!("../../shaders/atomics_cas.wgsl");
 pub const NODES_PLAIN_WGSL: &str = include_str!("../../shaders/nodes_plain.wgsl");
@@ -76,7 +78,7 @@ impl ShaderFile {
         match stage {
             Stage::ResetGrid | Stage::UpdateMomenta | Stage::GridBc => ShaderFile::Grid,
             Stage::P2g { .. } | Stage::GridForces => ShaderFile::P2g,
-            Stage::ContactCorrect(_) => ShaderFile::Contact,
+            Stage::ContactCorrect(_) | Stage::BinParticles => ShaderFile::Contact,
             Stage::UpdateStress { .. } => ShaderFile::Stress,
             Stage::G2p | Stage::StressG2p => ShaderFile::G2p,
         }
@@ -145,9 +147,13 @@ pub fn module_source(file: ShaderFile, nodes: NodeAccess) -> String {
         NodeAccess::Cas => ATOMICS_CAS_WGSL,
         NodeAccess::Plain => NODES_PLAIN_WGSL,
     };
-    let geometry = if file == ShaderFile::Contact { GEOMETRY_WGSL } else { "" };
+    let (geometry, regression) = if file == ShaderFile::Contact {
+        (GEOMETRY_WGSL, REGRESSION_WGSL)
+    } else {
+        ("", "")
+    };
     format!(
-        "{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{geometry}\n{}",
+        "{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{geometry}\n{}\n{regression}",
         wgsl_prelude(),
         file.source()
     )
@@ -234,11 +240,14 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             (with(&scatter), Threads::Particles)
         }
         Stage::GridForces => (with(&[("SHAPE", shape)]), Threads::Particles),
+        Stage::BinParticles => (grid.clone(), Threads::Particles),
         Stage::ContactCorrect(pass) => {
             let c = config.contact?;
             let options = [
+                ("SHAPE", shape),
                 ("NORMALS", c.normals.index() as f64),
                 ("RIGID_GEOMETRY", b(config.rigid_geometry)),
+                ("REGRESSION", b(config.regression)),
                 ("DCHECK", b(c.dcheck)),
                 ("PASS", pass as u32 as f64),
                 ("COMPACT", 1.0),

@@ -369,6 +369,11 @@ impl GpuSolver {
                 }),
                 _ => None,
             };
+            if p.stage == Stage::BinParticles {
+                // Empty every node's list; bin_particles refills them.
+                let n = self.model.n_nodes() as u64;
+                encoder.clear_buffer(&self.buffers.contact_list, 4 * buffers::bins_head(n as usize) as u64, Some(4 * n));
+            }
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some(p.stage.name()),
                 timestamp_writes,

@@ -182,6 +182,9 @@ pub struct StepConfig {
     /// Contact against rigid partners takes normals (and position-check gaps)
     /// from their exact surfaces (`Model::geometry`).
     pub rigid_geometry: bool,
+    /// Contact normals from a regression of the particles a node sees
+    /// (`normals = "logistic"`): the particles are binned by node each P2G.
+    pub regression: bool,
     /// Which contact quantities P2G scatters (none without contact).
     pub scatter: ContactScatter,
 }
@@ -212,7 +215,10 @@ impl ContactScatter {
         let interface = pairs().any(|k| laws[k].law == LAW_INTERFACE);
         // A law that moves with the centre of mass needs no normal.
         let computed_normals = pairs().any(|k| laws[k].law != LAW_SINGLE && laws[k].specified == 0);
-        let volume_normals = matches!(mm.normals, crate::scene::Normals::MaxVol | crate::scene::Normals::AvgGrad);
+        let volume_normals = matches!(
+            mm.normals,
+            crate::scene::Normals::MaxVol | crate::scene::Normals::AvgGrad | crate::scene::Normals::Logistic
+        );
         ContactScatter {
             volume: mm.vmin > 0.0 || interface || rigid_fields > 1 || (computed_normals && volume_normals),
             gradient: computed_normals,
@@ -287,6 +293,7 @@ impl Model {
             contact,
             has_rigid: fields.iter().any(|f| f.rigid),
             rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
+            regression: contact.is_some_and(|c| c.normals == crate::scene::Normals::Logistic),
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),

@@ -6,6 +6,7 @@
 //! strain: zero shear out of plane) because ParaView expects 3 and 6 components.
 
 use crate::model::{node, Model, Particle};
+use crate::physics::regression::{Linking, ParticleBins};
 use crate::physics::{node_contact, shape, NodeContact};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -127,14 +128,26 @@ pub fn green_strain(h: [f32; 4]) -> [f32; 6] {
 }
 
 /// The contact diagnostics of every node that `contact_correct` looks at
-/// (node index, diagnostics), for both files of one output time.
-pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32]) -> Vec<(usize, NodeContact)> {
+/// (node index, diagnostics), for both files of one output time. Regression
+/// normals are fitted to `particles` as they are now, one step after the
+/// grid's state (the particles have moved since).
+pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], particles: &[Particle]) -> Vec<(usize, NodeContact)> {
     let len = model.params.n_fields as usize * model.params.node_stride as usize;
     let step = model.step_params(time);
+    let mut bins = ParticleBins::default();
+    if model.config.regression {
+        bins.build(&model.params, particles);
+    }
+    let linking = Linking {
+        particles,
+        bins: &bins,
+        ugimp: model.config.shape == crate::scene::ShapeFunction::Ugimp,
+    };
+    let linking = model.config.regression.then_some(&linking);
     nodes
         .chunks_exact(len)
         .enumerate()
-        .filter_map(|(i, q)| node_contact(model, &step, i, q).map(|c| (i, c)))
+        .filter_map(|(i, q)| node_contact(model, &step, linking, i, q).map(|c| (i, c)))
         .collect()
 }
 

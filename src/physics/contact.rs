@@ -4,6 +4,7 @@
 //! same names (docs/physics.md §2–4).
 
 use super::geometry::rigid_surface;
+use super::regression::{regression_normal, Linking};
 use crate::model::{node, Model, PairLaw, Params, RigidGeometry, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
@@ -89,18 +90,26 @@ pub fn rigid_normal(step: &StepParams, geometry: &RigidGeometry, r: usize, x: [f
     rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, x).map(|sp| neg(sp.normal))
 }
 
+/// A field's face against its partner found from geometry rather than from
+/// the node's gradients: a rigid body's exact surface (`rigid_face`) or the
+/// particles' regression (`regression_normal`). Its normal replaces the
+/// normal method's, and its gap, where it has one, the contact vectors'.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Face {
+    pub normal: Option<[f32; 2]>,
+    pub gap: Option<f32>,
+    /// Whether the post-update pass predicts the gap over the step from the
+    /// node's momenta (as for contact vectors). A regression gap measures the
+    /// particles themselves and is taken as it is, as NairnMPM does.
+    pub extrapolate: bool,
+}
+
 /// One deformable field's face against a rigid partner: the node's
 /// `rigid_normal` and, with the position check, the field's gap to the
 /// surface: the signed distance of its centre of mass at the node, less half
 /// the cutoff (the cutoff spans both fields' centres of mass, of which only
 /// the deformable one is not on the surface here).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RigidFace {
-    pub normal: Option<[f32; 2]>,
-    pub gap: Option<f32>,
-}
-
-pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, r: usize, normal: Option<[f32; 2]>, a: &Side) -> RigidFace {
+pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, r: usize, normal: Option<[f32; 2]>, a: &Side) -> Face {
     let gap = match normal {
         Some(n) if params.dcheck != 0 && params.contact_position > 0.0 && a.m > 0.0 => {
             let shift = [step.field_shift[r][0], step.field_shift[r][1]];
@@ -109,7 +118,11 @@ pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, 
         }
         _ => None,
     };
-    RigidFace { normal, gap }
+    Face {
+        normal,
+        gap,
+        extrapolate: true,
+    }
 }
 
 /// One (field, node) as the contact code reads it.
@@ -170,10 +183,10 @@ pub fn contact_jump(a: &Side, b: &Side) -> [f32; 2] {
     [b.c[0] / b.m - a.c[0] / a.m, b.c[1] / b.m - a.c[1] / a.m]
 }
 
-/// The gap along n between a and its partner (negative: overlap): a rigid
-/// face's exact one where it has one, else the jump in contact vectors less
-/// the cutoff of the position check.
-pub fn contact_gap(params: &Params, a: &Side, b: &Side, n: [f32; 2], face: Option<RigidFace>) -> f32 {
+/// The gap along n between a and its partner (negative: overlap): a face's
+/// own where it has one, else the jump in contact vectors less the cutoff of
+/// the position check.
+pub fn contact_gap(params: &Params, a: &Side, b: &Side, n: [f32; 2], face: Option<Face>) -> f32 {
     if let Some(g) = face.and_then(|f| f.gap) {
         return g;
     }
@@ -211,7 +224,7 @@ pub fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_r
                     rigid_n()
                 }
             }
-            Normals::AvgGrad => {
+            Normals::AvgGrad | Normals::Logistic => {
                 let d = [ga[0] - gb[0], ga[1] - gb[1]];
                 if len(d) / (a.vol + b.vol) >= rigid_bias * len(gb) / b.vol {
                     unit(d)
@@ -236,14 +249,16 @@ pub fn contact_normals(method: Normals, rigid_bias: f32, a: &Side, b: &Side, b_r
                 unit(neg(gb))
             }
         }
-        Normals::AvgGrad => unit([ga[0] - gb[0], ga[1] - gb[1]]),
+        // Logistic: where a node's particles give no fit (regression_normal).
+        Normals::AvgGrad | Normals::Logistic => unit([ga[0] - gb[0], ga[1] - gb[1]]),
         Normals::OwnGrad | Normals::Specified => unit(ga),
     }
 }
 
-/// The normal a pair's correction uses: the law's specified one, else a
-/// rigid partner's exact face, else the normal method's.
-pub fn pair_normal(method: Normals, params: &Params, law: &PairLaw, face: Option<RigidFace>, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
+/// The normal a pair's correction uses: the law's specified one, else the
+/// face's (a rigid partner's exact surface, or the particles' regression),
+/// else the normal method's.
+pub fn pair_normal(method: Normals, params: &Params, law: &PairLaw, face: Option<Face>, a: &Side, b: &Side, b_rigid: bool) -> Option<[f32; 2]> {
     if law.specified != 0 {
         Some(law.normal)
     } else if let Some(f) = face {
@@ -277,7 +292,7 @@ pub enum PairResult {
 
 /// The momentum change of `a` against partner `b` (a rigid field, or the lumped
 /// rest of the deformable fields) under the pair's law.
-pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, face: Option<RigidFace>, law: &PairLaw) -> PairResult {
+pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, face: Option<Face>, law: &PairLaw) -> PairResult {
     let (dp, m_red, df, big_m) = match b_rigid {
         Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
         None => {
@@ -320,7 +335,8 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
             }
         }
         let mut gap = contact_gap(ctx.params, a, b, n, face);
-        if ctx.pass == ContactPass::PostUpdate {
+        let extrapolate = face.is_none_or(|f| f.gap.is_none() || f.extrapolate);
+        if ctx.pass == ContactPass::PostUpdate && extrapolate {
             let dt = ctx.step.dt;
             gap += dt * (dn - 0.5 * dot(df, n) * dt) / m_red;
         }
@@ -475,7 +491,7 @@ pub struct NodeContact {
 
 /// `None` unless the node holds two or more fields above the emptiness floors
 /// and the Vmin volume, i.e. unless `contact_correct` would look at it.
-pub fn node_contact(model: &Model, step: &StepParams, node: usize, fields: &[f32]) -> Option<NodeContact> {
+pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>, node: usize, fields: &[f32]) -> Option<NodeContact> {
     let spec = model.config.contact?;
     let params = &model.params;
     let geometry = ContactCtx::geometry_of(model);
@@ -483,6 +499,7 @@ pub fn node_contact(model: &Model, step: &StepParams, node: usize, fields: &[f32
     let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
     let mut out = NodeContact { present, ..Default::default() };
     let rigid_n = rigid.zip(geometry).map(|(r, g)| (r, g, rigid_normal(step, g, r, node_position(params, node))));
+    let regression = |a: usize, partner: u32| linking.and_then(|l| regression_normal(&l.query(params, node, a, partner)));
     for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
@@ -490,7 +507,14 @@ pub fn node_contact(model: &Model, step: &StepParams, node: usize, fields: &[f32
             None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
         };
         let law = &model.laws[a * nf + main];
-        let face = rigid_n.map(|(r, g, n)| rigid_face(params, step, g, r, n, &side[a]));
+        let others = match rigid {
+            Some(r) => 1 << r,
+            None => (0..nf).filter(|&b| b != a && present[b]).fold(0u32, |m, b| m | 1 << b),
+        };
+        let face = match rigid_n {
+            Some((r, g, n)) => Some(rigid_face(params, step, g, r, n, &side[a])),
+            None => regression(a, others),
+        };
         let n = pair_normal(spec.normals, params, law, face, &side[a], &partner, rigid.is_some());
         out.normal[a] = n;
         if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {

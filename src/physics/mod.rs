@@ -6,6 +6,7 @@
 pub mod contact;
 pub mod geometry;
 pub mod materials;
+pub mod regression;
 pub mod shape;
 
 pub use contact::{node_contact, ContactTally, NodeContact};

@@ -314,6 +314,9 @@ pub enum Normals {
     OwnGrad,
     /// Every pair uses the fixed `normal` of its [[contact]] row.
     Specified,
+    /// Logistic regression of the particles a node sees, with their gap
+    /// (physics::regression); volume gradients where it has no fit.
+    Logistic,
 }
 
 impl Normals {
@@ -324,10 +327,11 @@ impl Normals {
             Normals::AvgGrad => 2,
             Normals::OwnGrad => 3,
             Normals::Specified => 4,
+            Normals::Logistic => 5,
         }
     }
     pub fn name(self) -> &'static str {
-        ["maxgrad", "maxvol", "avggrad", "owngrad", "specified"][self.index() as usize]
+        ["maxgrad", "maxvol", "avggrad", "owngrad", "specified", "logistic"][self.index() as usize]
     }
 }
 
@@ -1195,11 +1199,12 @@ impl Validator<'_> {
                 "avggrad" => Normals::AvgGrad,
                 "owngrad" => Normals::OwnGrad,
                 "specified" => Normals::Specified,
+                "logistic" => Normals::Logistic,
                 other => {
                     return Err(self.err(
                         "multimaterial.normals",
                         format!("unknown normal method '{other}'"),
-                        "use maxgrad, maxvol, avggrad, owngrad (or 0–3), or specified",
+                        "use maxgrad, maxvol, avggrad, owngrad (or 0–3), logistic (or 6, NairnMPM's number) or specified",
                     ))
                 }
             },
@@ -1208,11 +1213,12 @@ impl Validator<'_> {
                 1 => Normals::MaxVol,
                 2 => Normals::AvgGrad,
                 3 => Normals::OwnGrad,
+                6 => Normals::Logistic,
                 other => {
                     return Err(self.err(
                         "multimaterial.normals",
                         format!("unknown normal method {other}"),
-                        "use 0 (maxgrad), 1 (maxvol), 2 (avggrad) or 3 (owngrad)",
+                        "use 0 (maxgrad), 1 (maxvol), 2 (avggrad), 3 (owngrad) or 6 (logistic); specified and linear regression (4, 5) have no number here: write normals = \"specified\" for fixed normals",
                     ))
                 }
             },

@@ -977,16 +977,14 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             Some(v) => return Err(self.err(c, format!("Dcheck = {v}"), "use Dcheck=\"0\" or \"1\"")),
         });
         match self.attr_num(c, "Normals")? {
-            None => {
-                mm.normals = Some(NormalsValue::Name("maxgrad".into()));
-                self.note(c, "no Normals: NairnMPM 19 defaults to logistic-regression normals, which mmpm does not implement; using maxgrad (exact on flat rigid surfaces); set Normals=\"0\"–\"3\" to choose");
-            }
+            // NairnMPM 19's default is its logistic regression.
+            None | Some(6.0) => mm.normals = Some(NormalsValue::Name("logistic".into())),
             Some(v) if [0.0, 1.0, 2.0, 3.0].contains(&v) => mm.normals = Some(NormalsValue::Number(v as i64)),
             Some(v) => {
                 return Err(self.err(
                     c,
-                    format!("Normals = {v} (specified, linear or logistic regression) is not implemented"),
-                    "use Normals=\"0\" (maxgrad), \"1\" (maxvol), \"2\" (avggrad) or \"3\" (owngrad); for a fixed normal write the scene in TOML with a [[contact]] normal",
+                    format!("Normals = {v} (specified or linear regression) is not implemented"),
+                    "use Normals=\"0\" (maxgrad), \"1\" (maxvol), \"2\" (avggrad), \"3\" (owngrad) or \"6\" (logistic regression, the default); for a fixed normal write the scene in TOML with a [[contact]] normal",
                 ))
             }
         }
