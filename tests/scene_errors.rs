@@ -207,3 +207,25 @@ fn other_checks() {
         &["need a [multimaterial] table"],
     );
 }
+
+/// `normals = "logistic"` (or NairnMPM's number 6) turns the gap check on
+/// unless the scene turns it off; unknown numbers name the ones there are.
+#[test]
+fn logistic_normals_and_their_gap_check() {
+    let mm = |body: &str| {
+        Scene::parse(&format!("{GOOD}\n[multimaterial]\n{body}\n[[contact]]\nlaw = \"stick\"\n"), "s.toml")
+            .unwrap()
+            .multimaterial
+            .unwrap()
+    };
+    let l = mm("normals = \"logistic\"");
+    assert_eq!((l.normals, l.dcheck), (mmpm::scene::Normals::Logistic, true));
+    let n = mm("normals = 6\ndcheck = false");
+    assert_eq!((n.normals, n.dcheck), (mmpm::scene::Normals::Logistic, false));
+    assert!(!mm("normals = \"avggrad\"").dcheck);
+    check(
+        &format!("{GOOD}\n[multimaterial]\nnormals = 5\n[[contact]]\nlaw = \"stick\"\n"),
+        Some("multimaterial.normals"),
+        &["unknown normal method 5", "6 (logistic)"],
+    );
+}

@@ -25,7 +25,8 @@ fn nairnmpm_inputs_through_mmpm_run_on_the_cpu() {
         assert!(o.status.success(), "{name}: {err}");
         // What the importer could not carry over is said, with the line.
         assert!(err.contains(&format!("{name}:27: <ArchiveRoot>")), "{err}");
-        assert!(err.contains("logistic-regression"), "{err}");
+        // No Normals is NairnMPM's logistic regression, which mmpm runs as is: nothing to say.
+        assert!(!err.contains("Normals"), "{err}");
         let hist = std::fs::read_to_string(out.join("history.csv")).unwrap();
         let rows: Vec<(f64, f64)> = hist
             .lines()

@@ -305,7 +305,14 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
         .saturating_mul(3)
         .saturating_add(grid_bytes.saturating_mul(1 + threads))
         .saturating_add(extra);
-    let list_bytes = if contact { nodes.saturating_mul(4) } else { 0 };
+    // The contact list, and with regression normals the particle bins
+    // (a head per node, a link per particle) after it.
+    let regression = contact && scene.multimaterial.is_some_and(|m| m.normals == crate::scene::Normals::Logistic);
+    let list_bytes = match (contact, regression) {
+        (true, true) => nodes.saturating_mul(8).saturating_add(particles.saturating_mul(4)),
+        (true, false) => nodes.saturating_mul(4),
+        _ => 0,
+    };
     let gpu_device_bytes = particle_bytes.saturating_add(grid_bytes).saturating_add(list_bytes);
     let gpu_host_bytes = particle_bytes.saturating_mul(2).saturating_add(extra);
     MemoryEstimate {

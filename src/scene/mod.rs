@@ -1260,7 +1260,8 @@ impl Validator<'_> {
                 ))
             }
         };
-        let dcheck = m.dcheck.unwrap_or(false);
+        // Regression normals come with their gap, so they check it unless told not to.
+        let dcheck = m.dcheck.unwrap_or(normals == Normals::Logistic);
         if contact_position.is_some() && !dcheck {
             return Err(self.err(
                 "multimaterial.contact_position",
