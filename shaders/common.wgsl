@@ -46,6 +46,7 @@ override FORCES: bool = false;       // p2g: scatter internal forces (USL)
 override POSITION_VECTOR: bool = false; // contact vector: x (true) or x - x0
 override NORMALS: u32 = NORMALS_AVGGRAD; // contact normals, NORMALS_*
 override RIGID_GEOMETRY: bool = false; // contact: rigid partners' normals and gaps from their exact shapes (geometry.wgsl)
+override RIGID_PARTICLE_GAP: bool = false; // contact: gaps to rigid surfaces from the particles (regression.wgsl)
 override REGRESSION: bool = false;   // contact: deformable partners' normals and gaps from the particles (regression.wgsl)
 override DCHECK: bool = false;       // contact gap check
 override PASS: u32 = PASS_POST_EXTRAPOLATION; // contact correction PASS_*

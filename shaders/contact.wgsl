@@ -2,7 +2,7 @@
 // sections 2-3), mirroring src/cpu/contact.rs step for step: `contact_normals`,
 // `contact_pair`, `interface_pair`, `correct_node`. One thread per node; it owns every field of
 // its node, so only the tally needs atomics. NORMALS, DCHECK, PASS,
-// RIGID_GEOMETRY and REGRESSION are pipeline constants.
+// RIGID_GEOMETRY, RIGID_PARTICLE_GAP and REGRESSION are pipeline constants.
 //
 // Stream compaction (GPU only): `contact_nodes` lists the nodes where two or
 // more fields are present (the first test of `correct_node`), `contact_args`
@@ -194,9 +194,15 @@ fn no_face() -> Face {
     return Face(false, false, vec2<f32>(0.0, 0.0), false, 0.0, false);
 }
 
-fn rigid_face(r: u32, nn: MaybeUnit, a: Side) -> Face {
+// The gap check by displacements (RIGID_PARTICLE_GAP) takes the gap from a's
+// particles at node n (`rigid_particle_gap`); by positions, from its centre of mass.
+fn rigid_face(n: u32, af: u32, r: u32, nn: MaybeUnit, a: Side) -> Face {
     var face = Face(true, nn.ok, nn.v, false, 0.0, true);
-    if nn.ok && params.dcheck != 0u && params.contact_position > 0.0 && a.m > 0.0 {
+    if nn.ok && RIGID_PARTICLE_GAP {
+        let g = rigid_particle_gap(n, af, r, nn.v);
+        face.has_gap = true;
+        face.gap = select(F32_MAX, g.gap, g.ok);
+    } else if nn.ok && params.dcheck != 0u && params.contact_position > 0.0 && a.m > 0.0 {
         let sh = step_params.field_shift[r];
         let ca = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(a.c.x / a.m, a.c.y / a.m));
         if ca.ok {
@@ -456,7 +462,7 @@ fn correct_node(n: u32) {
             let a = deformable[k];
             var face = no_face();
             if RIGID_GEOMETRY {
-                face = rigid_face(r, normal, side[a]);
+                face = rigid_face(n, a, r, normal, side[a]);
             } else if REGRESSION {
                 face = regression_normal(n, a, 1u << r);
             }

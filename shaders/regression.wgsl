@@ -2,7 +2,9 @@
 // src/physics/regression.rs function for function: `bin_particles` lists each
 // particle under its nearest node, and `regression_normal` fits the line
 // between field a's particles and its partner's that a contact node sees,
-// with the gap between their surfaces. Only the contact module includes it.
+// with the gap between their surfaces; `rigid_particle_gap` measures the gap
+// between a's particles and a rigid body's exact surface. Only the contact
+// module includes it.
 //
 // The particle bins live in the node list buffer (binding 7) after the
 // contact list: n_nodes heads from BINS_HEAD (1 + the first particle of a
@@ -245,4 +247,40 @@ fn regression_normal(n: u32, a: u32, partner: u32) -> Face {
         }
     }
     return Face(true, true, nv, true, regression_separation(n, a, partner, nv), false);
+}
+
+// physics::regression::rigid_particle_gap: the gap at node n between field
+// a's particles in the strip across the node's normal nv and rigid field r's
+// exact surface; ok = false where no particle of a is in the strip.
+struct Gap {
+    gap: f32,
+    ok: bool,
+}
+
+fn rigid_particle_gap(n: u32, a: u32, r: u32, nv: vec2<f32>) -> Gap {
+    let x_node = node_position(n);
+    let t = vec2<f32>(-nv.y, nv.x);
+    let strip = 0.5 * perp_spacing(t);
+    let sh = step_params.field_shift[r];
+    var gap = 3.0e38;
+    var found = false;
+    let ki = n % params.nodes_x;
+    let kj = n / params.nodes_x;
+    for (var bj = max(kj, 1u) - 1u; bj <= min(kj + 1u, params.nodes_y - 1u); bj++) {
+        for (var bi = max(ki, 1u) - 1u; bi <= min(ki + 1u, params.nodes_x - 1u); bi++) {
+            var q = atomicLoad(&contact_list[bins_head(bj * params.nodes_x + bi)]);
+            while q != 0u {
+                let l = linked_particle(q - 1u, x_node, a, 0u);
+                q = atomicLoad(&contact_list[bins_next(q - 1u)]);
+                if l.side < 0.0 && abs(l.rel.x * t.x + l.rel.y * t.y) < strip {
+                    let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(x_node.x + l.rel.x, x_node.y + l.rel.y));
+                    if at.ok {
+                        gap = min(gap, at.s.distance - particle_radius(nv, l.half, l.disp_grad));
+                        found = true;
+                    }
+                }
+            }
+        }
+    }
+    return Gap(gap, found);
 }

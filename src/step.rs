@@ -24,7 +24,8 @@ pub enum Stage {
     /// contact mode; and internal force when `forces`).
     P2g { forces: bool },
     /// List each particle under its nearest node, for the regression normals
-    /// (physics::regression) of the contact passes until the next P2G.
+    /// and rigid particle gaps (physics::regression) of the contact passes
+    /// until the next P2G.
     BinParticles,
     /// Contact detection, normals and momentum correction at multi-field nodes.
     ContactCorrect(ContactPass),
@@ -88,7 +89,7 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
             forces: config.forces_in_p2g(),
         },
     ];
-    if config.regression {
+    if config.bins() {
         s.push(BinParticles);
     }
     if contact {
@@ -111,7 +112,7 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
         Method::Usf => s.push(G2p),
         Method::UslPlus | Method::UsavgPlus => {
             s.extend([G2p, ResetGrid, P2g { forces: false }]);
-            if config.regression {
+            if config.bins() {
                 s.push(BinParticles);
             }
             if contact {

@@ -139,6 +139,7 @@ fn configs() -> Vec<StepConfig> {
                 has_rigid: false,
                 rigid_geometry: false,
                 regression: false,
+                rigid_particle_gap: false,
                 scatter: Default::default(),
             });
             for normals in [
@@ -167,6 +168,7 @@ fn configs() -> Vec<StepConfig> {
                             has_rigid,
                             rigid_geometry,
                             regression: normals == Normals::Logistic,
+                            rigid_particle_gap: rigid_geometry,
                             scatter: mmpm::model::ContactScatter::ALL,
                         });
                     }

@@ -224,3 +224,118 @@ fn v9_block_slides_on_an_elastic_wedge_cpu() {
     // Measured −4.1% (the wedge gives under the block; −3.8% at 0.5 mm cells).
     assert!(e.abs() < 0.05, "a = {a}, exact {exact} ({:+.2}%)", 100.0 * e);
 }
+
+/// A disk (R = 10 mm = 10 cells, E = 1 MPa) on the rigid ramp drawn at 45°,
+/// 15 mm up the slope, with `lattice = "polar"` (a grid lattice's staircase
+/// rim rolls like a polygon: ωR/v 0.26 against 0.5) and `dcheck = true`: with
+/// a rigid partner, the gap check by displacements measures the gap from the
+/// disk's particles to the ramp's exact surface (`rigid_particle_gap`).
+/// Without a gap check the nodes just ahead of the contact stop the rim's
+/// approach and brake the spin (ωR/v ≈ 0); with the position check (cutoff
+/// 0.8) 0.40 slipping and 0.81 rolling.
+fn disk_scene(mu: f64, end: f64) -> String {
+    let (s, c) = 45f64.to_radians().sin_cos();
+    let rc = [0.05, 0.03];
+    let (len, thick, r) = (0.08, 0.004, 0.01);
+    let top = [rc[0] - s * thick / 2.0, rc[1] + c * thick / 2.0];
+    let dc = [top[0] - s * r + c * 0.015, top[1] + c * r + s * 0.015];
+    format!(
+        r#"
+[run]
+end_time = {end}
+output_interval = 0.001
+cfl = 0.25
+gravity = [0.0, -9.80665]
+gravity_ramp = {RAMP}
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.1, 0.08]
+cell = 0.001
+
+[[material]]
+name = "disk"
+kind = "elastic"
+E = 1.0e6
+nu = 0.33
+rho = 1000.0
+
+[[material]]
+name = "ramp"
+kind = "rigid"
+
+[[body]]
+material = "ramp"
+shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = 45.0 }} }}
+
+[[body]]
+material = "disk"
+shape = {{ disk = {{ center = [{}, {}], radius = {r} }} }}
+lattice = "polar"
+
+[multimaterial]
+dcheck = true
+
+[[contact]]
+materials = ["disk", "ramp"]
+law = "coulomb"
+friction = {mu}
+"#,
+        rc[0] - len / 2.0,
+        rc[1] - thick / 2.0,
+        rc[0] + len / 2.0,
+        rc[1] + thick / 2.0,
+        dc[0],
+        dc[1],
+    )
+}
+
+/// (acceleration down the slope over 15 ms to the end, ωR/v at the end).
+fn disk_measure(path: Path, mu: f64, end: f64) -> Option<(f64, f64)> {
+    let out = run_on(path, &model(&parse(&disk_scene(mu, end))))?;
+    let rows = out.material_rows(0);
+    let c = 45f64.to_radians().cos();
+    let (t, v): (Vec<f64>, Vec<f64>) = rows.iter().filter(|r| r.time >= 0.015).map(|r| (r.time, -(r.v[0] + r.v[1]) * c)).unzip();
+    let last = rows[rows.len() - 1];
+    Some((slope(&t, &v), last.omega * 0.01 / v[v.len() - 1]))
+}
+
+/// Slipping (μ = 0.2 < tan θ / 3): a = g (sin θ − μ cos θ), the friction
+/// torque μ N R spins it up to ωR/v = 2μ cos θ / (sin θ − μ cos θ) = 0.5.
+/// Rolling (μ = 0.5): a = (2/3) g sin θ, ωR/v = 1. Measured: slipping a
+/// −0.15%, ωR/v 0.470 (−6.0%); rolling a −3.1%, ωR/v 0.951 (−4.9%); the
+/// issue's bounds: a within 5%, ωR/v within 10% slipping and 5% rolling.
+#[test]
+fn v9_disk_slips_and_rolls_on_a_drawn_ramp_cpu() {
+    let (s, c) = 45f64.to_radians().sin_cos();
+    for (mu, a_exact, wr_exact, wr_bound) in [
+        (0.2, G * (s - 0.2 * c), 2.0 * 0.2 * c / (s - 0.2 * c), 0.10),
+        (0.5, G * s * 2.0 / 3.0, 1.0, 0.05),
+    ] {
+        let (a, wr) = disk_measure(Path::Cpu, mu, 0.05).unwrap();
+        eprintln!(
+            "V9 disk 45° mu={mu}: a = {a:.4} (exact {a_exact:.4}, {:+.2}%), ωR/v = {wr:.3} (exact {wr_exact:.3}, {:+.1}%)",
+            100.0 * (a / a_exact - 1.0),
+            100.0 * (wr / wr_exact - 1.0)
+        );
+        assert!((a / a_exact - 1.0).abs() < 0.05, "mu={mu}: a = {a}, exact {a_exact}");
+        assert!((wr / wr_exact - 1.0).abs() < wr_bound, "mu={mu}: ωR/v = {wr}, exact {wr_exact}");
+    }
+}
+
+/// The rigid particle gap and exact normals on the GPU: the slipping disk's
+/// first 20 ms agree with the CPU's.
+#[test]
+fn v9_disk_on_a_drawn_ramp_gpu_matches_cpu() {
+    let m = model(&parse(&disk_scene(0.2, 0.02)));
+    let cpu = run_on(Path::Cpu, &m).unwrap();
+    let Some(gpu) = run_on(Path::Gpu, &m) else {
+        return;
+    };
+    let (c, g) = (cpu.material_rows(0), gpu.material_rows(0));
+    let (c, g) = (c[c.len() - 1], g[g.len() - 1]);
+    eprintln!("V9 disk 45° mu=0.2 at 20 ms: v CPU {:?} GPU {:?}, ω CPU {} GPU {}", c.v, g.v, c.omega, g.omega);
+    let speed = c.v[0].hypot(c.v[1]);
+    assert!((c.v[0] - g.v[0]).hypot(c.v[1] - g.v[1]) < 0.002 * speed, "CPU {:?}, GPU {:?}", c.v, g.v);
+    assert!((c.omega - g.omega).abs() < 0.002 * c.omega.abs(), "ω CPU {}, GPU {}", c.omega, g.omega);
+}

@@ -13,7 +13,7 @@ use crate::step::ContactPass;
 use rayon::prelude::*;
 
 /// Correct one node's fields in place.
-fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
+fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, rigid_gap: bool, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
     let nf = ctx.nf;
     let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
         return;
@@ -61,13 +61,25 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         PairResult::Separate => {}
     };
     // A regression face of a against the fields in `partner` (a bit each).
-    let regression = |a: usize, partner: u32| linking.and_then(|l| regression_normal(&l.query(ctx.params, node, a, partner)));
+    let regression = |a: usize, partner: u32| {
+        linking
+            .filter(|_| ctx.spec.normals == Normals::Logistic)
+            .and_then(|l| regression_normal(&l.query(ctx.params, node, a, partner)))
+    };
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
         let normal = ctx.geometry.map(|g| (g, rigid_normal(ctx.step, g, r, node_position(ctx.params, node))));
         for &a in deformable {
             let face = match normal {
-                Some((g, n)) => Some(rigid_face(ctx.params, ctx.step, g, r, n, &side[a])),
+                Some((g, n)) => Some(rigid_face(
+                    ctx.params,
+                    ctx.step,
+                    g,
+                    r,
+                    n,
+                    &side[a],
+                    linking.filter(|_| rigid_gap).map(|l| l.query(ctx.params, node, a, 0)),
+                )),
                 None => regression(a, 1 << r),
             };
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[a * nf + r]);
@@ -150,11 +162,12 @@ impl CpuSolver {
             step: &self.step_params,
             geometry: ContactCtx::geometry_of(&self.model),
         };
-        let linking = self.model.config.regression.then_some(Linking {
+        let linking = self.model.config.bins().then_some(Linking {
             particles: &self.particles,
             bins: &self.bins,
             ugimp: self.model.config.shape == ShapeFunction::Ugimp,
         });
+        let rigid_gap = self.model.config.rigid_particle_gap;
         let node_len = ctx.nf * ctx.stride;
         // One tally per row of the active region, summed in row order: the
         // tally does not depend on threads.
@@ -164,7 +177,7 @@ impl CpuSolver {
             .map(|(first, row)| {
                 let mut t = ContactTally::default();
                 for (k, fields) in row.chunks_mut(node_len).enumerate() {
-                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut t);
+                    correct_node(&ctx, linking.as_ref(), rigid_gap, first + k, fields, &mut t);
                 }
                 t
             })

@@ -224,7 +224,7 @@ impl GpuBuffers {
         }
         let node_words = model.n_nodes() * model.fields.len() * model.config.node_stride();
         let list_words = match model.config.contact {
-            Some(_) if model.config.regression => bins_head(model.n_nodes()) + model.n_nodes() + model.particles.len(),
+            Some(_) if model.config.bins() => bins_head(model.n_nodes()) + model.n_nodes() + model.particles.len(),
             Some(_) => LIST_NODES + model.n_nodes(),
             None => LIST_NODES,
         };

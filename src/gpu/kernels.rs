@@ -248,6 +248,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
                 ("NORMALS", c.normals.index() as f64),
                 ("RIGID_GEOMETRY", b(config.rigid_geometry)),
                 ("REGRESSION", b(config.regression)),
+                ("RIGID_PARTICLE_GAP", b(config.rigid_particle_gap)),
                 ("DCHECK", b(c.dcheck)),
                 ("PASS", pass as u32 as f64),
                 ("COMPACT", 1.0),

@@ -85,6 +85,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("PASS_POST_EXTRAPOLATION", U32(ContactPass::PostExtrapolation as u32)),
         ("PASS_POST_UPDATE", U32(ContactPass::PostUpdate as u32)),
         ("PASS_REEXTRAPOLATION", U32(ContactPass::Reextrapolation as u32)),
+        ("F32_MAX", WgslValue::F32(f32::MAX)),
         ("LOW_MASS_FRACTION", WgslValue::F32(crate::physics::contact::LOW_MASS_FRACTION)),
         ("REGRESSION_ITERATIONS", U32(crate::physics::regression::REGRESSION_ITERATIONS)),
         ("REGRESSION_TOLERANCE", WgslValue::F32(crate::physics::regression::REGRESSION_TOLERANCE)),

@@ -307,7 +307,12 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
         .saturating_add(extra);
     // The contact list, and with regression normals the particle bins
     // (a head per node, a link per particle) after it.
-    let regression = contact && scene.multimaterial.is_some_and(|m| m.normals == crate::scene::Normals::Logistic);
+    // (Rigid particle gaps need them too: rigid bodies, gaps by displacement.)
+    let rigid = scene.materials.iter().any(|m| m.is_rigid());
+    let regression = contact
+        && scene
+            .multimaterial
+            .is_some_and(|m| m.normals == crate::scene::Normals::Logistic || (rigid && m.dcheck && m.contact_position.is_none()));
     let list_bytes = match (contact, regression) {
         (true, true) => nodes.saturating_mul(8).saturating_add(particles.saturating_mul(4)),
         (true, false) => nodes.saturating_mul(4),

@@ -183,8 +183,13 @@ pub struct StepConfig {
     /// from their exact surfaces (`Model::geometry`).
     pub rigid_geometry: bool,
     /// Contact normals from a regression of the particles a node sees
-    /// (`normals = "logistic"`): the particles are binned by node each P2G.
+    /// (`normals = "logistic"`).
     pub regression: bool,
+    /// Gaps against rigid partners from the deformable particles and the
+    /// exact surfaces: `rigid_geometry` with the gap check by displacements
+    /// (no `contact_position`), which a rigid field's uniform motion would
+    /// otherwise make a comparison of displacements alone.
+    pub rigid_particle_gap: bool,
     /// Which contact quantities P2G scatters (none without contact).
     pub scatter: ContactScatter,
 }
@@ -237,6 +242,11 @@ impl StepConfig {
     }
     /// USL methods use the stress from the end of the last step, so the internal
     /// force scatter joins P2G; USF and USAVG+ update stress in between.
+    /// Whether the particles are binned by node after each P2G (for
+    /// `regression` and `rigid_particle_gap`).
+    pub fn bins(&self) -> bool {
+        self.regression || self.rigid_particle_gap
+    }
     pub fn forces_in_p2g(&self) -> bool {
         matches!(self.method, Method::UslMinus | Method::UslPlus)
     }
@@ -294,6 +304,7 @@ impl Model {
             has_rigid: fields.iter().any(|f| f.rigid),
             rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
             regression: contact.is_some_and(|c| c.normals == crate::scene::Normals::Logistic),
+            rigid_particle_gap: contact.is_some_and(|c| c.dcheck && c.contact_position.is_none()) && !geometry.surfaces.is_empty(),
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),

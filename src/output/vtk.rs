@@ -135,7 +135,7 @@ pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], particles: &[Parti
     let len = model.params.n_fields as usize * model.params.node_stride as usize;
     let step = model.step_params(time);
     let mut bins = ParticleBins::default();
-    if model.config.regression {
+    if model.config.bins() {
         bins.build(&model.params, particles);
     }
     let linking = Linking {
@@ -143,7 +143,7 @@ pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], particles: &[Parti
         bins: &bins,
         ugimp: model.config.shape == crate::scene::ShapeFunction::Ugimp,
     };
-    let linking = model.config.regression.then_some(&linking);
+    let linking = model.config.bins().then_some(&linking);
     nodes
         .chunks_exact(len)
         .enumerate()

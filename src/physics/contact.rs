@@ -4,7 +4,7 @@
 //! same names (docs/physics.md §2–4).
 
 use super::geometry::rigid_surface;
-use super::regression::{regression_normal, Linking};
+use super::regression::{regression_normal, rigid_particle_gap, LinkedQuery, Linking};
 use crate::model::{node, Model, PairLaw, Params, RigidGeometry, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
@@ -105,14 +105,24 @@ pub struct Face {
 }
 
 /// One deformable field's face against a rigid partner: the node's
-/// `rigid_normal` and, with the position check, the field's gap to the
-/// surface: the signed distance of its centre of mass at the node, less half
-/// the cutoff (the cutoff spans both fields' centres of mass, of which only
-/// the deformable one is not on the surface here).
-pub fn rigid_face(params: &Params, step: &StepParams, geometry: &RigidGeometry, r: usize, normal: Option<[f32; 2]>, a: &Side) -> Face {
-    let gap = match normal {
-        Some(n) if params.dcheck != 0 && params.contact_position > 0.0 && a.m > 0.0 => {
-            let shift = [step.field_shift[r][0], step.field_shift[r][1]];
+/// `rigid_normal` and, with the gap check, the gap to the exact surface:
+/// by displacements, from a's particles the node sees (`linked`:
+/// `rigid_particle_gap`); by positions, from its centre of mass at the node
+/// less half the cutoff (which spans both fields' centres of mass, of which
+/// only the deformable one is not on the surface here).
+pub fn rigid_face(
+    params: &Params,
+    step: &StepParams,
+    geometry: &RigidGeometry,
+    r: usize,
+    normal: Option<[f32; 2]>,
+    a: &Side,
+    linked: Option<LinkedQuery>,
+) -> Face {
+    let shift = [step.field_shift[r][0], step.field_shift[r][1]];
+    let gap = match (normal, linked) {
+        (Some(n), Some(q)) if params.dcheck != 0 => Some(rigid_particle_gap(&q, geometry, r as u32, shift, n).unwrap_or(f32::MAX)),
+        (Some(n), None) if params.dcheck != 0 && params.contact_position > 0.0 && a.m > 0.0 => {
             rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, [a.c[0] / a.m, a.c[1] / a.m])
                 .map(|sp| sp.distance - 0.5 * params.contact_position * perp_spacing(params, n))
         }
@@ -499,7 +509,11 @@ pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>,
     let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
     let mut out = NodeContact { present, ..Default::default() };
     let rigid_n = rigid.zip(geometry).map(|(r, g)| (r, g, rigid_normal(step, g, r, node_position(params, node))));
-    let regression = |a: usize, partner: u32| linking.and_then(|l| regression_normal(&l.query(params, node, a, partner)));
+    let regression = |a: usize, partner: u32| {
+        linking
+            .filter(|_| spec.normals == Normals::Logistic)
+            .and_then(|l| regression_normal(&l.query(params, node, a, partner)))
+    };
     for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
@@ -512,7 +526,10 @@ pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>,
             None => (0..nf).filter(|&b| b != a && present[b]).fold(0u32, |m, b| m | 1 << b),
         };
         let face = match rigid_n {
-            Some((r, g, n)) => Some(rigid_face(params, step, g, r, n, &side[a])),
+            Some((r, g, n)) => {
+                let linked = linking.filter(|_| model.config.rigid_particle_gap).map(|l| l.query(params, node, a, 0));
+                Some(rigid_face(params, step, g, r, n, &side[a], linked))
+            }
             None => regression(a, others),
         };
         let n = pair_normal(spec.normals, params, law, face, &side[a], &partner, rigid.is_some());

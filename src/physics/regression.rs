@@ -11,9 +11,14 @@
 //! cells, f(x) = 2σ(β·(x, 1)) − 1, started from twice the linear least-squares
 //! fit and iterated with Gauss–Newton steps until the normal turns by less
 //! than `REGRESSION_TOLERANCE` (1 − cos) or `REGRESSION_ITERATIONS` steps.
+//!
+//! The same bins give the gap against a rigid body's exact surface
+//! (`rigid_particle_gap`): how far the particles of a, across the node, are
+//! from touching it.
 
 use super::contact::{unit, Face};
-use crate::model::{Params, Particle};
+use super::geometry::rigid_surface;
+use crate::model::{Params, Particle, RigidGeometry};
 
 /// Most Gauss–Newton steps of one fit.
 pub const REGRESSION_ITERATIONS: u32 = 15;
@@ -297,4 +302,27 @@ pub fn regression_normal(q: &LinkedQuery) -> Option<Face> {
         gap: Some(regression_separation(q, n)),
         extrapolate: false,
     })
+}
+
+/// The gap at a node between field a's particles and rigid field r's exact
+/// surface (physics::geometry), along the node's normal n (from a into the
+/// rigid body): the least signed distance of a particle's centre from the
+/// surface less its radius along n, over a's particles that the node sees
+/// within half a cell of the node across the normal (the strip of material
+/// the node stands for; a particle beside it, touching, does not close this
+/// node's gap). `None` where no particle of a is in the strip.
+pub fn rigid_particle_gap(q: &LinkedQuery, geometry: &RigidGeometry, r: u32, shift: [f32; 2], n: [f32; 2]) -> Option<f32> {
+    let x_node = super::contact::node_position(q.params, q.node);
+    let t = [-n[1], n[0]];
+    let strip = 0.5 * super::contact::perp_spacing(q.params, t);
+    let mut gap = f32::INFINITY;
+    q.for_each(|l| {
+        if l.side < 0.0 && (l.rel[0] * t[0] + l.rel[1] * t[1]).abs() < strip {
+            let x = [x_node[0] + l.rel[0], x_node[1] + l.rel[1]];
+            if let Some(sp) = rigid_surface(&geometry.surfaces, &geometry.vertices, r, shift, x) {
+                gap = gap.min(sp.distance - particle_radius(n, l.half, l.disp_grad));
+            }
+        }
+    });
+    gap.is_finite().then_some(gap)
 }
