@@ -299,7 +299,7 @@ fn v8_contact_momentum_by_normal_method() {
     use mmpm::step::{stages, Stage};
     for path in [Path::Cpu, Path::Gpu] {
         let mut errors = Vec::new();
-        for normals in ["maxgrad", "maxvol", "avggrad", "owngrad"] {
+        for normals in ["maxgrad", "maxvol", "avggrad", "owngrad", "logistic"] {
             let m = variant(
                 "disks_contact.toml",
                 &[
@@ -349,8 +349,9 @@ fn v8_contact_momentum_by_normal_method() {
             );
             errors.push(worst);
         }
-        let [maxgrad, maxvol, avggrad, owngrad] = errors[..] else { continue };
-        for (name, e) in [("maxgrad", maxgrad), ("maxvol", maxvol), ("avggrad", avggrad)] {
+        let [maxgrad, maxvol, avggrad, owngrad, logistic] = errors[..] else { continue };
+        // logistic: one regression per pair of fields, applied ± like the others.
+        for (name, e) in [("maxgrad", maxgrad), ("maxvol", maxvol), ("avggrad", avggrad), ("logistic", logistic)] {
             // By construction ≤ 1: each changed field's sum p + Δp rounds by at
             // most half an ulp, 2⁻²⁴ |p|, and the f64 sums of the f32 values add
             // nothing that counts (measured 0.54–0.80 on both paths). Was < 1e-6
