@@ -354,7 +354,7 @@ fn v8_contact_momentum_by_normal_method() {
         for (name, e) in [("maxgrad", maxgrad), ("maxvol", maxvol), ("avggrad", avggrad), ("logistic", logistic)] {
             // By construction ≤ 1: each changed field's sum p + Δp rounds by at
             // most half an ulp, 2⁻²⁴ |p|, and the f64 sums of the f32 values add
-            // nothing that counts (measured 0.54–0.80 on both paths). Was < 1e-6
+            // nothing that counts (measured 0.40–0.81 on both paths, logistic 0.42–0.49). Was < 1e-6
             // of one disk's momentum: 1,400× above these methods' change and 77×
             // above owngrad's, so a pair method that lost conservation (its
             // partner's change off by 1e-6 of itself: 2.4e-7 of a disk's
@@ -365,7 +365,7 @@ fn v8_contact_momentum_by_normal_method() {
             );
         }
         // owngrad's change depends on how far the two own normals are from
-        // equal and opposite: measured 590 (CPU) and 530 (GPU) of the ulp
+        // equal and opposite: measured 852 (CPU) and 618 (GPU) of the ulp
         // scale; it must clear the pair methods' bound by far.
         assert!(owngrad > 50.0, "owngrad on {path:?} should not conserve momentum: {errors:?}");
     }
