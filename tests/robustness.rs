@@ -129,7 +129,8 @@ fn a_time_step_above_the_stable_one_cannot_be_asked_for() {
 /// (0.4 of the 0.025 m particle spacing) with `extra` keys in its body table.
 fn thin_plate(extra: &str) -> String {
     let text = std::fs::read_to_string(common::scene_path("disks_single_field.toml")).unwrap();
-    text.replace(
+    // The plate's lattice is `extra`'s to set, not the disk's.
+    text.replace("velocity = [-0.1, -0.1]\nlattice = \"grid\"", "velocity = [-0.1, -0.1]").replace(
         "shape = { disk = { center = [0.75, 0.75], radius = 0.2 } }",
         &format!("shape = {{ rect = {{ min = [0.55, 0.505], max = [0.95, 0.515] }} }}{extra}"),
     )

@@ -39,6 +39,8 @@ shape = { rect = { min = [0.1, 0.1], max = [0.4, 0.3] } }
 [[body]]
 material = "rubber"
 shape = { disk = { center = [0.7, 0.25], radius = 0.15 } }
+# Filled cells: the solid-colour checks below need squares that tile the disk.
+lattice = "grid"
 "#;
 
 const BLUE: [u8; 3] = [0, 114, 178];

@@ -349,7 +349,9 @@ fn v8_contact_momentum_by_normal_method() {
             );
             errors.push(worst);
         }
-        let [maxgrad, maxvol, avggrad, owngrad, logistic] = errors[..] else { continue };
+        let [maxgrad, maxvol, avggrad, owngrad, logistic] = errors[..] else {
+            continue;
+        };
         // logistic: one regression per pair of fields, applied ± like the others.
         for (name, e) in [("maxgrad", maxgrad), ("maxvol", maxvol), ("avggrad", avggrad), ("logistic", logistic)] {
             // By construction ≤ 1: each changed field's sum p + Δp rounds by at

@@ -226,8 +226,9 @@ fn v9_block_slides_on_an_elastic_wedge_cpu() {
 }
 
 /// A disk (R = 10 mm = 10 cells, E = 1 MPa) on the rigid ramp drawn at 45°,
-/// 15 mm up the slope, with `lattice = "polar"` (a grid lattice's staircase
-/// rim rolls like a polygon: ωR/v 0.26 against 0.5) and `dcheck = true`: with
+/// 15 mm up the slope, on the default lattice (rings for a disk: a grid
+/// lattice's staircase rim rolls like a polygon, ωR/v 0.26 against 0.5) and
+/// with `dcheck = true` (not the default): with
 /// a rigid partner, the gap check by displacements measures the gap from the
 /// disk's particles to the ramp's exact surface (`rigid_particle_gap`).
 /// Without a gap check the nodes just ahead of the contact stop the rim's
@@ -271,7 +272,6 @@ shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = 45.0 }} }}
 [[body]]
 material = "disk"
 shape = {{ disk = {{ center = [{}, {}], radius = {r} }} }}
-lattice = "polar"
 
 [multimaterial]
 dcheck = true

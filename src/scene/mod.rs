@@ -1155,7 +1155,10 @@ impl Validator<'_> {
                 "use 2 (4 particles per cell in 2D) for most problems",
             ));
         }
-        let lattice = match b.lattice.as_deref().unwrap_or("grid") {
+        // Disks default to rings: a grid lattice's staircase rim rolls like a
+        // polygon (docs/verification.md V9: ωR/v 0.26 against 0.47 slipping).
+        let default_lattice = if matches!(shape, Shape::Disk { .. }) { "polar" } else { "grid" };
+        let lattice = match b.lattice.as_deref().unwrap_or(default_lattice) {
             "grid" => Lattice::Grid,
             "body" => Lattice::Body,
             "polar" => {
