@@ -4,16 +4,14 @@
 
 use super::CpuSolver;
 use crate::model::{node, MAX_FIELDS};
-use crate::physics::contact::{
-    contact_pair, lumped_rest, neg, node_position, read_node, rigid_face, rigid_normal, ContactCtx, ContactTally, NodeFields, PairResult,
-};
-use crate::physics::regression::{regression_normal, Linking};
-use crate::scene::{Normals, ShapeFunction};
+use crate::physics::contact::{contact_pair, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult};
+use crate::physics::regression::Linking;
+use crate::scene::Normals;
 use crate::step::ContactPass;
 use rayon::prelude::*;
 
 /// Correct one node's fields in place.
-fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, rigid_gap: bool, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
+fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
     let nf = ctx.nf;
     let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
         return;
@@ -60,28 +58,11 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, rigid_gap: bool, no
         PairResult::LowMass => low_mass = true,
         PairResult::Separate => {}
     };
-    // A regression face of a against the fields in `partner` (a bit each).
-    let regression = |a: usize, partner: u32| {
-        linking
-            .filter(|_| ctx.spec.normals == Normals::Logistic)
-            .and_then(|l| regression_normal(&l.query(ctx.params, node, a, partner)))
-    };
+    let faces = NodeFaces::new(ctx.params, ctx.step, ctx.geometry, linking, node, rigid);
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[r];
-        let normal = ctx.geometry.map(|g| (g, rigid_normal(ctx.step, g, r, node_position(ctx.params, node))));
         for &a in deformable {
-            let face = match normal {
-                Some((g, n)) => Some(rigid_face(
-                    ctx.params,
-                    ctx.step,
-                    g,
-                    r,
-                    n,
-                    &side[a],
-                    linking.filter(|_| rigid_gap).map(|l| l.query(ctx.params, node, a, 0)),
-                )),
-                None => regression(a, 1 << r),
-            };
+            let face = faces.face(a, &side[a], 1 << r);
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[a * nf + r]);
             record(res, &mut change[a], &mut force[a]);
         }
@@ -90,7 +71,7 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, rigid_gap: bool, no
         // conserved to round-off.
         let (a, b) = (deformable[0], deformable[1]);
         let (mut d, mut fa) = ([0.0f32; 2], [0.0f32; 2]);
-        let face = regression(a, 1 << b);
+        let face = faces.face(a, &side[a], 1 << b);
         record(contact_pair(ctx, &side[a], &side[b], None, face, &ctx.laws[a * nf + b]), &mut d, &mut fa);
         change[a] = d;
         change[b] = neg(d);
@@ -101,7 +82,7 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, rigid_gap: bool, no
         for &a in deformable {
             let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
             let others = deformable.iter().filter(|&&b| b != a).fold(0u32, |m, &b| m | 1 << b);
-            let face = regression(a, others);
+            let face = faces.face(a, &side[a], others);
             let res = contact_pair(ctx, &side[a], &rest, None, face, &ctx.laws[a * nf + main]);
             record(res, &mut change[a], &mut force[a]);
         }
@@ -162,12 +143,7 @@ impl CpuSolver {
             step: &self.step_params,
             geometry: ContactCtx::geometry_of(&self.model),
         };
-        let linking = self.model.config.bins().then_some(Linking {
-            particles: &self.particles,
-            bins: &self.bins,
-            ugimp: self.model.config.shape == ShapeFunction::Ugimp,
-        });
-        let rigid_gap = self.model.config.rigid_particle_gap;
+        let linking = Linking::of(&self.model.config, &self.particles, &self.bins);
         let node_len = ctx.nf * ctx.stride;
         // One tally per row of the active region, summed in row order: the
         // tally does not depend on threads.
@@ -177,7 +153,7 @@ impl CpuSolver {
             .map(|(first, row)| {
                 let mut t = ContactTally::default();
                 for (k, fields) in row.chunks_mut(node_len).enumerate() {
-                    correct_node(&ctx, linking.as_ref(), rigid_gap, first + k, fields, &mut t);
+                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut t);
                 }
                 t
             })

@@ -138,16 +138,11 @@ pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], particles: &[Parti
     if model.config.bins() {
         bins.build(&model.params, particles);
     }
-    let linking = Linking {
-        particles,
-        bins: &bins,
-        ugimp: model.config.shape == crate::scene::ShapeFunction::Ugimp,
-    };
-    let linking = model.config.bins().then_some(&linking);
+    let linking = Linking::of(&model.config, particles, &bins);
     nodes
         .chunks_exact(len)
         .enumerate()
-        .filter_map(|(i, q)| node_contact(model, &step, linking, i, q).map(|c| (i, c)))
+        .filter_map(|(i, q)| node_contact(model, &step, linking.as_ref(), i, q).map(|c| (i, c)))
         .collect()
 }
 

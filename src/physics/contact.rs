@@ -135,6 +135,56 @@ pub fn rigid_face(
     }
 }
 
+/// What decides a deformable field's `Face` at one node: the rigid partner
+/// there with its `rigid_normal` (evaluated once per node), where rigid
+/// normals come from geometry, and the particles' linking.
+pub struct NodeFaces<'a> {
+    pub params: &'a Params,
+    pub step: &'a StepParams,
+    pub linking: Option<&'a Linking<'a>>,
+    pub node: usize,
+    /// The rigid field, its exact surfaces and the node's normal from them.
+    pub rigid: Option<(usize, &'a RigidGeometry, Option<[f32; 2]>)>,
+}
+
+impl<'a> NodeFaces<'a> {
+    /// `rigid`: the rigid field present at the node, if any.
+    pub fn new(
+        params: &'a Params,
+        step: &'a StepParams,
+        geometry: Option<&'a RigidGeometry>,
+        linking: Option<&'a Linking<'a>>,
+        node: usize,
+        rigid: Option<usize>,
+    ) -> Self {
+        let rigid = rigid.zip(geometry).map(|(r, g)| (r, g, rigid_normal(step, g, r, node_position(params, node))));
+        NodeFaces {
+            params,
+            step,
+            linking,
+            node,
+            rigid,
+        }
+    }
+
+    /// Field a's face against its partner: the rigid field's exact surface,
+    /// else (regression normals) the fit against the fields in `partner` (a
+    /// bit each: the rigid field, or the other deformable ones); `None`
+    /// leaves the normal to the normal method.
+    pub fn face(&self, a: usize, side_a: &Side, partner: u32) -> Option<Face> {
+        let query = |partner: u32| self.linking.map(|l| l.query(self.params, self.node, a, partner));
+        match self.rigid {
+            Some((r, g, n)) => {
+                let linked = query(0).filter(|_| self.linking.is_some_and(|l| l.rigid_gap));
+                Some(rigid_face(self.params, self.step, g, r, n, side_a, linked))
+            }
+            None => query(partner)
+                .filter(|_| self.linking.is_some_and(|l| l.regression))
+                .and_then(|q| regression_normal(&q)),
+        }
+    }
+}
+
 /// One (field, node) as the contact code reads it.
 #[derive(Clone, Copy, Default)]
 pub struct Side {
@@ -508,12 +558,7 @@ pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>,
     let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
     let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
     let mut out = NodeContact { present, ..Default::default() };
-    let rigid_n = rigid.zip(geometry).map(|(r, g)| (r, g, rigid_normal(step, g, r, node_position(params, node))));
-    let regression = |a: usize, partner: u32| {
-        linking
-            .filter(|_| spec.normals == Normals::Logistic)
-            .and_then(|l| regression_normal(&l.query(params, node, a, partner)))
-    };
+    let faces = NodeFaces::new(params, step, geometry, linking, node, rigid);
     for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
@@ -525,13 +570,7 @@ pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>,
             Some(r) => 1 << r,
             None => (0..nf).filter(|&b| b != a && present[b]).fold(0u32, |m, b| m | 1 << b),
         };
-        let face = match rigid_n {
-            Some((r, g, n)) => {
-                let linked = linking.filter(|_| model.config.rigid_particle_gap).map(|l| l.query(params, node, a, 0));
-                Some(rigid_face(params, step, g, r, n, &side[a], linked))
-            }
-            None => regression(a, others),
-        };
+        let face = faces.face(a, &side[a], others);
         let n = pair_normal(spec.normals, params, law, face, &side[a], &partner, rigid.is_some());
         out.normal[a] = n;
         if let (Some(n), true) = (n, params.dcheck != 0 && side[a].m > 0.0 && partner.m > 0.0) {

@@ -18,7 +18,8 @@
 
 use super::contact::{unit, Face};
 use super::geometry::rigid_surface;
-use crate::model::{Params, Particle, RigidGeometry};
+use crate::model::{Params, Particle, RigidGeometry, StepConfig};
+use crate::scene::ShapeFunction;
 
 /// Most Gauss–Newton steps of one fit.
 pub const REGRESSION_ITERATIONS: u32 = 15;
@@ -72,12 +73,30 @@ impl ParticleBins {
     }
 }
 
-/// What the regression reads besides the node: the particles, their bins
-/// (built from the same positions), and the shape function's reach.
+/// What the regression and the rigid particle gap read besides the node: the
+/// particles, their bins (built from the same positions), the shape
+/// function's reach, and which of the two the model uses.
 pub struct Linking<'a> {
     pub particles: &'a [Particle],
     pub bins: &'a ParticleBins,
     pub ugimp: bool,
+    /// Regression normals for deformable partners (`StepConfig::regression`).
+    pub regression: bool,
+    /// Particle gaps against rigid exact surfaces (`StepConfig::rigid_particle_gap`).
+    pub rigid_gap: bool,
+}
+
+impl<'a> Linking<'a> {
+    /// The linking of a model whose step bins the particles (`None` otherwise).
+    pub fn of(config: &StepConfig, particles: &'a [Particle], bins: &'a ParticleBins) -> Option<Linking<'a>> {
+        config.bins().then_some(Linking {
+            particles,
+            bins,
+            ugimp: config.shape == ShapeFunction::Ugimp,
+            regression: config.regression,
+            rigid_gap: config.rigid_particle_gap,
+        })
+    }
 }
 
 impl Linking<'_> {
