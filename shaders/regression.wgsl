@@ -52,6 +52,49 @@ fn bin_particles(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     atomicStore(&contact_list[bins_next(p)], before);
 }
 
+// physics::regression::LinkedQuery::for_each's walk over the lists of the
+// 3 x 3 nodes around node n, in the same order (rows of nodes, then along a
+// row, then along each list): `walk_next` gives 1 + the next particle, 0 at
+// the end.
+struct Walk {
+    bi0: u32,
+    bi1: u32,
+    bj1: u32,
+    bi: u32,
+    bj: u32,
+    q: u32,
+}
+
+fn walk_start(n: u32) -> Walk {
+    let ki = n % params.nodes_x;
+    let kj = n / params.nodes_x;
+    let bi0 = max(ki, 1u) - 1u;
+    let bj0 = max(kj, 1u) - 1u;
+    let q = atomicLoad(&contact_list[bins_head(bj0 * params.nodes_x + bi0)]);
+    return Walk(bi0, min(ki + 1u, params.nodes_x - 1u), min(kj + 1u, params.nodes_y - 1u), bi0, bj0, q);
+}
+
+fn walk_next(w: ptr<function, Walk>) -> u32 {
+    loop {
+        let p = (*w).q;
+        if p != 0u {
+            (*w).q = atomicLoad(&contact_list[bins_next(p - 1u)]);
+            return p;
+        }
+        if (*w).bi < (*w).bi1 {
+            (*w).bi += 1u;
+        } else if (*w).bj < (*w).bj1 {
+            (*w).bj += 1u;
+            (*w).bi = (*w).bi0;
+        } else {
+            return 0u;
+        }
+        (*w).q = atomicLoad(&contact_list[bins_head((*w).bj * params.nodes_x + (*w).bi)]);
+    }
+    // Not reached (the loop returns); naga wants a return after it.
+    return 0u;
+}
+
 // physics::regression::Linked: a particle the node sees, side 0 when it
 // takes no part in the fit (another field, or its shape function is zero there).
 struct Linked {
@@ -158,18 +201,15 @@ fn regression_sums(n: u32, a: u32, partner: u32, logistic: bool, beta: vec3<f32>
     var s: RegressionSums;
     let x_node = node_position(n);
     let inv_h = vec2<f32>(1.0 / params.cell_x, 1.0 / params.cell_y);
-    let ki = n % params.nodes_x;
-    let kj = n / params.nodes_x;
-    for (var bj = max(kj, 1u) - 1u; bj <= min(kj + 1u, params.nodes_y - 1u); bj++) {
-        for (var bi = max(ki, 1u) - 1u; bi <= min(ki + 1u, params.nodes_x - 1u); bi++) {
-            var q = atomicLoad(&contact_list[bins_head(bj * params.nodes_x + bi)]);
-            while q != 0u {
-                let l = linked_particle(q - 1u, x_node, a, partner);
-                q = atomicLoad(&contact_list[bins_next(q - 1u)]);
-                if l.side != 0.0 {
-                    s = regression_add(s, vec2<f32>(l.rel.x * inv_h.x, l.rel.y * inv_h.y), l.side, logistic, beta);
-                }
-            }
+    var w = walk_start(n);
+    loop {
+        let p = walk_next(&w);
+        if p == 0u {
+            break;
+        }
+        let l = linked_particle(p - 1u, x_node, a, partner);
+        if l.side != 0.0 {
+            s = regression_add(s, vec2<f32>(l.rel.x * inv_h.x, l.rel.y * inv_h.y), l.side, logistic, beta);
         }
     }
     return s;
@@ -188,22 +228,22 @@ fn regression_separation(n: u32, a: u32, partner: u32, nv: vec2<f32>) -> f32 {
     var a_far = -3.0e38;
     var b_near = 3.0e38;
     let x_node = node_position(n);
-    let ki = n % params.nodes_x;
-    let kj = n / params.nodes_x;
-    for (var bj = max(kj, 1u) - 1u; bj <= min(kj + 1u, params.nodes_y - 1u); bj++) {
-        for (var bi = max(ki, 1u) - 1u; bi <= min(ki + 1u, params.nodes_x - 1u); bi++) {
-            var q = atomicLoad(&contact_list[bins_head(bj * params.nodes_x + bi)]);
-            while q != 0u {
-                let l = linked_particle(q - 1u, x_node, a, partner);
-                q = atomicLoad(&contact_list[bins_next(q - 1u)]);
-                let t = l.rel.x * nv.x + l.rel.y * nv.y;
-                let r = particle_radius(nv, l.half, l.disp_grad);
-                if l.side < 0.0 {
-                    a_far = max(a_far, t + r);
-                } else if l.side > 0.0 {
-                    b_near = min(b_near, t - r);
-                }
-            }
+    var w = walk_start(n);
+    loop {
+        let p = walk_next(&w);
+        if p == 0u {
+            break;
+        }
+        let l = linked_particle(p - 1u, x_node, a, partner);
+        if l.side == 0.0 {
+            continue;
+        }
+        let t = l.rel.x * nv.x + l.rel.y * nv.y;
+        let r = particle_radius(nv, l.half, l.disp_grad);
+        if l.side < 0.0 {
+            a_far = max(a_far, t + r);
+        } else {
+            b_near = min(b_near, t - r);
         }
     }
     return b_near - a_far;
@@ -264,21 +304,18 @@ fn rigid_particle_gap(n: u32, a: u32, r: u32, nv: vec2<f32>) -> Gap {
     let sh = step_params.field_shift[r];
     var gap = 3.0e38;
     var found = false;
-    let ki = n % params.nodes_x;
-    let kj = n / params.nodes_x;
-    for (var bj = max(kj, 1u) - 1u; bj <= min(kj + 1u, params.nodes_y - 1u); bj++) {
-        for (var bi = max(ki, 1u) - 1u; bi <= min(ki + 1u, params.nodes_x - 1u); bi++) {
-            var q = atomicLoad(&contact_list[bins_head(bj * params.nodes_x + bi)]);
-            while q != 0u {
-                let l = linked_particle(q - 1u, x_node, a, 0u);
-                q = atomicLoad(&contact_list[bins_next(q - 1u)]);
-                if l.side < 0.0 && abs(l.rel.x * t.x + l.rel.y * t.y) < strip {
-                    let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(x_node.x + l.rel.x, x_node.y + l.rel.y));
-                    if at.ok {
-                        gap = min(gap, at.s.distance - particle_radius(nv, l.half, l.disp_grad));
-                        found = true;
-                    }
-                }
+    var w = walk_start(n);
+    loop {
+        let p = walk_next(&w);
+        if p == 0u {
+            break;
+        }
+        let l = linked_particle(p - 1u, x_node, a, 0u);
+        if l.side < 0.0 && abs(l.rel.x * t.x + l.rel.y * t.y) < strip {
+            let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(x_node.x + l.rel.x, x_node.y + l.rel.y));
+            if at.ok {
+                gap = min(gap, at.s.distance - particle_radius(nv, l.half, l.disp_grad));
+                found = true;
             }
         }
     }
