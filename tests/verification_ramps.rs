@@ -18,16 +18,31 @@ use mmpm::output::history::HistoryRow;
 
 const RAMP: f64 = 0.01;
 
-/// The ramp (70 × 4 mm rigid rect) and a 10 mm elastic block resting on it
-/// 8 mm up the slope, both drawn at `deg`, in an 80 × 70 mm grid of 1 mm cells.
-fn ramp_scene(deg: f64, mu: f64, end: f64) -> String {
-    let (s, c) = deg.to_radians().sin_cos();
-    let rc = [0.04, 0.03];
-    let (len, thick, half) = (0.06, 0.004, 0.005);
-    let top = [rc[0] - s * thick / 2.0, rc[1] + c * thick / 2.0];
-    let bc = [top[0] - s * half + c * 0.008, top[1] + c * half + s * 0.008];
-    format!(
-        r#"
+/// A rigid ramp (`len` × `thick`, centred at `rc`) drawn at `deg` and an
+/// elastic body (material `name`, E = 1 MPa, drawn as `shape`) resting on
+/// it, in a grid of `size` at 1 mm cells, Coulomb friction `mu`, with `mm`
+/// as the `[multimaterial]` table's keys.
+struct OnRamp<'a> {
+    deg: f64,
+    rc: [f64; 2],
+    len: f64,
+    thick: f64,
+    size: [f64; 2],
+    name: &'a str,
+    mm: &'a str,
+}
+
+impl OnRamp<'_> {
+    /// The centre of the ramp's top face.
+    fn top(&self) -> [f64; 2] {
+        let (s, c) = self.deg.to_radians().sin_cos();
+        [self.rc[0] - s * self.thick / 2.0, self.rc[1] + c * self.thick / 2.0]
+    }
+
+    fn scene(&self, shape: &str, mu: f64, end: f64) -> String {
+        let (deg, rc, len, thick, name, mm) = (self.deg, self.rc, self.len, self.thick, self.name, self.mm);
+        format!(
+            r#"
 [run]
 end_time = {end}
 output_interval = 0.001
@@ -37,11 +52,11 @@ gravity_ramp = {RAMP}
 
 [grid]
 origin = [0.0, 0.0]
-size = [0.08, 0.07]
+size = [{}, {}]
 cell = 0.001
 
 [[material]]
-name = "block"
+name = "{name}"
 kind = "elastic"
 E = 1.0e6
 nu = 0.33
@@ -56,25 +71,50 @@ material = "ramp"
 shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }} }}
 
 [[body]]
-material = "block"
-shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }} }}
+material = "{name}"
+shape = {{ {shape} }}
 
 [multimaterial]
+{mm}
 
 [[contact]]
-materials = ["block", "ramp"]
+materials = ["{name}", "ramp"]
 law = "coulomb"
 friction = {mu}
 "#,
-        rc[0] - len / 2.0,
-        rc[1] - thick / 2.0,
-        rc[0] + len / 2.0,
-        rc[1] + thick / 2.0,
+            self.size[0],
+            self.size[1],
+            rc[0] - len / 2.0,
+            rc[1] - thick / 2.0,
+            rc[0] + len / 2.0,
+            rc[1] + thick / 2.0,
+        )
+    }
+}
+
+/// The ramp (60 × 4 mm rigid rect) and a 10 mm elastic block resting on it
+/// 8 mm up the slope, both drawn at `deg`, in an 80 × 70 mm grid of 1 mm cells.
+fn ramp_scene(deg: f64, mu: f64, end: f64) -> String {
+    let ramp = OnRamp {
+        deg,
+        rc: [0.04, 0.03],
+        len: 0.06,
+        thick: 0.004,
+        size: [0.08, 0.07],
+        name: "block",
+        mm: "",
+    };
+    let (s, c) = deg.to_radians().sin_cos();
+    let (top, half) = (ramp.top(), 0.005);
+    let bc = [top[0] - s * half + c * 0.008, top[1] + c * half + s * 0.008];
+    let block = format!(
+        "rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}",
         bc[0] - half,
         bc[1] - half,
         bc[0] + half,
-        bc[1] + half,
-    )
+        bc[1] + half
+    );
+    ramp.scene(&block, mu, end)
 }
 
 /// (acceleration down the slope after the ramp's transient, final speed down it).
@@ -235,59 +275,19 @@ fn v9_block_slides_on_an_elastic_wedge_cpu() {
 /// approach and brake the spin (ωR/v ≈ 0); with the position check (cutoff
 /// 0.8) 0.40 slipping and 0.81 rolling.
 fn disk_scene(mu: f64, end: f64) -> String {
+    let ramp = OnRamp {
+        deg: 45.0,
+        rc: [0.05, 0.03],
+        len: 0.08,
+        thick: 0.004,
+        size: [0.1, 0.08],
+        name: "disk",
+        mm: "dcheck = true",
+    };
     let (s, c) = 45f64.to_radians().sin_cos();
-    let rc = [0.05, 0.03];
-    let (len, thick, r) = (0.08, 0.004, 0.01);
-    let top = [rc[0] - s * thick / 2.0, rc[1] + c * thick / 2.0];
+    let (top, r) = (ramp.top(), 0.01);
     let dc = [top[0] - s * r + c * 0.015, top[1] + c * r + s * 0.015];
-    format!(
-        r#"
-[run]
-end_time = {end}
-output_interval = 0.001
-cfl = 0.25
-gravity = [0.0, -9.80665]
-gravity_ramp = {RAMP}
-
-[grid]
-origin = [0.0, 0.0]
-size = [0.1, 0.08]
-cell = 0.001
-
-[[material]]
-name = "disk"
-kind = "elastic"
-E = 1.0e6
-nu = 0.33
-rho = 1000.0
-
-[[material]]
-name = "ramp"
-kind = "rigid"
-
-[[body]]
-material = "ramp"
-shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = 45.0 }} }}
-
-[[body]]
-material = "disk"
-shape = {{ disk = {{ center = [{}, {}], radius = {r} }} }}
-
-[multimaterial]
-dcheck = true
-
-[[contact]]
-materials = ["disk", "ramp"]
-law = "coulomb"
-friction = {mu}
-"#,
-        rc[0] - len / 2.0,
-        rc[1] - thick / 2.0,
-        rc[0] + len / 2.0,
-        rc[1] + thick / 2.0,
-        dc[0],
-        dc[1],
-    )
+    ramp.scene(&format!("disk = {{ center = [{}, {}], radius = {r} }}", dc[0], dc[1]), mu, end)
 }
 
 /// (acceleration down the slope over 15 ms to the end, ωR/v at the end).
