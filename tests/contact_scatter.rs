@@ -19,7 +19,7 @@ fn each_scene_scatters_what_it_reads() {
     assert_eq!(scatter("slide_flat.toml", &[]), none);
     // Computed normals: gradients; avggrad also volumes; the position check the vector.
     assert_eq!(scatter("disks_contact.toml", &[]), ContactScatter::ALL);
-    let maxgrad = scatter("disks_contact.toml", &[("[multimaterial]", "[multimaterial]\nnormals = \"maxgrad\"")]);
+    let maxgrad = scatter("disks_contact.toml", &[("normals = \"avggrad\"", "normals = \"maxgrad\"")]);
     assert_eq!(
         maxgrad,
         ContactScatter {
@@ -28,10 +28,7 @@ fn each_scene_scatters_what_it_reads() {
             vector: true
         }
     );
-    let maxgrad_vmin = scatter(
-        "disks_contact.toml",
-        &[("[multimaterial]", "[multimaterial]\nnormals = \"maxgrad\"\nvmin = 0.1")],
-    );
+    let maxgrad_vmin = scatter("disks_contact.toml", &[("normals = \"avggrad\"", "normals = \"maxgrad\"\nvmin = 0.1")]);
     assert!(maxgrad_vmin.volume);
     // An interface reads volumes (its area) and the vector (its opening).
     let i = scatter("interface_tension.toml", &[]);
@@ -50,7 +47,7 @@ fn run(model: &Model, steps: usize) -> Vec<mmpm::model::Particle> {
 fn leaving_unread_quantities_out_changes_nothing() {
     for (name, edits) in [
         ("slide_flat.toml", vec![]),
-        ("disks_contact.toml", vec![("[multimaterial]", "[multimaterial]\nnormals = \"maxgrad\"")]),
+        ("disks_contact.toml", vec![("normals = \"avggrad\"", "normals = \"maxgrad\"")]),
         ("punch.toml", vec![]),
     ] {
         let lean = common::variant(name, &edits);

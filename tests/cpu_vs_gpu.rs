@@ -408,9 +408,13 @@ law = "{law}"
 }
 
 /// Two elastic disks colliding obliquely (the tangential velocities slip),
-/// `frictionless`, gap check with a position cutoff: USAVG+ runs all three
-/// contact passes.
+/// `frictionless`, avggrad normals, gap check with a position cutoff: USAVG+
+/// runs all three contact passes.
 fn frictionless_disks() -> Model {
+    frictionless_disks_with("avggrad")
+}
+
+fn frictionless_disks_with(normals: &str) -> Model {
     let text = r#"
 [run]
 end_time = 1.0
@@ -449,13 +453,15 @@ shape = { disk = { center = [0.45, 0.29], radius = 0.1 } }
 velocity = [-2.0, -0.5]
 
 [multimaterial]
+normals = "NORMALS"
 dcheck = true
 contact_position = 0.8
 
 [[contact]]
 law = "frictionless"
-"#;
-    model(text, "frictionless_disks.toml")
+"#
+    .replace("NORMALS", normals);
+    model(&text, "frictionless_disks.toml")
 }
 
 /// An elastic block on a rigid floor under gravity tilted by 30° and ramped in
@@ -1016,6 +1022,30 @@ fn frictionless_oblique_disks_match_cpu() {
         assert!(tc.max_penetration > 0.0, "{tag}: the gap check never saw an overlap");
         // Only the normal part is changed: no tangential work on the CPU.
         assert_eq!(tc.friction_work, 0.0, "{tag}");
+    }
+}
+
+/// The same collision with the default normals, logistic regression with its
+/// gap. Looser than avggrad: the regression's Gauss–Newton steps stop on a turn
+/// under 1e-5 (1 − cos, ~4e-3 rad), so a node whose P2G sums differ between the
+/// paths in the last bits may stop one step apart, and the gap check then takes
+/// a node in or out a step earlier. Measured on lavapipe (CAS and native
+/// atomics, repeated runs): |dF|/Fmax 5.8e-5–1.3e-4, |dv|/vmax 1.5e-4–2.2e-4,
+/// |dx|/h 1.9e-5–2.5e-5. A tighter stop (1e-6) made it worse (8.6e-4): f32
+/// cannot settle it and the steps run to their limit.
+#[test]
+fn frictionless_oblique_disks_logistic_match_cpu() {
+    for ctx in contexts() {
+        let m = frictionless_disks_with("logistic");
+        let tag = format!("frictionless oblique disks, logistic normals [{}]", ctx.atomics.name());
+        let mut cpu = CpuSolver::new(&m);
+        let mut gpu = gpu_solver(&ctx, &m);
+        let (a, b) = run_both(&mut cpu, &mut gpu, 80);
+        let d = compare_particles(&m, &a, &b);
+        eprintln!("{tag}: {d:?}");
+        assert!(d.x <= 2.0 * X_TOL && d.v <= 2.0 * V_TOL && d.s <= S_TOL && d.f <= 25.0 * F_TOL, "{tag}: {d:?}");
+        let tc = cpu.take_tally().unwrap();
+        assert!(tc.max_penetration > 0.0, "{tag}: the gap check never saw an overlap");
     }
 }
 

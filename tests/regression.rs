@@ -37,8 +37,9 @@ const BUDGET: u64 = 4_000_000;
 /// changes f32 results by round-off (~1e-7 per sum) that the dynamics carry and
 /// amplify: little in elastic bodies, much more where a node's contact
 /// decision can flip (stick/slip on a rigid floor: slide_flat, slide_ramp).
-const SPREAD: [(&str, f64); 12] = [
+const SPREAD: [(&str, f64); 13] = [
     ("bar_vibration", 2.0e-7),       // omega
+    ("block_on_ramp", 9.9e-3),       // contact_nodes (the gap check takes a node in or out; omega 1.1e-3, vy 1.6e-4)
     ("disks_contact", 2.6e-5),       // penetration
     ("disks_single_field", 2.7e-6),  // omega
     ("identity_single", 4.2e-8),     // omega
@@ -57,8 +58,9 @@ const SPREAD: [(&str, f64); 12] = [
 /// this machine's default is 2 (results are then bit-identical); the margin
 /// covers other thread counts. It stays below what a physics change does: a
 /// wrong sign, a dropped factor or a changed default moves a history by 1e-3
-/// to 1 of its scale; only the stick–slip scenes (5e-3, 1e-2) are as loose as
-/// the low end of that, and the other ten catch it by 5× or more.
+/// to 1 of its scale; only the stick–slip scenes (5e-3, 1e-2) and block_on_ramp
+/// (5e-2, its particle gap check) are as loose as the low end of that, and
+/// the other ten catch it by 5× or more.
 fn tolerance(scene: &str) -> f64 {
     let spread = SPREAD
         .iter()
@@ -297,6 +299,7 @@ macro_rules! regression_tests {
 
 regression_tests!(
     bar_vibration,
+    block_on_ramp,
     disks_contact,
     disks_single_field,
     identity_single,
@@ -350,7 +353,9 @@ fn a_changed_history_is_reported_with_both_values() {
 #[ignore]
 fn thread_spread() {
     let mut over = Vec::new();
-    for (scene, _) in SPREAD {
+    // MMPM_SPREAD_ONLY=scene measures one scene (a new one) instead of all.
+    let only = std::env::var("MMPM_SPREAD_ONLY").ok();
+    for (scene, _) in SPREAD.iter().filter(|(s, _)| only.as_deref().is_none_or(|o| o == *s)) {
         let model = common::model(&common::load(&format!("{scene}.toml")));
         let stored = table(&std::fs::read_to_string(stored_path(scene)).expect("stored history"));
         for n in [1, 4] {

@@ -154,7 +154,8 @@ fn a_body_thinner_than_the_particle_spacing_is_refused() {
         assert!(msg.contains(w), "'{w}' missing from: {msg}");
     }
     // Rotated and as other shapes: the thinnest direction, not the bounding box.
-    let rotated = thin_plate("").replace("max = [0.95, 0.515] }", "max = [0.95, 0.515], angle = 30.0 }");
+    // On the grid lattice: the default for a turned rect, its own lattice, fits any thickness.
+    let rotated = thin_plate("\nlattice = \"grid\"").replace("max = [0.95, 0.515] }", "max = [0.95, 0.515], angle = 30.0 }");
     let e = Model::build(&common::parse(&rotated)).map(|_| ()).expect_err("rotated plate accepted");
     assert_eq!(e.key(), Some("body[1].shape"), "{e}");
     let ellipse = std::fs::read_to_string(common::scene_path("disks_single_field.toml")).unwrap().replace(

@@ -303,7 +303,7 @@ fn v8_contact_momentum_by_normal_method() {
             let m = variant(
                 "disks_contact.toml",
                 &[
-                    ("[multimaterial]", &format!("[multimaterial]\nnormals = \"{normals}\"")),
+                    ("normals = \"avggrad\"", &format!("normals = \"{normals}\"")),
                     ("law = \"frictionless\"", "law = \"coulomb\"\nfriction = 0.3"),
                 ],
             );

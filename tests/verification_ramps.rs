@@ -1,16 +1,15 @@
 //! V9 (docs/verification.md): elastic blocks on rigid ramps drawn at 15°, 25°,
 //! 35° and 45° to the grid, with the settings a user writes: `[multimaterial]`
-//! with only the Coulomb law, default lattices (grid-aligned: both faces are
-//! staircases), default normals. 1 mm cells, 10 cells across the block, 2 × 2
-//! particles per cell, uGIMP, USAVG+, gravity ramped in over 10 ms. The rigid
-//! ramp's normal comes from its exact shape (`rigid_normals = "geometry"`, the
-//! default), which is what lets the staircases slide.
+//! with only the Coulomb law and every other setting its default (logistic
+//! normals, which against the rigid ramp take its exact shape,
+//! `rigid_normals = "geometry"`, with the gap from the block's particles to it;
+//! the turned rects on their own lattices). 1 mm cells, 10 cells across the
+//! block, 2 × 2 particles per cell, uGIMP, USAVG+, gravity ramped in over 10 ms.
 //!
 //! Sliding (μ < tan θ): a = g (sin θ − μ cos θ) within 0.5% (the issue asks 3%;
-//! measured 0.000–0.003% over 15–40 ms on both paths, printed; up to 0.42% over
-//! 15–50 ms, 35° at μ = 0.5, where the block has slid further). Sticking (μ ≥ tan θ): the final
-//! speed under 2% of the free-sliding speed. The CPU runs every case, the GPU
-//! one sliding and one sticking case per pair of angles, within 0.5% of the CPU.
+//! measured 0.000–0.039% over 15–40 ms, printed). Sticking (μ ≥ tan θ): the
+//! final speed under 2% of the free-sliding speed. The CPU runs every case, the
+//! GPU one sliding and one sticking case per pair of angles, within 0.5% of the CPU.
 
 mod common;
 use common::*;
@@ -180,10 +179,12 @@ fn v9_blocks_on_drawn_ramps_gpu_matches_cpu() {
 /// not rigid, wedge (E = 5 MPa, a 50 mm right triangle resting on a fixed
 /// floor) whose face is drawn at 30° to the grid: the two deformable bodies
 /// meet along a face off the grid axes, so the normal and the gap come from
-/// the particles (`normals = "logistic"`, with the gap check). Both bodies use
-/// `lattice = "body"` (the wedge's first edge is its face): on grid-aligned
-/// lattices two staircase faces interlock and the block sticks with every
-/// normal method, regression included (docs/verification.md V9).
+/// the particles. Default settings: logistic-regression normals with their gap
+/// check, and both bodies on their own lattices (the default for a face drawn
+/// at an angle; the wedge's along its face): on grid-aligned lattices two
+/// staircase faces interlock and the block sticks with every normal method,
+/// regression included, and with avggrad it sticks on any lattice
+/// (docs/verification.md V9).
 fn wedge_scene() -> String {
     let (s, c) = 30f64.to_radians().sin_cos();
     let (x0, x1) = (0.005, 0.055);
@@ -221,17 +222,13 @@ rho = 1000.0
 
 [[body]]
 material = "wedge"
-shape = {{ polygon = [[{x1}, 0.0], [{x0}, {top}], [{x0}, 0.0]] }}
-lattice = "body"
+shape = {{ polygon = [[{x0}, 0.0], [{x1}, 0.0], [{x0}, {top}]] }}
 
 [[body]]
 material = "block"
 shape = {{ rect = {{ min = [{}, {}], max = [{}, {}], angle = -30.0 }} }}
-lattice = "body"
 
 [multimaterial]
-dcheck = true
-normals = "logistic"
 
 [[contact]]
 materials = ["block", "wedge"]
@@ -268,9 +265,9 @@ fn v9_block_slides_on_an_elastic_wedge_cpu() {
 /// A disk (R = 10 mm = 10 cells, E = 1 MPa) on the rigid ramp drawn at 45°,
 /// 15 mm up the slope, on the default lattice (rings for a disk: a grid
 /// lattice's staircase rim rolls like a polygon, ωR/v 0.26 against 0.5) and
-/// with `dcheck = true` (not the default): with
-/// a rigid partner, the gap check by displacements measures the gap from the
-/// disk's particles to the ramp's exact surface (`rigid_particle_gap`).
+/// the default gap check (it comes with the default logistic normals): with
+/// a rigid partner it measures the gap from the disk's particles to the
+/// ramp's exact surface (`rigid_particle_gap`).
 /// Without a gap check the nodes just ahead of the contact stop the rim's
 /// approach and brake the spin (ωR/v ≈ 0); with the position check (cutoff
 /// 0.8) 0.40 slipping and 0.81 rolling.
@@ -282,7 +279,7 @@ fn disk_scene(mu: f64, end: f64) -> String {
         thick: 0.004,
         size: [0.1, 0.08],
         name: "disk",
-        mm: "dcheck = true",
+        mm: "",
     };
     let (s, c) = 45f64.to_radians().sin_cos();
     let (top, r) = (ramp.top(), 0.01);

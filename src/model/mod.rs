@@ -232,6 +232,20 @@ impl ContactScatter {
     }
 }
 
+/// Whether any pair of fields takes its normal from the regression: a pair
+/// with a computed normal whose partners are both deformable (or, with
+/// `rigid_normals = "particles"`, rigid too). Else no particle bins are built.
+fn regression_pairs(mm: &MultimaterialSpec, laws: &[PairLaw], fields: &[Field]) -> bool {
+    let nf = fields.len();
+    let particles = mm.rigid_normals == crate::scene::RigidNormals::Particles;
+    (0..nf).any(|a| {
+        (0..nf).any(|b| {
+            let l = &laws[a * nf + b];
+            a != b && l.law != LAW_SINGLE && l.specified == 0 && (particles || !(fields[a].rigid || fields[b].rigid))
+        })
+    })
+}
+
 impl StepConfig {
     pub fn node_stride(&self) -> usize {
         if self.contact.is_some() {
@@ -303,7 +317,7 @@ impl Model {
             contact,
             has_rigid: fields.iter().any(|f| f.rigid),
             rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
-            regression: contact.is_some_and(|c| c.normals == crate::scene::Normals::Logistic),
+            regression: contact.is_some_and(|c| c.normals == crate::scene::Normals::Logistic && regression_pairs(&c, &laws, &fields)),
             rigid_particle_gap: contact.is_some_and(|c| c.dcheck && c.contact_position.is_none()) && !geometry.surfaces.is_empty(),
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())

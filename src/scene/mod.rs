@@ -673,6 +673,7 @@ impl Validator<'_> {
                 ));
             }
         }
+        let dcheck_written = raw.multimaterial.as_ref().is_some_and(|m| m.dcheck.is_some());
         let multimaterial = raw.multimaterial.map(|m| self.multimaterial(m)).transpose()?;
         if multimaterial.is_none() {
             if let Some(i) = materials.iter().position(|m| m.is_rigid()) {
@@ -720,6 +721,14 @@ impl Validator<'_> {
             }
         }
         let contacts = self.contacts(raw.contact, &materials, multimaterial)?;
+        // The regression's gap is checked by default, but where every pair that
+        // can meet has its normal written no regression runs, so nor does a check.
+        let mut multimaterial = multimaterial;
+        if let Some(m) = multimaterial.as_mut() {
+            if !dcheck_written && m.contact_position.is_none() && all_normals_specified(&materials, &contacts) {
+                m.dcheck = false;
+            }
+        }
         let output = self.output(raw.output)?;
         let scene = Scene {
             file: self.file.to_string(),
@@ -1157,7 +1166,15 @@ impl Validator<'_> {
         }
         // Disks default to rings: a grid lattice's staircase rim rolls like a
         // polygon (docs/verification.md V9: ωR/v 0.26 against 0.47 slipping).
-        let default_lattice = if matches!(shape, Shape::Disk { .. }) { "polar" } else { "grid" };
+        // A face drawn at an angle gets a lattice along it: two staircase faces
+        // interlock and stick (docs/verification.md V9, the elastic wedge).
+        let default_lattice = if matches!(shape, Shape::Disk { .. }) {
+            "polar"
+        } else if shape.has_slanted_face() {
+            "body"
+        } else {
+            "grid"
+        };
         let lattice = match b.lattice.as_deref().unwrap_or(default_lattice) {
             "grid" => Lattice::Grid,
             "body" => Lattice::Body,
@@ -1195,7 +1212,7 @@ impl Validator<'_> {
             ));
         }
         let normals = match m.normals {
-            None => Normals::AvgGrad,
+            None => Normals::Logistic,
             Some(NormalsValue::Name(n)) => match n.as_str() {
                 "maxgrad" => Normals::MaxGrad,
                 "maxvol" => Normals::MaxVol,
@@ -1463,4 +1480,19 @@ impl Validator<'_> {
             interval: o.interval,
         })
     }
+}
+
+/// Whether there are pairs of materials in different fields and every one has
+/// a contact row with a written `normal` (so no computed normal is ever used).
+fn all_normals_specified(materials: &[MaterialSpec], contacts: &[ContactRow]) -> bool {
+    let pairs: Vec<(usize, usize)> = (0..materials.len())
+        .flat_map(|a| (a + 1..materials.len()).map(move |b| (a, b)))
+        .filter(|&(a, b)| materials[a].field != materials[b].field)
+        .collect();
+    !pairs.is_empty()
+        && pairs.iter().all(|&(a, b)| {
+            contacts
+                .iter()
+                .any(|c| c.normal.is_some() && matches!(c.materials, Some([i, j]) if (i, j) == (a, b) || (i, j) == (b, a)))
+        })
 }

@@ -200,7 +200,39 @@ impl Shape {
         match self {
             Shape::Rect { center, angle, .. } | Shape::Ellipse { center, angle, .. } => (*center, *angle),
             Shape::Disk { center, .. } => (*center, 0.0),
-            Shape::Polygon(v) => (v[0], (v[1][1] - v[0][1]).atan2(v[1][0] - v[0][0])),
+            Shape::Polygon(v) => {
+                let i = Self::polygon_frame_edge(v);
+                let (p, q) = (v[i], v[(i + 1) % v.len()]);
+                (p, (q[1] - p[1]).atan2(q[0] - p[0]))
+            }
+        }
+    }
+
+    /// The edge a polygon's own lattice lines up with: its longest edge at an
+    /// angle to the grid (the face a staircase would spoil), else its longest.
+    fn polygon_frame_edge(v: &[[f64; 2]]) -> usize {
+        let edge = |i: usize| {
+            let (p, q) = (v[i], v[(i + 1) % v.len()]);
+            [q[0] - p[0], q[1] - p[1]]
+        };
+        let len = |e: [f64; 2]| e[0].hypot(e[1]);
+        let slanted = |e: [f64; 2]| e[0].abs() > 1e-9 * len(e) && e[1].abs() > 1e-9 * len(e);
+        let longest = |keep: &dyn Fn([f64; 2]) -> bool| (0..v.len()).filter(|&i| keep(edge(i))).max_by(|&a, &b| len(edge(a)).total_cmp(&len(edge(b))));
+        longest(&slanted).or_else(|| longest(&|_| true)).unwrap_or(0)
+    }
+
+    /// Whether a face of the shape lies at an angle to the grid's axes, so that
+    /// a grid-aligned lattice would give it a staircase.
+    pub fn has_slanted_face(&self) -> bool {
+        let off_axis = |a: f64| (a / std::f64::consts::FRAC_PI_2 - (a / std::f64::consts::FRAC_PI_2).round()).abs() > 1e-9;
+        match self {
+            Shape::Rect { angle, .. } => off_axis(*angle),
+            Shape::Ellipse { .. } | Shape::Disk { .. } => false,
+            Shape::Polygon(v) => {
+                let i = Self::polygon_frame_edge(v);
+                let (p, q) = (v[i], v[(i + 1) % v.len()]);
+                off_axis((q[1] - p[1]).atan2(q[0] - p[0]))
+            }
         }
     }
 
