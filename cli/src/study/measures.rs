@@ -2,7 +2,10 @@
 //! watched for interpenetration), and the convergence orders fitted to the
 //! measures over cell sizes.
 
-use super::problems::{Problem, G, THETA_DEG, V1_FIT_FROM, V1_MU, V2_FIT_FROM, V2_RADIUS, V3_RADIUS, V4_DN, V4_ELONGATION, V4_L, V5_DT, V5_H, V5_U};
+use super::problems::{
+    Problem, G, THETA_DEG, V1_FIT_FROM, V1_MU, V2_FIT_FROM, V2_RADIUS, V3_RADIUS, V4_DN, V4_ELONGATION, V4_L, V5_DT, V5_H, V5_U, V9_FIT_FROM, V9_MU, V9_RAMP,
+    V9_RAMP_CENTRE,
+};
 use mmpm::backend::Device;
 use mmpm::model::{Model, Particle};
 use mmpm::output::history::HistoryRow;
@@ -61,13 +64,13 @@ pub fn geometric_penetration(problem: Problem, particles: &[Particle]) -> f64 {
         x[0] as f64 * n[0] + x[1] as f64 * n[1]
     };
     match problem {
-        Problem::V1Flat | Problem::V1Ramp => {
+        Problem::V1Flat | Problem::V1Ramp | Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => {
             let (_, n) = slope_frame(problem);
             // A point of the support's surface (the study geometry).
-            let s0 = if problem == Problem::V1Flat {
-                [0.0, 0.004]
-            } else {
-                [0.03 - 0.004 * 0.5, 0.018 + 0.004 * 0.8660254037844386]
+            let s0 = match problem.ramp_deg() {
+                _ if problem == Problem::V1Flat => [0.0, 0.004],
+                None => [0.03 - 0.004 * 0.5, 0.018 + 0.004 * 0.8660254037844386],
+                Some(_) => [V9_RAMP_CENTRE[0] - n[0] * V9_RAMP[1] / 2.0, V9_RAMP_CENTRE[1] - n[1] * V9_RAMP[1] / 2.0],
             };
             let c = s0[0] * n[0] + s0[1] * n[1];
             particles
@@ -138,9 +141,10 @@ fn rows(out: &RunOutcome, material: usize) -> Vec<&HistoryRow> {
 
 /// Unit vector down the slope, and the pair normal (from the body into the support).
 fn slope_frame(problem: Problem) -> ([f64; 2], [f64; 2]) {
-    let th = THETA_DEG.to_radians();
+    let th = problem.ramp_deg().unwrap_or(THETA_DEG).to_radians();
     match problem {
-        Problem::V1Ramp => ([-th.cos(), -th.sin()], [th.sin(), -th.cos()]),
+        Problem::V1Flat => ([1.0, 0.0], [0.0, -1.0]),
+        Problem::V1Ramp | Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => ([-th.cos(), -th.sin()], [th.sin(), -th.cos()]),
         _ => ([1.0, 0.0], [0.0, -1.0]),
     }
 }
@@ -180,6 +184,17 @@ pub fn measure(problem: Problem, model: &Model, run: &Watched) -> Vec<Measure> {
                 .map(|r| (r.time, r.v[0] * dir[0] + r.v[1] * dir[1]))
                 .unzip();
             let exact = G * (th.sin() - V1_MU * th.cos());
+            vec![rel("a", if t.len() >= 3 { slope(&t, &v) } else { f64::NAN }, exact)]
+        }
+        Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => {
+            let (dir, _) = slope_frame(problem);
+            let th = problem.ramp_deg().expect("a V9 problem").to_radians();
+            let (t, v): (Vec<f64>, Vec<f64>) = rows(out, 0)
+                .iter()
+                .filter(|r| r.time >= V9_FIT_FROM)
+                .map(|r| (r.time, r.v[0] * dir[0] + r.v[1] * dir[1]))
+                .unzip();
+            let exact = G * (th.sin() - V9_MU * th.cos());
             vec![rel("a", if t.len() >= 3 { slope(&t, &v) } else { f64::NAN }, exact)]
         }
         Problem::V2Roll | Problem::V2Slip => {

@@ -1,6 +1,6 @@
 //! `mmpm study`: accuracy against the analytic answers of the verification
-//! problems (`docs/verification.md` V1, V2, V3 and the imperfect
-//! interfaces V4, V5) over cell sizes, shape functions, normal methods,
+//! problems (`docs/verification.md` V1, V2, V3, the imperfect interfaces V4,
+//! V5, and V9's blocks on ramps drawn at 15°–45°) over cell sizes, shape functions, normal methods,
 //! detection options and both backends, and a stability map (V1, V3) over the
 //! time-step factor. Results and their discussion: `docs/accuracy.md`.
 //!
@@ -98,6 +98,7 @@ pub fn cpu_series(quick: bool) -> Vec<SeriesSpec> {
         let mut s = series(Problem::V3Contact, &[b], &Problem::V3Contact.levels());
         s.extend(series(Problem::V3Single, &[b], &Problem::V3Single.levels()));
         s.extend(series(Problem::V1Flat, &[b], &Problem::V1Flat.levels()[..2]));
+        s.extend(series(Problem::V9Ramp45, &[b], &Problem::V9Ramp45.levels()[..1]));
         return s;
     }
     let mut s = Vec::new();
@@ -126,9 +127,22 @@ pub fn cpu_series(quick: bool) -> Vec<SeriesSpec> {
         b.detection(Detection::Displacement),
     ];
     s.extend(series(Problem::V3Contact, &disks, &Problem::V3Contact.levels()));
+    s.extend(series(Problem::V3Contact, &[n("logistic", 1.0)], &Problem::V3Contact.levels()));
     s.extend(series(Problem::V3Single, &[b, b.linear()], &Problem::V3Single.levels()));
     for p in [Problem::V4Tension, Problem::V5Shear] {
         s.extend(series(p, &[b, b.linear()], &p.levels()));
+    }
+    // The defaults, then the same on grid-aligned lattices, then the defaults
+    // before logistic normals (avggrad, no gap check; the ramp's exact normal),
+    // then avggrad with the ramp's normal from its particles.
+    let ramps = [
+        b,
+        b.grid_lattice(),
+        Variant::geometry("avggrad").detection(Detection::Approach),
+        n("avggrad", 1.0).detection(Detection::Approach),
+    ];
+    for p in Problem::V9 {
+        s.extend(series(p, &ramps, &p.levels()));
     }
     s
 }
@@ -159,6 +173,8 @@ pub fn gpu_series(quick: bool, software: bool) -> Vec<SeriesSpec> {
             Problem::V3Single,
             Problem::V4Tension,
             Problem::V5Shear,
+            Problem::V9Ramp25,
+            Problem::V9Ramp45,
         ]
     };
     problems.iter().flat_map(|&p| series(p, &[b], &take(p))).collect()

@@ -21,6 +21,7 @@ const DISKS_CONTACT: &str = bundled!("disks_contact.toml");
 const DISKS_SINGLE: &str = bundled!("disks_single_field.toml");
 const INTERFACE_TENSION: &str = bundled!("interface_tension.toml");
 const INTERFACE_SHEAR: &str = bundled!("interface_shear.toml");
+const BLOCK_ON_RAMP: &str = bundled!("block_on_ramp.toml");
 
 /// V4: interface normal stiffness, block lengths, height and the grip's travel (interface_tension.toml).
 pub(crate) const V4_DN: f64 = 5.0e6;
@@ -41,6 +42,15 @@ pub const V1_FIT_FROM: f64 = 0.015;
 /// V2: fitted from this time on (after the 5 ms gravity ramp).
 pub const V2_FIT_FROM: f64 = 0.01;
 pub(crate) const V2_RADIUS: f64 = 0.01;
+/// V9: Coulomb friction, the ramp's centre and size, the block's half side and
+/// how far up the slope its centre sits (block_on_ramp.toml, drawn at 25°).
+pub const V9_MU: f64 = 0.2;
+pub(crate) const V9_RAMP_CENTRE: [f64; 2] = [0.04, 0.03];
+pub(crate) const V9_RAMP: [f64; 2] = [0.06, 0.004];
+pub(crate) const V9_HALF: f64 = 0.005;
+pub(crate) const V9_UP: f64 = 0.008;
+/// V9: fitted from this time on (after the 10 ms gravity ramp), to the end (40 ms).
+pub const V9_FIT_FROM: f64 = 0.015;
 /// V3: disk radius, initial speed of each disk along (1, 1)/√2 ·√2 = (0.1, 0.1).
 pub(crate) const V3_RADIUS: f64 = 0.2;
 
@@ -64,6 +74,12 @@ pub enum Problem {
     V4Tension,
     /// V5, a bilayer in simple shear joined by a tangential interface (interface_shear.toml).
     V5Shear,
+    /// V9, a block on a rigid ramp drawn at 15°, 25°, 35° or 45°, μ = 0.2,
+    /// default settings (block_on_ramp.toml, turned).
+    V9Ramp15,
+    V9Ramp25,
+    V9Ramp35,
+    V9Ramp45,
 }
 
 impl Problem {
@@ -77,6 +93,22 @@ impl Problem {
             Problem::V3Single => "V3 single field",
             Problem::V4Tension => "V4 tension",
             Problem::V5Shear => "V5 shear",
+            Problem::V9Ramp15 => "V9 ramp 15",
+            Problem::V9Ramp25 => "V9 ramp 25",
+            Problem::V9Ramp35 => "V9 ramp 35",
+            Problem::V9Ramp45 => "V9 ramp 45",
+        }
+    }
+    /// V9's four angles, in degrees.
+    pub const V9: [Problem; 4] = [Problem::V9Ramp15, Problem::V9Ramp25, Problem::V9Ramp35, Problem::V9Ramp45];
+    /// V9: the angle the ramp is drawn at, degrees (None for the others).
+    pub fn ramp_deg(self) -> Option<f64> {
+        match self {
+            Problem::V9Ramp15 => Some(15.0),
+            Problem::V9Ramp25 => Some(25.0),
+            Problem::V9Ramp35 => Some(35.0),
+            Problem::V9Ramp45 => Some(45.0),
+            _ => None,
         }
     }
     pub fn file(self) -> &'static str {
@@ -88,6 +120,7 @@ impl Problem {
             Problem::V3Single => "scenes/disks_single_field.toml",
             Problem::V4Tension => "scenes/interface_tension.toml",
             Problem::V5Shear => "scenes/interface_shear.toml",
+            Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => "scenes/block_on_ramp.toml",
         }
     }
     /// What the study changes in the bundled scene besides the variant's options.
@@ -102,6 +135,10 @@ impl Problem {
             Problem::V3Contact | Problem::V3Single => "output every 0.4·h s, 0.11 cells of relative travel",
             Problem::V4Tension => "grid 48 × 4 mm instead of 50 × 4 mm, so that 4 mm cells fit",
             Problem::V5Shear => "grid 60 × 15 mm and grip 10–12.5 mm instead of 60 × 13 and 10–12 mm, so that 5 mm cells fit",
+            Problem::V9Ramp25 => "as bundled",
+            Problem::V9Ramp15 | Problem::V9Ramp35 | Problem::V9Ramp45 => {
+                "ramp and block turned to the angle about the ramp's centre, the block 8 mm up the slope"
+            }
         }
     }
     pub(crate) fn is_v3(self) -> bool {
@@ -115,6 +152,7 @@ impl Problem {
             Problem::V3Contact | Problem::V3Single => [1.0 / 20.0, 1.0 / 40.0, 1.0 / 80.0],
             Problem::V4Tension => [0.004, 0.002, 0.001],
             Problem::V5Shear => [0.005, 0.0025, 0.00125],
+            Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => [0.002, 0.001, 0.0005],
         }
     }
     /// The scene's characteristic length in cells at cell size h (block side,
@@ -126,6 +164,7 @@ impl Problem {
             Problem::V3Contact | Problem::V3Single => V3_RADIUS / h,
             Problem::V4Tension => V4_L / h,
             Problem::V5Shear => V5_H / h,
+            Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => 2.0 * V9_HALF / h,
         }
     }
 }
@@ -138,6 +177,10 @@ pub enum NormalChoice {
     /// A gradient method (`maxgrad`, `maxvol`, `avggrad`, `owngrad`) and rigid_bias;
     /// the pair's `normal` row key is removed.
     Method(&'static str, f64),
+    /// A method for the deformable pairs with the rigid partner's normal from
+    /// its exact shape (the default `rigid_normals`); the pair's `normal` row
+    /// key is removed.
+    Geometry(&'static str),
 }
 
 /// Contact detection.
@@ -178,6 +221,12 @@ impl Variant {
             ..Variant::BUNDLED
         }
     }
+    pub fn geometry(normals: &'static str) -> Variant {
+        Variant {
+            normals: NormalChoice::Geometry(normals),
+            ..Variant::BUNDLED
+        }
+    }
     pub fn linear(self) -> Variant {
         Variant { linear: true, ..self }
     }
@@ -195,6 +244,8 @@ impl Variant {
             NormalChoice::Bundled if problem == Problem::V3Single => "single field".to_string(),
             NormalChoice::Bundled if problem.is_v3() => "avggrad".to_string(),
             NormalChoice::Bundled if matches!(problem, Problem::V4Tension | Problem::V5Shear) => "interface".to_string(),
+            NormalChoice::Bundled if problem.ramp_deg().is_some() => "defaults".to_string(),
+            NormalChoice::Geometry(m) => format!("{m}, exact ramp"),
             NormalChoice::Bundled => "specified".to_string(),
             NormalChoice::Method(m, rb) if problem.is_v3() => {
                 let _ = rb;
@@ -278,6 +329,25 @@ impl Edits<'_> {
         Ok(())
     }
 
+    /// Give `material`'s rect, drawn at `bundled_deg` with corners `bundled`,
+    /// the corners `corners` and the angle `deg`.
+    fn turned_rect(&mut self, material: &str, bundled: [[f64; 2]; 2], bundled_deg: f64, corners: [[f64; 2]; 2], deg: f64) -> Result<(), StudyError> {
+        let found = self.body(material)?.shape.clone();
+        let Some(RawShape::Rect { min, max, angle }) = found else {
+            return Err(self.fail(format!("{}: the {material} body is not a rect", self.problem.file())));
+        };
+        let near = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9;
+        if !(near(min, bundled[0]) && near(max, bundled[1])) || angle != Some(bundled_deg) {
+            self.expect(&format!("the {material} rect"), (min, max, angle), (bundled[0], bundled[1], Some(bundled_deg)))?;
+        }
+        self.body(material)?.shape = Some(RawShape::Rect {
+            min: corners[0],
+            max: corners[1],
+            angle: Some(deg),
+        });
+        Ok(())
+    }
+
     fn body(&mut self, material: &str) -> Result<&mut RawBody, StudyError> {
         let file = self.problem.file();
         let found = self.scene.body.iter().position(|b| b.material.as_deref() == Some(material));
@@ -321,6 +391,7 @@ pub fn raw_scene(problem: Problem, variant: &Variant, h: f64) -> Result<RawScene
         Problem::V3Single => DISKS_SINGLE,
         Problem::V4Tension => INTERFACE_TENSION,
         Problem::V5Shear => INTERFACE_SHEAR,
+        Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => BLOCK_ON_RAMP,
     };
     let mut e = Edits {
         problem,
@@ -375,6 +446,15 @@ pub fn raw_scene(problem: Problem, variant: &Variant, h: f64) -> Result<RawScene
             let dt = e.scene.contact.first().and_then(|c| c.dt);
             e.expect("contact[0].dt", dt, Some(V5_DT))?;
         }
+        Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => {
+            e.cell(0.001, h)?;
+            let mu = e.scene.contact.first().and_then(|c| c.friction);
+            e.expect("contact[0].friction", mu, Some(V9_MU))?;
+            let deg = problem.ramp_deg().expect("a V9 problem");
+            let (bundled, turned) = (v9_pose(25.0), v9_pose(deg));
+            e.turned_rect("ramp", bundled.0, 25.0, turned.0, deg)?;
+            e.turned_rect("block", bundled.1, 25.0, turned.1, deg)?;
+        }
     }
     if let NormalChoice::Method(m, rb) = variant.normals {
         let mm = e.multimaterial("normals")?;
@@ -384,6 +464,11 @@ pub fn raw_scene(problem: Problem, variant: &Variant, h: f64) -> Result<RawScene
         mm.rigid_normals = Some("particles".into());
         mm.rigid_bias = Some(rb);
         // A gradient method instead of the pair's specified normal.
+        e.scene.contact.iter_mut().for_each(|c| c.normal = None);
+    }
+    if let NormalChoice::Geometry(m) = variant.normals {
+        let mm = e.multimaterial("normals")?;
+        mm.normals = Some(NormalsValue::Name(m.into()));
         e.scene.contact.iter_mut().for_each(|c| c.normal = None);
     }
     if variant.linear {
@@ -401,6 +486,8 @@ pub fn raw_scene(problem: Problem, variant: &Variant, h: f64) -> Result<RawScene
         match problem {
             Problem::V1Ramp => e.lattice("body", "grid")?,
             Problem::V2Roll | Problem::V2Slip => e.lattice("polar", "grid")?,
+            // Default lattices: a body drawn at an angle gets its own.
+            p if p.ramp_deg().is_some() => e.scene.body.iter_mut().for_each(|b| b.lattice = Some("grid".into())),
             _ => {} // already on the grid lattice
         }
     }
@@ -433,4 +520,18 @@ pub fn with_time_step_factor(model: &Model, factor: f64) -> Model {
 /// The time-step factor a model runs at.
 pub fn time_step_factor(model: &Model) -> f64 {
     model.dt / model.scene.stable_dt()
+}
+
+/// V9 at `deg`: the corners (unturned, about the centre) of the ramp's and the
+/// block's rects, both drawn at `deg`: the ramp centred at `V9_RAMP_CENTRE`,
+/// the block on its top face `V9_UP` up the slope from the middle.
+fn v9_pose(deg: f64) -> ([[f64; 2]; 2], [[f64; 2]; 2]) {
+    let (s, c) = deg.to_radians().sin_cos();
+    let (rc, [len, thick]) = (V9_RAMP_CENTRE, V9_RAMP);
+    let top = [rc[0] - s * thick / 2.0, rc[1] + c * thick / 2.0];
+    let bc = [top[0] - s * V9_HALF + c * V9_UP, top[1] + c * V9_HALF + s * V9_UP];
+    (
+        [[rc[0] - len / 2.0, rc[1] - thick / 2.0], [rc[0] + len / 2.0, rc[1] + thick / 2.0]],
+        [[bc[0] - V9_HALF, bc[1] - V9_HALF], [bc[0] + V9_HALF, bc[1] + V9_HALF]],
+    )
 }

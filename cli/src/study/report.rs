@@ -125,7 +125,7 @@ struct ChartGroup {
     problems: &'static [Problem],
 }
 
-const CHARTS: [ChartGroup; 7] = [
+const CHARTS: [ChartGroup; 8] = [
     ChartGroup {
         file: "v1_a",
         title: "V1 sliding block (mu = 0.3, 30 deg): |relative error in a|",
@@ -168,6 +168,12 @@ const CHARTS: [ChartGroup; 7] = [
         measures: &["elongation", "tau"],
         problems: &[Problem::V4Tension, Problem::V5Shear],
     },
+    ChartGroup {
+        file: "v9_a",
+        title: "V9 block on rigid ramps drawn at 15-45 deg (mu = 0.2): |relative error in a|",
+        measures: &["a"],
+        problems: &Problem::V9,
+    },
 ];
 
 /// One line of a chart.
@@ -192,6 +198,10 @@ fn chart_series(runs: &[ConvergenceRow], g: &ChartGroup) -> Vec<ChartLine> {
             Problem::V3Contact | Problem::V3Single => "",
             Problem::V4Tension => "V4",
             Problem::V5Shear => "V5",
+            Problem::V9Ramp15 => "15 deg",
+            Problem::V9Ramp25 => "25 deg",
+            Problem::V9Ramp35 => "35 deg",
+            Problem::V9Ramp45 => "45 deg",
         };
         let what = if g.measures.len() > 1 {
             format!("{} ", r.measure.name)
