@@ -37,3 +37,11 @@ fn load_node(idx: u32) -> f32 {
 fn store_node(idx: u32, v: f32) {
     atomicStore(&nodes[idx], bitcast<u32>(v));
 }
+
+fn load_ftally(idx: u32) -> f32 {
+    return bitcast<f32>(atomicLoad(&ftally[idx]));
+}
+
+fn store_ftally(idx: u32, v: f32) {
+    atomicStore(&ftally[idx], bitcast<u32>(v));
+}

@@ -23,3 +23,11 @@ fn store_node(idx: u32, v: f32) {
 fn add_ftally(idx: u32, v: f32) {
     atomicAdd(&ftally[idx], v);
 }
+
+fn load_ftally(idx: u32) -> f32 {
+    return atomicLoad(&ftally[idx]);
+}
+
+fn store_ftally(idx: u32, v: f32) {
+    atomicStore(&ftally[idx], v);
+}

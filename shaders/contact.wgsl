@@ -153,14 +153,18 @@ struct PairResult {
     force: vec2<f32>,
     energy: f32,
     fallback: bool,
+    // Interfaces: the node's area A_c before scaling, its gradient area, the scale.
+    area: f32,
+    grad_area: f32,
+    scale: f32,
 }
 
 fn pair_result(kind: u32) -> PairResult {
-    return PairResult(kind, vec2<f32>(0.0, 0.0), 0.0, 0.0, vec2<f32>(0.0, 0.0), 0.0, false);
+    return PairResult(kind, vec2<f32>(0.0, 0.0), 0.0, 0.0, vec2<f32>(0.0, 0.0), 0.0, false, 0.0, 0.0, 0.0);
 }
 
 fn pair_apply(d: vec2<f32>, friction_work: f32, penetration: f32) -> PairResult {
-    return PairResult(PAIR_APPLY, d, friction_work, penetration, vec2<f32>(0.0, 0.0), 0.0, false);
+    return PairResult(PAIR_APPLY, d, friction_work, penetration, vec2<f32>(0.0, 0.0), 0.0, false, 0.0, 0.0, 0.0);
 }
 
 // Position of grid node n (index 0 is the ghost node left of and below the origin).
@@ -242,7 +246,7 @@ fn pair_normal(pl: PairLaw, face: Face, a: Side, b: Side, b_rigid: bool) -> Mayb
 
 // The momentum change of `a` against partner `b` (a rigid field moving at vr,
 // or the lumped rest of the deformable fields) under the pair's law.
-fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: PairLaw) -> PairResult {
+fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: PairLaw, area_scale: f32) -> PairResult {
     var dp: vec2<f32>;
     var m_red: f32;
     var df: vec2<f32>;
@@ -269,7 +273,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: 
     }
     let n = nn.v;
     if pl.law == LAW_INTERFACE {
-        return interface_pair(a, b, dp, m_red, n, pl);
+        return interface_pair(a, b, dp, m_red, n, pl, area_scale);
     }
     // In contact only while approaching (and overlapping, when checked).
     let dn = dot2(dp, n);
@@ -320,7 +324,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: 
 // [u] = dx_b - dx_a, with `dn_tension` or `dn_compression` by the sign of the
 // normal opening. Where D A_c dt^2 / m_red > 1.5^2 the explicit traction would
 // be unstable: that direction is taken as perfect instead, and the node counted.
-fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl: PairLaw) -> PairResult {
+fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl: PairLaw, area_scale: f32) -> PairResult {
     let dn = dot2(dp, n);
     let tan = vec2<f32>(dp.x - dn * n.x, dp.y - dn * n.y);
     var normal_perfect: bool;
@@ -335,11 +339,12 @@ fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl:
     var force = vec2<f32>(0.0, 0.0);
     var energy = 0.0f;
     var fallback = false;
+    let node_area = sqrt(2.0 * min(a.vol, b.vol) * (a.vol + b.vol)) / perp_spacing(n);
     if PASS == PASS_POST_UPDATE {
         let delta = contact_jump(a, b);
         let open_n = dot2(delta, n);
         let open_t = vec2<f32>(delta.x - open_n * n.x, delta.y - open_n * n.y);
-        let area = sqrt(2.0 * min(a.vol, b.vol) * (a.vol + b.vol)) / perp_spacing(n);
+        let area = node_area * area_scale;
         let step_dt = step_params.dt;
         let limit = 2.25 * m_red / (step_dt * step_dt);
         if !normal_perfect {
@@ -377,7 +382,48 @@ fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl:
     if take_tangent {
         change = vec2<f32>(change.x + tan.x, change.y + tan.y);
     }
-    return PairResult(PAIR_INTERFACE, change, 0.0, 0.0, force, energy, fallback);
+    let grad_area = 0.5 * (abs(dot2(a.g, n)) + abs(dot2(b.g, n)));
+    return PairResult(PAIR_INTERFACE, change, 0.0, 0.0, force, energy, fallback, node_area, grad_area, area_scale);
+}
+
+// The area scale of interface pair `key` (physics::contact::interface_area_scale):
+// the gradient area at bonding over the A_c its nodes see in this step's first
+// pass. The first post-update pass that sees the pair stores its bond; every
+// thread stores the same sum, and all find the scale 1 then.
+fn interface_area_scale(key: u32) -> f32 {
+    if PASS != PASS_POST_UPDATE {
+        return 1.0;
+    }
+    let now = load_ftally(FTALLY_AREA_NOW + 2u * key);
+    if !(now > 0.0) {
+        return 1.0;
+    }
+    var bond = load_ftally(FTALLY_AREA_BOND + key);
+    if bond == 0.0 {
+        bond = load_ftally(FTALLY_AREA_NOW + 2u * key + 1u);
+        store_ftally(FTALLY_AREA_BOND + key, bond);
+    }
+    if !(bond > 0.0) {
+        return 1.0;
+    }
+    return min(bond / now, INTERFACE_AREA_CAP);
+}
+
+// The pair's area scale where its law is an interface, else 1.
+fn area_scale(a: u32, b: u32) -> f32 {
+    if law(a, b).law != LAW_INTERFACE {
+        return 1.0;
+    }
+    return interface_area_scale(a * N_FIELDS + b);
+}
+
+// In the first pass, add an interface pair's areas to this step's sums.
+fn sum_interface_area(a: u32, b: u32, res: PairResult) {
+    if PASS == PASS_POST_EXTRAPOLATION && res.kind == PAIR_INTERFACE {
+        let key = a * N_FIELDS + b;
+        add_ftally(FTALLY_AREA_NOW + 2u * key, res.area);
+        add_ftally(FTALLY_AREA_NOW + 2u * key + 1u, res.grad_area);
+    }
 }
 
 // What `correct_node` gathers from its pairs (the CPU's `record` closure).
@@ -389,6 +435,8 @@ struct Record {
     work: f32,
     penetration: f32,
     energy: f32,
+    thin: bool,
+    max_scale: f32,
 }
 
 // Whether the pair changes a's momentum or force (the CPU's Apply and Interface).
@@ -406,6 +454,8 @@ fn record(r: Record, res: PairResult) -> Record {
         o.applied = true;
         o.energy = r.energy + res.energy;
         o.fallback = r.fallback || res.fallback;
+        o.thin = r.thin || res.scale > INTERFACE_THIN_SCALE;
+        o.max_scale = max(r.max_scale, res.scale);
     } else if res.kind == PAIR_NO_NORMAL {
         o.no_normal = true;
     } else if res.kind == PAIR_LOW_MASS {
@@ -450,7 +500,7 @@ fn correct_node(n: u32) {
     }
     var change: array<vec2<f32>, 8>;
     var force: array<vec2<f32>, 8>;
-    var rec = Record(false, false, false, false, 0.0, 0.0, 0.0);
+    var rec = Record(false, false, false, false, 0.0, 0.0, 0.0, false, 0.0);
     if rigid >= 0 {
         let r = u32(rigid);
         let vr = step_params.field_velocity[r];
@@ -466,7 +516,8 @@ fn correct_node(n: u32) {
             } else if REGRESSION {
                 face = regression_normal(n, a, 1u << r);
             }
-            let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(a, r));
+            let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(a, r), area_scale(a, r));
+            sum_interface_area(a, r, res);
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;
@@ -484,7 +535,8 @@ fn correct_node(n: u32) {
         if REGRESSION {
             face = regression_normal(n, a, 1u << b);
         }
-        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), face, law(a, b));
+        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), face, law(a, b), area_scale(a, b));
+        sum_interface_area(a, b, res);
         rec = record(rec, res);
         if pair_changes(res) {
             d = res.d;
@@ -515,7 +567,8 @@ fn correct_node(n: u32) {
             if REGRESSION {
                 face = regression_normal(n, a, others);
             }
-            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), face, law(a, main_b));
+            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), face, law(a, main_b), area_scale(a, main_b));
+            sum_interface_area(a, main_b, res);
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;
@@ -552,6 +605,13 @@ fn correct_node(n: u32) {
         }
         if rec.fallback {
             atomicAdd(&tally[TALLY_INTERFACE_FALLBACK], 1u);
+        }
+        if rec.thin {
+            atomicAdd(&tally[TALLY_INTERFACE_THIN], 1u);
+        }
+        // Scales are >= 0: the bits order like the values.
+        if rec.max_scale > 0.0 {
+            atomicMax(&tally[TALLY_INTERFACE_MAX_SCALE], bitcast<u32>(rec.max_scale));
         }
     }
     let dt = step_params.dt;

@@ -77,6 +77,9 @@ pub struct RunOutcome {
     pub interrupted: bool,
     /// Files of an earlier run removed from the output folder at the start.
     pub cleared: usize,
+    /// What the run did that the method does not cover, each once, with the
+    /// output step it was first seen by (also in summary.json).
+    pub warnings: Vec<String>,
 }
 
 impl RunOutcome {
@@ -141,6 +144,7 @@ fn drive(
         failure: None,
         interrupted: false,
         cleared: 0,
+        warnings: Vec::new(),
     };
     // The folder is made ready, and shown writable, before anything else.
     let mut hist = match opts.out_dir {
@@ -199,6 +203,9 @@ fn drive(
                 // Tallies are sums over the steps since the last output: report per-step means.
                 let span = (step - last_output_step).max(1) as f64;
                 let reaction: Vec<[f64; 2]> = tally.reaction.iter().map(|f| [f[0] / span, f[1] / span]).collect();
+                if tally.interface_thin_nodes > 0 && out.contact.interface_thin_nodes == 0 {
+                    out.warnings.push(interface_thin_warning(step, time, &tally, span));
+                }
                 out.contact.add(&tally);
                 let columns = ContactColumns {
                     contact_nodes: tally.contact_nodes as f64 / span,
@@ -341,6 +348,20 @@ pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &R
     write_summary(dir, model, solver, outcome, outcome.status(), failure, None).map_err(|e| io(&dir.join(run_dir::SUMMARY), e))
 }
 
+/// The warning for interface nodes whose pair sees under half its bonded area.
+fn interface_thin_warning(step: u64, time: f64, tally: &ContactTally, span: f64) -> String {
+    format!(
+        "by step {step} (t = {time:.4e} s): {:.1} interface nodes per step (of the last {span} steps) belong to a pair whose nodes see under \
+         1/{} of its area at bonding (largest traction scale {:.2}, at most {}): the interface has most likely opened or slid by more than \
+         about half a cell, where the two bodies stop sharing nodes, and its traction is no longer reliable; refine the grid or stiffen the \
+         interface (docs/physics.md §4)",
+        tally.interface_thin_nodes as f64 / span,
+        crate::physics::contact::INTERFACE_THIN_SCALE,
+        tally.interface_max_scale,
+        crate::physics::contact::INTERFACE_AREA_CAP,
+    )
+}
+
 /// summary.json, whole or not at all.
 fn write_summary(
     dir: &Path,
@@ -373,6 +394,9 @@ fn write_summary(
         "low_mass_node_steps": outcome.contact.low_mass_nodes,
         "friction_work": outcome.contact.friction_work,
         "interface_fallback_node_steps": outcome.contact.interface_fallback_nodes,
+        "interface_thin_node_steps": outcome.contact.interface_thin_nodes,
+        "interface_max_area_scale": if model.has_interfaces() { Some(outcome.contact.interface_max_scale) } else { None },
+        "warnings": outcome.warnings,
         "max_penetration": if model.config.contact.is_some_and(|c| c.dcheck) { Some(outcome.contact.max_penetration) } else { None },
         "snapshots": outcome.snapshots.len(),
         "vtk": outcome.vtk.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>(),

@@ -286,3 +286,176 @@ fn interface_limits_equal_bonded_and_frictionless() {
         assert!(d < 1e-6, "open interface differs from frictionless contact by {d:e}");
     }
 }
+
+/// Issue 14's pull test: two blocks (E = 1 and 2 MPa, ν = 0, 20 mm long,
+/// 10 mm thick, 1 mm cells) joined by an interface of D_n = `dn` (D_t
+/// perfect), between rigid grips bonded with `single`: the left one fixed, the
+/// right one pulled along the bar at `v` (reached over 5 ms), the whole drawn
+/// at `deg` to the grid, default normals.
+fn pull_scene(deg: f64, dn: f64, v: f64, cell: f64, end: f64) -> String {
+    let (s, c) = deg.to_radians().sin_cos();
+    let (grip, len, thick, centre) = (0.004, 0.02, 0.01, [0.035, 0.025]);
+    let rect = |x0: f64, x1: f64| {
+        let xc = (x0 + x1) / 2.0;
+        let (cx, cy) = (centre[0] + c * xc, centre[1] + s * xc);
+        let (hx, hy) = ((x1 - x0) / 2.0, thick / 2.0);
+        format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
+    };
+    format!(
+        r#"
+[run]
+end_time = {end}
+output_interval = 0.001
+cfl = 0.5
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.07, 0.05]
+cell = {cell}
+
+[[material]]
+name = "left"
+kind = "linear_elastic"
+E = 1.0e6
+nu = 0.0
+rho = 1000.0
+
+[[material]]
+name = "right"
+kind = "linear_elastic"
+E = 2.0e6
+nu = 0.0
+rho = 1000.0
+
+[[material]]
+name = "fixed_grip"
+kind = "rigid"
+velocity = [0.0, 0.0]
+
+[[material]]
+name = "pulled_grip"
+kind = "rigid"
+velocity = {{ table = [[0.0, 0.0, 0.0], [0.005, {}, {}], [1.0, {}, {}]] }}
+
+[[body]]
+material = "fixed_grip"
+shape = {{ {} }}
+
+[[body]]
+material = "left"
+shape = {{ {} }}
+
+[[body]]
+material = "right"
+shape = {{ {} }}
+
+[[body]]
+material = "pulled_grip"
+shape = {{ {} }}
+
+[multimaterial]
+
+[[contact]]
+materials = ["left", "right"]
+law = "interface"
+dt = -1.0
+dn_tension = {dn}
+dn_compression = {dn}
+
+[[contact]]
+law = "single"
+"#,
+        v * c,
+        v * s,
+        v * c,
+        v * s,
+        rect(-len - grip, -len),
+        rect(-len, 0.0),
+        rect(0.0, len),
+        rect(len, len + grip),
+    )
+}
+
+/// The pulled grip's force along the bar, N per metre of thickness, against time.
+fn grip_force(out: &mmpm::sim::RunOutcome, deg: f64) -> Vec<(f64, f64)> {
+    let (s, c) = deg.to_radians().sin_cos();
+    out.material_rows(3).iter().map(|r| (r.time, -(r.f[0] * c + r.f[1] * s))).collect()
+}
+
+/// The series stiffness of the pull: grip force rate v·H / (L1/E1 + L2/E2 + 1/D_n).
+fn pull_rate(dn: f64, v: f64) -> f64 {
+    v * 0.01 / (0.02 / 1.0e6 + 0.02 / 2.0e6 + 1.0 / dn)
+}
+
+/// Issue 14: the interface stays a linear spring until its opening passes
+/// half a cell, along the grid and at 30° and 45° to it. D_n = 5 MPa/m makes
+/// the interface 87% of the pull's compliance, so the opening reaches 0.52
+/// cells by 120 ms. Grip force slopes over 10–65 ms and 65–120 ms within 5%
+/// of the series stiffness (measured +0.35%/+0.77%, +2.0%/+1.1%, +2.8%/+1.8%;
+/// before the bonded-area scale: −33%/−80% along the grid), and no node
+/// counted past the method's range.
+#[test]
+fn interface_pull_stays_linear_past_half_a_cell_cpu() {
+    let (dn, v) = (5.0e6, 0.005);
+    let exact = pull_rate(dn, v);
+    for deg in [0.0, 30.0, 45.0] {
+        let out = run_on(Path::Cpu, &model(&parse(&pull_scene(deg, dn, v, 0.001, 0.12)))).unwrap();
+        let f = grip_force(&out, deg);
+        let half = |lo: f64, hi: f64| fit(&f.iter().copied().filter(|p| p.0 >= lo && p.0 <= hi).collect::<Vec<_>>()).0;
+        let (first, second) = (half(0.01, 0.065), half(0.065, 0.12));
+        eprintln!(
+            "pull at {deg}°: slopes {first:.1}, {second:.1} N/(s·m), series {exact:.1} ({:+.2}%, {:+.2}%); largest area scale {:.2}",
+            100.0 * (first / exact - 1.0),
+            100.0 * (second / exact - 1.0),
+            out.contact.interface_max_scale
+        );
+        for s in [first, second] {
+            assert!((s / exact - 1.0).abs() < 0.05, "{deg}°: slope {s}, series stiffness {exact}");
+        }
+        assert_eq!(out.contact.interface_thin_nodes, 0, "{deg}°: {:?}", out.warnings);
+        assert!(out.warnings.is_empty(), "{:?}", out.warnings);
+    }
+}
+
+/// The same on the GPU, at 30° over the first 25 ms (the full runs take
+/// minutes on a software adapter): the grip force within 1% of the CPU's
+/// at every output from 10 ms on (measured by hand over 50 ms: slopes equal
+/// to 0.01%, the final force 0.3% apart).
+#[test]
+fn interface_pull_gpu_matches_cpu() {
+    let m = model(&parse(&pull_scene(30.0, 5.0e6, 0.005, 0.001, 0.025)));
+    let Some(gpu) = run_on(Path::Gpu, &m) else { return };
+    let cpu = run_on(Path::Cpu, &m).unwrap();
+    let (c, g) = (grip_force(&cpu, 30.0), grip_force(&gpu, 30.0));
+    let scale = c.last().unwrap().1.abs();
+    let worst = c
+        .iter()
+        .zip(&g)
+        .filter(|(a, _)| a.0 >= 0.01)
+        .map(|(a, b)| (a.1 - b.1).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "pull at 30°: grip force CPU {:.4}, GPU {:.4} at 25 ms; largest difference {:.2e} of it",
+        c.last().unwrap().1,
+        g.last().unwrap().1,
+        worst / scale
+    );
+    assert!(worst < 0.01 * scale, "CPU {c:?}\nGPU {g:?}");
+    assert!((cpu.contact.interface_max_scale - gpu.contact.interface_max_scale).abs() < 0.01);
+}
+
+/// Past its range the run says so: pulled on until the opening passes about
+/// 0.6 cells (2 mm cells, 20 mm/s), the interface's nodes see under a third
+/// of the bonded area, a warning names the step and the likely cause, and
+/// summary.json's count is not zero.
+#[test]
+fn interface_opened_past_its_range_warns() {
+    let m = model(&parse(&pull_scene(0.0, 5.0e6, 0.02, 0.002, 0.1)));
+    let out = run_on(Path::Cpu, &m).unwrap();
+    eprintln!("{:?}", out.warnings);
+    assert!(out.contact.interface_thin_nodes > 0);
+    assert_eq!(out.warnings.len(), 1, "{:?}", out.warnings);
+    for w in ["by step", "interface nodes", "area at bonding", "half a cell", "refine the grid"] {
+        assert!(out.warnings[0].contains(w), "'{w}' missing from {}", out.warnings[0]);
+    }
+}

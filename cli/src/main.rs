@@ -342,6 +342,9 @@ fn run(path: &Path, gpu: &GpuArgs, out: Option<PathBuf>, no_snapshots: bool, vtk
     if outcome.cleared > 0 {
         eprintln!("mmpm: removed {} output files of an earlier run from {}", outcome.cleared, out.display());
     }
+    for w in &outcome.warnings {
+        eprintln!("mmpm: warning: {w}");
+    }
     if outcome.interrupted {
         let sig = signal.load(Ordering::Relaxed) as i32;
         let name = signal_name(sig);

@@ -4,14 +4,18 @@
 
 use super::CpuSolver;
 use crate::model::{node, MAX_FIELDS};
-use crate::physics::contact::{contact_pair, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult};
+use crate::physics::contact::{
+    contact_pair, interface_area_scale, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult, INTERFACE_THIN_SCALE,
+};
 use crate::physics::regression::Linking;
 use crate::scene::Normals;
 use crate::step::ContactPass;
 use rayon::prelude::*;
 
-/// Correct one node's fields in place.
-fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally) {
+/// Correct one node's fields in place. In the first pass `areas` (two per pair
+/// of fields, empty where no pair is an interface) sums the interface areas
+/// A_c and the gradient areas.
+fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally, areas: &mut [f32]) {
     let nf = ctx.nf;
     let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
         return;
@@ -29,9 +33,10 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
     }
     let mut change = [[0.0f32; 2]; MAX_FIELDS];
     let mut force = [[0.0f32; 2]; MAX_FIELDS];
-    let (mut applied, mut no_normal, mut low_mass, mut fallback) = (false, false, false, false);
-    let (mut work, mut penetration, mut energy) = (0.0f32, 0.0f32, 0.0f32);
-    let mut record = |r: PairResult, out: &mut [f32; 2], out_force: &mut [f32; 2]| match r {
+    let (mut applied, mut no_normal, mut low_mass, mut fallback, mut thin) = (false, false, false, false, false);
+    let (mut work, mut penetration, mut energy, mut max_scale) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    let first_pass = ctx.pass == ContactPass::PostExtrapolation;
+    let mut record = |r: PairResult, key: usize, out: &mut [f32; 2], out_force: &mut [f32; 2]| match r {
         PairResult::Apply {
             dp,
             friction_work,
@@ -47,12 +52,21 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
             force,
             energy: e,
             fallback: fb,
+            area,
+            grad_area,
+            scale,
         } => {
             *out = dp;
             *out_force = force;
             applied = true;
             energy += e;
             fallback |= fb;
+            thin |= scale > INTERFACE_THIN_SCALE;
+            max_scale = max_scale.max(scale);
+            if first_pass && !areas.is_empty() {
+                areas[2 * key] += area;
+                areas[2 * key + 1] += grad_area;
+            }
         }
         PairResult::NoNormal => no_normal = true,
         PairResult::LowMass => low_mass = true,
@@ -63,8 +77,9 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         let vr = ctx.step.field_velocity[r];
         for &a in deformable {
             let face = faces.face(a, &side[a], 1 << r);
-            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[a * nf + r]);
-            record(res, &mut change[a], &mut force[a]);
+            let k = a * nf + r;
+            let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[k], ctx.area_scale[k]);
+            record(res, k, &mut change[a], &mut force[a]);
         }
     } else if deformable.len() == 2 && ctx.spec.normals != Normals::OwnGrad {
         // One pair, computed once and applied with opposite signs: momentum is
@@ -72,7 +87,13 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         let (a, b) = (deformable[0], deformable[1]);
         let (mut d, mut fa) = ([0.0f32; 2], [0.0f32; 2]);
         let face = faces.face(a, &side[a], 1 << b);
-        record(contact_pair(ctx, &side[a], &side[b], None, face, &ctx.laws[a * nf + b]), &mut d, &mut fa);
+        let k = a * nf + b;
+        record(
+            contact_pair(ctx, &side[a], &side[b], None, face, &ctx.laws[k], ctx.area_scale[k]),
+            k,
+            &mut d,
+            &mut fa,
+        );
         change[a] = d;
         change[b] = neg(d);
         force[a] = fa;
@@ -83,8 +104,9 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
             let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
             let others = deformable.iter().filter(|&&b| b != a).fold(0u32, |m, &b| m | 1 << b);
             let face = faces.face(a, &side[a], others);
-            let res = contact_pair(ctx, &side[a], &rest, None, face, &ctx.laws[a * nf + main]);
-            record(res, &mut change[a], &mut force[a]);
+            let k = a * nf + main;
+            let res = contact_pair(ctx, &side[a], &rest, None, face, &ctx.laws[k], ctx.area_scale[k]);
+            record(res, k, &mut change[a], &mut force[a]);
         }
     }
     if no_normal {
@@ -104,6 +126,10 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         if fallback {
             tally.interface_fallback_nodes += 1;
         }
+        if thin {
+            tally.interface_thin_nodes += 1;
+        }
+        tally.interface_max_scale = tally.interface_max_scale.max(max_scale);
     }
     let dt = ctx.step.dt;
     for &a in deformable {
@@ -133,6 +159,11 @@ impl CpuSolver {
             return;
         };
         let params = self.model.params;
+        if pass == ContactPass::PostUpdate && !self.interface_bond.is_empty() {
+            for (k, scale) in self.interface_scale.iter_mut().enumerate() {
+                *scale = interface_area_scale(self.interface_now[2 * k], self.interface_now[2 * k + 1], &mut self.interface_bond[k]);
+            }
+        }
         let ctx = ContactCtx {
             params: &params,
             spec,
@@ -142,25 +173,35 @@ impl CpuSolver {
             pass,
             step: &self.step_params,
             geometry: ContactCtx::geometry_of(&self.model),
+            area_scale: &self.interface_scale,
         };
         let linking = Linking::of(&self.model.config, &self.particles, &self.bins);
         let node_len = ctx.nf * ctx.stride;
         // One tally per row of the active region, summed in row order: the
         // tally does not depend on threads.
-        let parts: Vec<ContactTally> = self
+        let sum_areas = pass == ContactPass::PostExtrapolation && !self.interface_bond.is_empty();
+        let n_keys = if sum_areas { 2 * ctx.nf * ctx.nf } else { 0 };
+        let parts: Vec<(ContactTally, Vec<f32>)> = self
             .active
             .rows(&mut self.nodes, params.nodes_x as usize, node_len)
             .map(|(first, row)| {
                 let mut t = ContactTally::default();
+                let mut areas = vec![0.0f32; n_keys];
                 for (k, fields) in row.chunks_mut(node_len).enumerate() {
-                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut t);
+                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut t, &mut areas);
                 }
-                t
+                (t, areas)
             })
             .collect();
+        if sum_areas {
+            self.interface_now.iter_mut().for_each(|a| *a = 0.0);
+            for (_, areas) in &parts {
+                self.interface_now.iter_mut().zip(areas).for_each(|(s, a)| *s += a);
+            }
+        }
         if pass == ContactPass::PostUpdate {
             let mut t = ContactTally::default();
-            parts.iter().for_each(|p| t.add(p));
+            parts.iter().for_each(|p| t.add(&p.0));
             self.tally.add(&t);
         }
     }

@@ -33,6 +33,14 @@ pub struct CpuSolver {
     pub(crate) bins: ParticleBins,
     /// First particle found outside the grid, non-finite or inverted.
     pub(crate) fault: Option<u32>,
+    /// Per pair of fields (a·nf + b): the interface area its nodes saw in this
+    /// step's first contact pass (A_c and gradient area, interleaved), the
+    /// area at bonding, and the scale from them
+    /// (physics::contact::interface_area_scale). `interface_bond` is
+    /// empty where no pair is an interface; the scale is then 1.
+    pub(crate) interface_now: Vec<f32>,
+    pub(crate) interface_bond: Vec<f32>,
+    pub(crate) interface_scale: Vec<f32>,
     stages: Vec<Stage>,
     step: u64,
     /// Wall seconds per stage of the step list, summed over steps, when timing.
@@ -43,6 +51,7 @@ impl CpuSolver {
     pub fn new(model: &Model) -> CpuSolver {
         let len = model.n_nodes() * model.fields.len() * model.config.node_stride();
         let threads = rayon::current_num_threads().max(1);
+        let keys = model.fields.len() * model.fields.len();
         CpuSolver {
             model: model.without_particles(),
             particles: model.particles.clone(),
@@ -54,6 +63,9 @@ impl CpuSolver {
             tally: ContactTally::default(),
             bins: ParticleBins::default(),
             fault: None,
+            interface_now: vec![0.0; 2 * keys],
+            interface_bond: if model.has_interfaces() { vec![0.0; keys] } else { Vec::new() },
+            interface_scale: vec![1.0; keys],
             stages: stages(&model.config),
             step: 0,
             timings: None,

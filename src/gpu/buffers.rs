@@ -69,19 +69,29 @@ impl GeometryGpu {
 
 /// Words in the tally buffer: contact nodes, no-normal nodes, low-mass nodes,
 /// the largest penetration as f32 bits, the reaction (x, y) per field as f32
-/// bits, then the interface fallback nodes. (`TALLY_*` in the WGSL prelude, gpu::prelude.)
-pub const TALLY_WORDS: usize = 5 + 2 * MAX_FIELDS;
+/// bits, then the interface fallback nodes, the interface nodes past
+/// `INTERFACE_THIN_SCALE` and the largest interface area scale as f32 bits.
+/// (`TALLY_*` in the WGSL prelude, gpu::prelude.)
+pub const TALLY_WORDS: usize = 7 + 2 * MAX_FIELDS;
 pub const TALLY_CONTACT: usize = 0;
 pub const TALLY_NO_NORMAL: usize = 1;
 pub const TALLY_LOW_MASS: usize = 2;
 pub const TALLY_MAX_PENETRATION: usize = 3;
 pub const TALLY_REACTION: usize = 4;
 pub const TALLY_INTERFACE_FALLBACK: usize = TALLY_REACTION + 2 * MAX_FIELDS;
-/// Words in the f32 tally buffer: [0] the friction work, [1] the interface
-/// energy (`FTALLY_*` in the WGSL prelude).
-pub const FTALLY_WORDS: usize = 4;
+pub const TALLY_INTERFACE_THIN: usize = TALLY_INTERFACE_FALLBACK + 1;
+pub const TALLY_INTERFACE_MAX_SCALE: usize = TALLY_INTERFACE_FALLBACK + 2;
+/// The f32 tally buffer: [0] the friction work, [1] the interface energy (the
+/// first `FTALLY_TALLY_WORDS`, read and emptied with the tally); then per pair
+/// of fields (a·nf + b) this step's interface areas (A_c and gradient area,
+/// from FTALLY_AREA_NOW, emptied before each first contact pass) and the
+/// areas at bonding (from FTALLY_AREA_BOND, kept). (`FTALLY_*` in the WGSL prelude.)
+pub const FTALLY_TALLY_WORDS: usize = 4;
 pub const FTALLY_FRICTION_WORK: usize = 0;
 pub const FTALLY_INTERFACE_ENERGY: usize = 1;
+pub const FTALLY_AREA_NOW: usize = FTALLY_TALLY_WORDS;
+pub const FTALLY_AREA_BOND: usize = FTALLY_AREA_NOW + 2 * MAX_FIELDS * MAX_FIELDS;
+pub const FTALLY_WORDS: usize = FTALLY_AREA_BOND + MAX_FIELDS * MAX_FIELDS;
 /// Node list buffer (binding 7): [LIST_COUNTER] the append counter of the
 /// contact list, [LIST_LEN] the length of the last list, the two boxes of nodes
 /// from REGION_TOUCHED and REGION_SWEPT, then the contact list's node indices

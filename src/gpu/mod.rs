@@ -40,10 +40,11 @@ use crate::error::SolverError;
 use crate::model::{Model, Particle, MAX_FIELDS};
 use crate::physics::ContactTally;
 use crate::solver::Solver;
-use crate::step::{stages, Stage};
+use crate::step::{stages, ContactPass, Stage};
 use buffers::{
-    read_buffer, read_buffers, GpuBuffers, DISPATCH_CONTACT, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_WORDS, LIST_LEN, LIST_NODES, NO_FAULT,
-    STATUS_WORDS, TALLY_CONTACT, TALLY_INTERFACE_FALLBACK, TALLY_LOW_MASS, TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
+    read_buffer, read_buffers, GpuBuffers, DISPATCH_CONTACT, FTALLY_AREA_NOW, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_TALLY_WORDS, LIST_LEN,
+    LIST_NODES, NO_FAULT, STATUS_WORDS, TALLY_CONTACT, TALLY_INTERFACE_FALLBACK, TALLY_INTERFACE_MAX_SCALE, TALLY_INTERFACE_THIN, TALLY_LOW_MASS,
+    TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
 };
 use kernels::{compaction_kernels, dispatch_size, full_grid, over_region, region_slot, stage_kernel, KernelSpec, Threads};
 use std::sync::Arc;
@@ -123,6 +124,8 @@ pub struct GpuSolver {
     /// The swept box and its dispatches hold every node written since the
     /// last reset (no scatter encoded since `region_args` last ran).
     region_valid: bool,
+    /// Some pair is an imperfect interface: its areas are summed each step.
+    interfaces: bool,
 }
 
 impl GpuSolver {
@@ -185,6 +188,7 @@ impl GpuSolver {
             lists_built: 0,
             region: None,
             region_valid: false,
+            interfaces: model.has_interfaces(),
         };
         if indirect {
             let [freeze, reset] = kernels::region_kernels(&model.config, max_groups);
@@ -369,6 +373,11 @@ impl GpuSolver {
                 }),
                 _ => None,
             };
+            if p.stage == Stage::ContactCorrect(ContactPass::PostExtrapolation) && self.interfaces {
+                // This step's interface areas, summed by the first contact pass.
+                let words = 2 * MAX_FIELDS * MAX_FIELDS;
+                encoder.clear_buffer(&self.buffers.ftally, (4 * FTALLY_AREA_NOW) as u64, Some((4 * words) as u64));
+            }
             if p.stage == Stage::BinParticles {
                 // Empty every node's list; bin_particles refills them.
                 let n = self.model.n_nodes() as u64;
@@ -554,7 +563,7 @@ impl Solver for GpuSolver {
             &self.ctx.queue,
             &[
                 (&self.buffers.tally, (TALLY_WORDS * 4) as u64),
-                (&self.buffers.ftally, (FTALLY_WORDS * 4) as u64),
+                (&self.buffers.ftally, (FTALLY_TALLY_WORDS * 4) as u64),
             ],
         )?;
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(&out[0]);
@@ -562,7 +571,7 @@ impl Solver for GpuSolver {
         self.ctx.queue.write_buffer(&self.buffers.tally, 0, bytemuck::cast_slice(&[0u32; TALLY_WORDS]));
         self.ctx
             .queue
-            .write_buffer(&self.buffers.ftally, 0, bytemuck::cast_slice(&[0u32; FTALLY_WORDS]));
+            .write_buffer(&self.buffers.ftally, 0, bytemuck::cast_slice(&[0u32; FTALLY_TALLY_WORDS]));
         let mut t = ContactTally {
             contact_nodes: words[TALLY_CONTACT] as u64,
             no_normal_nodes: words[TALLY_NO_NORMAL] as u64,
@@ -571,6 +580,8 @@ impl Solver for GpuSolver {
             friction_work: fwords[FTALLY_FRICTION_WORK] as f64,
             interface_energy: fwords[FTALLY_INTERFACE_ENERGY] as f64,
             interface_fallback_nodes: words[TALLY_INTERFACE_FALLBACK] as u64,
+            interface_thin_nodes: words[TALLY_INTERFACE_THIN] as u64,
+            interface_max_scale: f32::from_bits(words[TALLY_INTERFACE_MAX_SCALE]),
             ..Default::default()
         };
         for f in 0..MAX_FIELDS {

@@ -226,7 +226,8 @@ impl ContactScatter {
         );
         ContactScatter {
             volume: mm.vmin > 0.0 || interface || rigid_fields > 1 || (computed_normals && volume_normals),
-            gradient: computed_normals,
+            // An interface's area at bonding comes from the volume gradients.
+            gradient: computed_normals || interface,
             vector: mm.dcheck || interface,
         }
     }
@@ -244,6 +245,13 @@ fn regression_pairs(mm: &MultimaterialSpec, laws: &[PairLaw], fields: &[Field]) 
             a != b && l.law != LAW_SINGLE && l.specified == 0 && (particles || !(fields[a].rigid || fields[b].rigid))
         })
     })
+}
+
+impl Model {
+    /// Whether some pair of fields is joined by an imperfect interface.
+    pub fn has_interfaces(&self) -> bool {
+        self.config.contact.is_some() && self.laws.iter().any(|l| l.law == LAW_INTERFACE)
+    }
 }
 
 impl StepConfig {

@@ -13,6 +13,14 @@ use crate::step::ContactPass;
 /// the pair's mass: its contact vector per unit mass is noise there.
 pub const LOW_MASS_FRACTION: f32 = 1e-5;
 
+/// An imperfect interface's traction uses the area its nodes see scaled back
+/// to the area they saw at bonding, by at most this factor: past it the few
+/// nodes that still hold both fields would carry the whole interface.
+pub const INTERFACE_AREA_CAP: f32 = 4.0;
+/// Past this scale (under a third of the area at bonding) a node is counted as
+/// outside the range where the interface method holds (`interface_thin_nodes`).
+pub const INTERFACE_THIN_SCALE: f32 = 3.0;
+
 /// What one node's correction did, summed over nodes by the caller.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ContactTally {
@@ -34,6 +42,11 @@ pub struct ContactTally {
     /// Nodes whose interface was too stiff for the time step and was taken as
     /// perfect in that direction, summed over steps.
     pub interface_fallback_nodes: u64,
+    /// Interface nodes whose pair saw under half its area at bonding (the
+    /// traction scaled by more than `INTERFACE_THIN_SCALE`), summed over steps.
+    pub interface_thin_nodes: u64,
+    /// Largest interface area scale applied (1 where the nodes see the area at bonding).
+    pub interface_max_scale: f32,
     /// Force on each rigid field from the deformable ones (pass 2 only).
     pub reaction: [[f64; 2]; MAX_FIELDS],
 }
@@ -47,6 +60,8 @@ impl ContactTally {
         self.friction_work += o.friction_work;
         self.interface_energy += o.interface_energy;
         self.interface_fallback_nodes += o.interface_fallback_nodes;
+        self.interface_thin_nodes += o.interface_thin_nodes;
+        self.interface_max_scale = self.interface_max_scale.max(o.interface_max_scale);
         for f in 0..MAX_FIELDS {
             self.reaction[f][0] += o.reaction[f][0];
             self.reaction[f][1] += o.reaction[f][1];
@@ -66,6 +81,31 @@ pub struct ContactCtx<'a> {
     pub step: &'a StepParams,
     /// The rigid bodies' exact surfaces, when rigid normals come from them.
     pub geometry: Option<&'a RigidGeometry>,
+    /// Per pair of fields (a·nf + b), the factor that brings the interface
+    /// area its nodes see back to the area at bonding (`interface_area_scale`);
+    /// applied in the post-update pass.
+    pub area_scale: &'a [f32],
+}
+
+/// The area scale of an interface pair (docs/physics.md §4): `now`, the sum of
+/// its nodes' areas A_c in this step's first contact pass; `now_grad`, the sum
+/// of their gradient areas ½(|g_a·n| + |g_b·n|); `bond`, that gradient sum the
+/// first step the pair was seen (set here then). As the fields open, each
+/// node's A_c shrinks with the mass its partner still puts there, and off the
+/// grid axes the A_c overcount the length (+3% at 30°, +12% at 45° on 1 mm
+/// cells) where the volume gradients do not (+0.8%, +1.3%): the traction is
+/// scaled by bond/now, at most `INTERFACE_AREA_CAP`.
+pub fn interface_area_scale(now: f32, now_grad: f32, bond: &mut f32) -> f32 {
+    if !(now > 0.0) {
+        return 1.0;
+    }
+    if *bond == 0.0 {
+        *bond = now_grad;
+    }
+    if !(*bond > 0.0) {
+        return 1.0;
+    }
+    (*bond / now).min(INTERFACE_AREA_CAP)
 }
 
 impl<'a> ContactCtx<'a> {
@@ -344,6 +384,12 @@ pub enum PairResult {
         force: [f32; 2],
         energy: f32,
         fallback: bool,
+        /// The node's interface area A_c before scaling, and its gradient
+        /// area ½(|g_a·n| + |g_b·n|) (both summed in pass 1).
+        area: f32,
+        grad_area: f32,
+        /// The scale applied to it.
+        scale: f32,
     },
     Separate,
     NoNormal,
@@ -352,7 +398,7 @@ pub enum PairResult {
 
 /// The momentum change of `a` against partner `b` (a rigid field, or the lumped
 /// rest of the deformable fields) under the pair's law.
-pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, face: Option<Face>, law: &PairLaw) -> PairResult {
+pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 2]>, face: Option<Face>, law: &PairLaw, area_scale: f32) -> PairResult {
     let (dp, m_red, df, big_m) = match b_rigid {
         Some(vr) => ([a.m * vr[0] - a.p[0], a.m * vr[1] - a.p[1]], a.m, neg(a.f), a.m),
         None => {
@@ -379,7 +425,7 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
         return PairResult::NoNormal;
     };
     if law.law == LAW_INTERFACE {
-        return interface_pair(ctx, a, b, dp, m_red, n, law);
+        return interface_pair(ctx, a, b, dp, m_red, n, law, area_scale);
     }
     // In contact only while approaching (and overlapping, when checked).
     let dn = dot(dp, n);
@@ -432,10 +478,12 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
 /// when `dn_compression` is −1 and in tension (separating) when `dn_tension` is;
 /// an imperfect one (D ≥ 0) gets no momentum change but, after the momentum
 /// update, the traction D·[u]·A_c from the opening [u] = Δx_b − Δx_a, with
-/// `dn_tension` or `dn_compression` by the sign of the normal opening. Where
-/// D A_c Δt²/m_red > 1.5² the explicit traction would be unstable: that
-/// direction is taken as perfect instead, and the node is counted.
-pub fn interface_pair(ctx: &ContactCtx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f32; 2], law: &PairLaw) -> PairResult {
+/// `dn_tension` or `dn_compression` by the sign of the normal opening, and A_c
+/// the node's area times the pair's `area_scale`. Where D A_c Δt²/m_red > 1.5²
+/// the explicit traction would be unstable: that direction is taken as
+/// perfect instead, and the node is counted.
+#[allow(clippy::too_many_arguments)]
+pub fn interface_pair(ctx: &ContactCtx, a: &Side, b: &Side, dp: [f32; 2], m_red: f32, n: [f32; 2], law: &PairLaw, area_scale: f32) -> PairResult {
     let dn = dot(dp, n);
     let tan = [dp[0] - dn * n[0], dp[1] - dn * n[1]];
     let normal_perfect = if dn < 0.0 { law.dn_compression == -1.0 } else { law.dn_tension == -1.0 };
@@ -443,11 +491,12 @@ pub fn interface_pair(ctx: &ContactCtx, a: &Side, b: &Side, dp: [f32; 2], m_red:
     let mut take_normal = normal_perfect;
     let mut take_tangent = law.dt == -1.0;
     let (mut force, mut energy, mut fallback) = ([0.0f32; 2], 0.0f32, false);
+    let node_area = (2.0 * a.vol.min(b.vol) * (a.vol + b.vol)).sqrt() / perp_spacing(ctx.params, n);
     if ctx.pass == ContactPass::PostUpdate {
         let delta = contact_jump(a, b);
         let open_n = dot(delta, n);
         let open_t = [delta[0] - open_n * n[0], delta[1] - open_n * n[1]];
-        let area = (2.0 * a.vol.min(b.vol) * (a.vol + b.vol)).sqrt() / perp_spacing(ctx.params, n);
+        let area = node_area * area_scale;
         let limit = 2.25 * m_red / (ctx.step.dt * ctx.step.dt);
         if !normal_perfect {
             let d = if open_n > 0.0 { law.dn_tension } else { law.dn_compression };
@@ -484,6 +533,9 @@ pub fn interface_pair(ctx: &ContactCtx, a: &Side, b: &Side, dp: [f32; 2], m_red:
         force,
         energy,
         fallback,
+        area: node_area,
+        grad_area: 0.5 * (dot(a.g, n).abs() + dot(b.g, n).abs()),
+        scale: area_scale,
     }
 }
 
