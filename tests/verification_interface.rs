@@ -459,3 +459,127 @@ fn interface_opened_past_its_range_warns() {
         assert!(out.warnings[0].contains(w), "'{w}' missing from {}", out.warnings[0]);
     }
 }
+
+/// V5's bilayer drawn at `deg` to the grid: the bottom held by a fixed rigid
+/// grip, the top one moved 2 µm along the layers (V5's sine-squared velocity
+/// over 40 ms, then held), both bonded with `single`; default normals.
+fn shear_scene(deg: f64, d_t: f64) -> String {
+    let (s, c) = deg.to_radians().sin_cos();
+    let centre = [0.04, 0.024];
+    let rect = |y0: f64, y1: f64| {
+        let yc = (y0 + y1) / 2.0;
+        let (cx, cy) = (centre[0] - s * yc, centre[1] + c * yc);
+        let (hx, hy) = (0.03, (y1 - y0) / 2.0);
+        format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
+    };
+    let table: Vec<String> = (0..=20)
+        .map(|i| {
+            let t = 0.002 * i as f64;
+            let v = 1.0e-4 * (std::f64::consts::PI * t / 0.04).sin().powi(2);
+            format!("[{t}, {}, {}]", v * c, v * s)
+        })
+        .collect();
+    format!(
+        r#"
+[run]
+end_time = 0.05
+output_interval = 0.0005
+cfl = 0.5
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.08, 0.05]
+cell = 0.001
+
+[[material]]
+name = "lower"
+kind = "linear_elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "upper"
+kind = "linear_elastic"
+E = 2.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "base"
+kind = "rigid"
+velocity = [0.0, 0.0]
+
+[[material]]
+name = "grip"
+kind = "rigid"
+velocity = {{ table = [{}] }}
+
+[[body]]
+material = "base"
+shape = {{ {} }}
+
+[[body]]
+material = "lower"
+shape = {{ {} }}
+
+[[body]]
+material = "upper"
+shape = {{ {} }}
+
+[[body]]
+material = "grip"
+shape = {{ {} }}
+
+[multimaterial]
+
+[[contact]]
+materials = ["lower", "upper"]
+law = "interface"
+dt = {d_t}
+dn_tension = -1.0
+dn_compression = -1.0
+
+[[contact]]
+law = "single"
+"#,
+        table.join(", "),
+        rect(-0.0025, 0.0),
+        rect(0.0, 0.005),
+        rect(0.005, 0.01),
+        rect(0.01, 0.0125),
+    )
+}
+
+/// Issue 14 (open): V5 at 30° to the grid. τ, the layers' mean shear stress
+/// in the layers' frame at mid-length, should be within 5% of u / (h1/G1 +
+/// h2/G2 + 1/D_t); it is **12.2% low** (−12.5% with the pair's exact normal
+/// written, so not the regression normal). The set-up is right: along the
+/// grid the same scene gives +1.40% (the bundled V5's figure) and at 30° a
+/// perfect interface (D_t = −1) +0.88%. So the tangential traction of an
+/// interface at an angle is too soft, cause not found yet. Ignored until it
+/// passes: `cargo test --release --test verification_interface -- --ignored`.
+#[test]
+#[ignore]
+fn v5_interface_in_simple_shear_at_30_degrees_cpu() {
+    let (deg, d_t) = (30.0f64, 1.0e7);
+    let m = model(&parse(&shear_scene(deg, d_t)));
+    let (_, _, g1) = moduli(&m, 0);
+    let (_, _, g2) = moduli(&m, 1);
+    let tau_theory = 2.0e-6 / (0.005 / g1 + 0.005 / g2 + 1.0 / d_t);
+    let (_, ps) = run_on_full(Path::Cpu, &m).unwrap();
+    let (s, c) = deg.to_radians().sin_cos();
+    let along = |p: &Particle| (p.x0[0] as f64 - 0.04) * c + (p.x0[1] as f64 - 0.024) * s;
+    let v: Vec<f64> = ps
+        .iter()
+        .filter(|p| p.material < 2 && along(p).abs() < 0.004)
+        .map(|p| {
+            let [xx, yy, xy, _] = p.stress.map(|x| x as f64);
+            (yy - xx) * s * c + xy * (c * c - s * s)
+        })
+        .collect();
+    let tau = v.iter().sum::<f64>() / v.len() as f64;
+    let e = (tau - tau_theory) / tau_theory;
+    eprintln!("V5 at {deg}°: τ = {tau:.3} Pa, theory {tau_theory:.3} Pa ({:+.2}%)", 100.0 * e);
+    assert!(e.abs() < 0.05, "τ {tau}, theory {tau_theory}");
+}
