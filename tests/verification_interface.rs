@@ -389,20 +389,21 @@ fn pull_rate(dn: f64, v: f64) -> f64 {
 
 /// Issue 14: the interface stays a linear spring until its opening passes
 /// half a cell, along the grid and at 30° and 45° to it. D_n = 5 MPa/m makes
-/// the interface 87% of the pull's compliance, so the opening reaches 0.52
-/// cells by 120 ms. Grip force slopes over 10–65 ms and 65–120 ms within 5%
-/// of the series stiffness (measured +0.35%/+0.77%, +2.0%/+1.1%, +2.8%/+1.8%;
-/// before the bonded-area scale: −33%/−80% along the grid), and no node
-/// counted past the method's range.
+/// the interface 87% of the pull's compliance; pulled at 10 mm/s the opening
+/// reaches 0.52 cells by 60 ms. Grip force slopes over 10–35 ms and 35–60 ms
+/// within 5% of the series stiffness (measured +0.62%/+1.09%, +1.97%/+0.81%,
+/// +3.0%/+1.6%; at 5 mm/s to 120 ms +0.35%/+0.77%, +2.0%/+1.1%, +2.8%/+1.8%;
+/// before the bonded-area scale, at 5 mm/s: −33%/−80% along the grid), and no
+/// node counted past the method's range.
 #[test]
 fn interface_pull_stays_linear_past_half_a_cell_cpu() {
-    let (dn, v) = (5.0e6, 0.005);
+    let (dn, v) = (5.0e6, 0.01);
     let exact = pull_rate(dn, v);
     for deg in [0.0, 30.0, 45.0] {
-        let out = run_on(Path::Cpu, &model(&parse(&pull_scene(deg, dn, v, 0.001, 0.12)))).unwrap();
+        let out = run_on(Path::Cpu, &model(&parse(&pull_scene(deg, dn, v, 0.001, 0.06)))).unwrap();
         let f = grip_force(&out, deg);
         let half = |lo: f64, hi: f64| fit(&f.iter().copied().filter(|p| p.0 >= lo && p.0 <= hi).collect::<Vec<_>>()).0;
-        let (first, second) = (half(0.01, 0.065), half(0.065, 0.12));
+        let (first, second) = (half(0.01, 0.035), half(0.035, 0.06));
         eprintln!(
             "pull at {deg}°: slopes {first:.1}, {second:.1} N/(s·m), series {exact:.1} ({:+.2}%, {:+.2}%); largest area scale {:.2}",
             100.0 * (first / exact - 1.0),
@@ -417,13 +418,13 @@ fn interface_pull_stays_linear_past_half_a_cell_cpu() {
     }
 }
 
-/// The same on the GPU, at 30° over the first 25 ms (the full runs take
+/// The same on the GPU, at 30° over the first 20 ms (the full runs take
 /// minutes on a software adapter): the grip force within 1% of the CPU's
-/// at every output from 10 ms on (measured by hand over 50 ms: slopes equal
-/// to 0.01%, the final force 0.3% apart).
+/// at every output from 10 ms on (1e-4–2e-4 over 25 ms at 5 mm/s; by hand
+/// over 50 ms: slopes equal to 0.01%, the final force 0.3% apart).
 #[test]
 fn interface_pull_gpu_matches_cpu() {
-    let m = model(&parse(&pull_scene(30.0, 5.0e6, 0.005, 0.001, 0.025)));
+    let m = model(&parse(&pull_scene(30.0, 5.0e6, 0.01, 0.001, 0.02)));
     let Some(gpu) = run_on(Path::Gpu, &m) else { return };
     let cpu = run_on(Path::Cpu, &m).unwrap();
     let (c, g) = (grip_force(&cpu, 30.0), grip_force(&gpu, 30.0));
@@ -435,7 +436,7 @@ fn interface_pull_gpu_matches_cpu() {
         .map(|(a, b)| (a.1 - b.1).abs())
         .fold(0.0, f64::max);
     eprintln!(
-        "pull at 30°: grip force CPU {:.4}, GPU {:.4} at 25 ms; largest difference {:.2e} of it",
+        "pull at 30°: grip force CPU {:.4}, GPU {:.4} at 20 ms; largest difference {:.2e} of it",
         c.last().unwrap().1,
         g.last().unwrap().1,
         worst / scale
@@ -557,7 +558,9 @@ law = "single"
 /// written, so not the regression normal). The set-up is right: along the
 /// grid the same scene gives +1.40% (the bundled V5's figure) and at 30° a
 /// perfect interface (D_t = −1) +0.88%. So the tangential traction of an
-/// interface at an angle is too soft, cause not found yet. Ignored until it
+/// interface at an angle is too soft, cause not found yet: the error is the
+/// same −12.24% at D_t = 1e6 (where the interface is 98% of the compliance,
+/// not 84%), −9.5% at 15°, −9.9% at 30° with avggrad normals. Ignored until it
 /// passes: `cargo test --release --test verification_interface -- --ignored`.
 #[test]
 #[ignore]
