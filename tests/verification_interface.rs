@@ -560,7 +560,10 @@ law = "single"
 /// perfect interface (D_t = −1) +0.88%. So the tangential traction of an
 /// interface at an angle is too soft, cause not found yet: the error is the
 /// same −12.24% at D_t = 1e6 (where the interface is 98% of the compliance,
-/// not 84%), −9.5% at 15°, −9.9% at 30° with avggrad normals. Ignored until it
+/// not 84%), −9.5% at 15°, −9.9% at 30° with avggrad normals, −13.4% with
+/// USL−, −7.0% with linear shape functions; at 2 mm cells −29% (along the
+/// grid +3.0%), so it shrinks with the cell like a first-order resolution
+/// term, one much larger off the grid axes than along them. Ignored until it
 /// passes: `cargo test --release --test verification_interface -- --ignored`.
 #[test]
 #[ignore]
