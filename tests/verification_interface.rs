@@ -287,6 +287,16 @@ fn interface_limits_equal_bonded_and_frictionless() {
     }
 }
 
+/// The scene's rect covering `x` along and `y` across a frame turned by `deg`
+/// about `centre`.
+fn turned_rect(deg: f64, centre: [f64; 2], x: [f64; 2], y: [f64; 2]) -> String {
+    let (s, c) = deg.to_radians().sin_cos();
+    let (xc, yc) = ((x[0] + x[1]) / 2.0, (y[0] + y[1]) / 2.0);
+    let (cx, cy) = (centre[0] + c * xc - s * yc, centre[1] + s * xc + c * yc);
+    let (hx, hy) = ((x[1] - x[0]) / 2.0, (y[1] - y[0]) / 2.0);
+    format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
+}
+
 /// Issue 14's pull test: two blocks (E = 1 and 2 MPa, ν = 0, 20 mm long,
 /// 10 mm thick, 1 mm cells) joined by an interface of D_n = `dn` (D_t
 /// perfect), between rigid grips bonded with `single`: the left one fixed, the
@@ -295,12 +305,7 @@ fn interface_limits_equal_bonded_and_frictionless() {
 fn pull_scene(deg: f64, dn: f64, v: f64, cell: f64, end: f64) -> String {
     let (s, c) = deg.to_radians().sin_cos();
     let (grip, len, thick, centre) = (0.004, 0.02, 0.01, [0.035, 0.025]);
-    let rect = |x0: f64, x1: f64| {
-        let xc = (x0 + x1) / 2.0;
-        let (cx, cy) = (centre[0] + c * xc, centre[1] + s * xc);
-        let (hx, hy) = ((x1 - x0) / 2.0, thick / 2.0);
-        format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
-    };
+    let rect = |x0: f64, x1: f64| turned_rect(deg, centre, [x0, x1], [-thick / 2.0, thick / 2.0]);
     format!(
         r#"
 [run]
@@ -467,12 +472,7 @@ fn interface_opened_past_its_range_warns() {
 fn shear_scene(deg: f64, d_t: f64) -> String {
     let (s, c) = deg.to_radians().sin_cos();
     let centre = [0.04, 0.024];
-    let rect = |y0: f64, y1: f64| {
-        let yc = (y0 + y1) / 2.0;
-        let (cx, cy) = (centre[0] - s * yc, centre[1] + c * yc);
-        let (hx, hy) = (0.03, (y1 - y0) / 2.0);
-        format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
-    };
+    let rect = |y0: f64, y1: f64| turned_rect(deg, centre, [-0.03, 0.03], [y0, y1]);
     let table: Vec<String> = (0..=20)
         .map(|i| {
             let t = 0.002 * i as f64;

@@ -124,8 +124,6 @@ pub struct GpuSolver {
     /// The swept box and its dispatches hold every node written since the
     /// last reset (no scatter encoded since `region_args` last ran).
     region_valid: bool,
-    /// Some pair is an imperfect interface: its areas are summed each step.
-    interfaces: bool,
 }
 
 impl GpuSolver {
@@ -188,7 +186,6 @@ impl GpuSolver {
             lists_built: 0,
             region: None,
             region_valid: false,
-            interfaces: model.has_interfaces(),
         };
         if indirect {
             let [freeze, reset] = kernels::region_kernels(&model.config, max_groups);
@@ -373,7 +370,7 @@ impl GpuSolver {
                 }),
                 _ => None,
             };
-            if p.stage == Stage::ContactCorrect(ContactPass::PostExtrapolation) && self.interfaces {
+            if p.stage == Stage::ContactCorrect(ContactPass::PostExtrapolation) && self.model.has_interfaces() {
                 // This step's interface areas, summed by the first contact pass.
                 let words = 2 * MAX_FIELDS * MAX_FIELDS;
                 encoder.clear_buffer(&self.buffers.ftally, (4 * FTALLY_AREA_NOW) as u64, Some((4 * words) as u64));

@@ -42,8 +42,8 @@ pub struct ContactTally {
     /// Nodes whose interface was too stiff for the time step and was taken as
     /// perfect in that direction, summed over steps.
     pub interface_fallback_nodes: u64,
-    /// Interface nodes whose pair saw under half its area at bonding (the
-    /// traction scaled by more than `INTERFACE_THIN_SCALE`), summed over steps.
+    /// Interface nodes whose pair saw under a third of its area at bonding
+    /// (the traction scaled by more than `INTERFACE_THIN_SCALE`), summed over steps.
     pub interface_thin_nodes: u64,
     /// Largest interface area scale applied (1 where the nodes see the area at bonding).
     pub interface_max_scale: f32,

@@ -176,25 +176,19 @@ pub fn measure(problem: Problem, model: &Model, run: &Watched) -> Vec<Measure> {
     };
     let h = model.scene.grid.cell[0];
     match problem {
-        Problem::V1Flat | Problem::V1Ramp => {
+        Problem::V1Flat | Problem::V1Ramp | Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => {
             let (dir, _) = slope_frame(problem);
+            // V9 turns the ramp and has its own friction; V1 is 30° at μ = 0.3.
+            let (th, mu, from) = match problem.ramp_deg() {
+                Some(deg) => (deg.to_radians(), V9_MU, V9_FIT_FROM),
+                None => (th, V1_MU, V1_FIT_FROM),
+            };
             let (t, v): (Vec<f64>, Vec<f64>) = rows(out, 0)
                 .iter()
-                .filter(|r| r.time >= V1_FIT_FROM)
+                .filter(|r| r.time >= from)
                 .map(|r| (r.time, r.v[0] * dir[0] + r.v[1] * dir[1]))
                 .unzip();
-            let exact = G * (th.sin() - V1_MU * th.cos());
-            vec![rel("a", if t.len() >= 3 { slope(&t, &v) } else { f64::NAN }, exact)]
-        }
-        Problem::V9Ramp15 | Problem::V9Ramp25 | Problem::V9Ramp35 | Problem::V9Ramp45 => {
-            let (dir, _) = slope_frame(problem);
-            let th = problem.ramp_deg().expect("a V9 problem").to_radians();
-            let (t, v): (Vec<f64>, Vec<f64>) = rows(out, 0)
-                .iter()
-                .filter(|r| r.time >= V9_FIT_FROM)
-                .map(|r| (r.time, r.v[0] * dir[0] + r.v[1] * dir[1]))
-                .unzip();
-            let exact = G * (th.sin() - V9_MU * th.cos());
+            let exact = G * (th.sin() - mu * th.cos());
             vec![rel("a", if t.len() >= 3 { slope(&t, &v) } else { f64::NAN }, exact)]
         }
         Problem::V2Roll | Problem::V2Slip => {
