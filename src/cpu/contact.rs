@@ -159,9 +159,14 @@ impl CpuSolver {
             return;
         };
         let params = self.model.params;
-        if pass == ContactPass::PostUpdate && !self.interface_bond.is_empty() {
+        // The area scale applies to the post-update traction and is 1 in the
+        // other passes, as the WGSL `interface_area_scale` returns.
+        if !self.interface_bond.is_empty() {
             for (k, scale) in self.interface_scale.iter_mut().enumerate() {
-                *scale = interface_area_scale(self.interface_now[2 * k], self.interface_now[2 * k + 1], &mut self.interface_bond[k]);
+                *scale = match pass {
+                    ContactPass::PostUpdate => interface_area_scale(self.interface_now[2 * k], self.interface_now[2 * k + 1], &mut self.interface_bond[k]),
+                    _ => 1.0,
+                };
             }
         }
         let ctx = ContactCtx {
