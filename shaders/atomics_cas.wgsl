@@ -1,8 +1,10 @@
 // atomics_cas.wgsl: the portable fallback for adapters without float atomics
 // (GL, older Vulkan drivers). The node buffer holds f32 bits in u32 atomics;
 // an add is a compare-exchange loop on the bit pattern. So are the f32 tally
-// sums (binding 8, `ftally`).
+// sums (binding 8, `ftally`) and the mean-dilatation cell sums (binding 11,
+// `cells`).
 
+@group(0) @binding(11) var<storage, read_write> cells: array<atomic<u32>>;
 @group(0) @binding(4) var<storage, read_write> nodes: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read_write> ftally: array<atomic<u32>>;
 
@@ -44,4 +46,20 @@ fn load_ftally(idx: u32) -> f32 {
 
 fn store_ftally(idx: u32, v: f32) {
     atomicStore(&ftally[idx], bitcast<u32>(v));
+}
+
+fn add_cell(idx: u32, v: f32) {
+    var old = atomicLoad(&cells[idx]);
+    loop {
+        let new_bits = bitcast<u32>(bitcast<f32>(old) + v);
+        let r = atomicCompareExchangeWeak(&cells[idx], old, new_bits);
+        if r.exchanged {
+            break;
+        }
+        old = r.old_value;
+    }
+}
+
+fn load_cell(idx: u32) -> f32 {
+    return bitcast<f32>(atomicLoad(&cells[idx]));
 }

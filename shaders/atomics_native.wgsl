@@ -3,8 +3,10 @@
 // without it, so the portable fallback is its own file, atomics_cas.wgsl).
 // Scatters add with atomicAdd; node kernels read and write one (node, field)
 // per thread through relaxed atomic loads and stores. The f32 tally sums
-// (binding 8, `ftally`) add the same way.
+// (binding 8, `ftally`) and the mean-dilatation cell sums (binding 11,
+// `cells`, model::cell) add the same way.
 
+@group(0) @binding(11) var<storage, read_write> cells: array<atomic<f32>>;
 @group(0) @binding(4) var<storage, read_write> nodes: array<atomic<f32>>;
 @group(0) @binding(8) var<storage, read_write> ftally: array<atomic<f32>>;
 
@@ -30,4 +32,12 @@ fn load_ftally(idx: u32) -> f32 {
 
 fn store_ftally(idx: u32, v: f32) {
     atomicStore(&ftally[idx], v);
+}
+
+fn add_cell(idx: u32, v: f32) {
+    atomicAdd(&cells[idx], v);
+}
+
+fn load_cell(idx: u32) -> f32 {
+    return atomicLoad(&cells[idx]);
 }

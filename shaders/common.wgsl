@@ -53,6 +53,7 @@ override PASS: u32 = PASS_POST_EXTRAPOLATION; // contact correction PASS_*
 override COMPACT: bool = false;      // contact_correct: one thread per listed node (indirect dispatch)
 override MAX_GROUPS: u32 = 65535u;   // contact_args: workgroups per dispatch dimension
 override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
+override PLASTIC: bool = false;      // p2g (with FORCES), grid_forces, update_stress: mean dilatation of plastic particles (cells, binding 11)
 override REGION: bool = false;       // node kernels: over the swept box (indirect dispatch), not the whole grid
 override RESET: bool = false;        // region_args: for reset_grid (and empty the touched box)
 
@@ -70,12 +71,16 @@ struct Particle {
     field: u32,
 }
 
-// model::MaterialGpu (16 bytes).
+// model::MaterialGpu (32 bytes).
 struct Material {
     lambda: f32,
     mu: f32,
     kind: u32,
     field: u32,
+    yield_stress: f32, // KIND_PLASTIC: sigma_y = yield_stress (1 + hard_k ep)^hard_n
+    hard_k: f32,
+    hard_n: f32,
+    _pad: f32,
 }
 
 // model::Params (96 bytes, scalars only).
@@ -133,7 +138,7 @@ struct PairLaw {
     _pad2: f32,
 }
 
-// gpu::buffers::TablesGpu (3328 bytes): material table and the contact law of
+// gpu::buffers::TablesGpu (3584 bytes): material table and the contact law of
 // each ordered field pair, law(a, b) = laws[a N_FIELDS + b].
 struct Tables {
     materials: array<Material, MAX_MATERIALS>,
@@ -150,6 +155,8 @@ struct Tables {
 @group(0) @binding(7) var<storage, read_write> contact_list: array<atomic<u32>>;
 // @group(0) @binding(8): ftally, in the atomics file.
 // @group(0) @binding(9): the rigid surfaces, in geometry.wgsl (contact module only).
+// @group(0) @binding(10): the plastic states, in stress.wgsl.
+// @group(0) @binding(11): the mean-dilatation cell sums (model::cell), in the node-access file.
 
 // The indirect dispatch arguments (DISPATCH_*: x, y, z, pad each), bound
 // (group 1) only to `contact_args` and `region_args`: a buffer may not be
@@ -417,4 +424,42 @@ fn jacobian(h: vec4<f32>) -> f32 {
 // Current position x0 + u (model::Particle::position).
 fn position(p: Particle) -> vec2<f32> {
     return vec2<f32>(p.x0.x + p.u.x, p.x0.y + p.u.y);
+}
+
+// L = sum of v_i (x) grad N_i over the particle's field, (Lxx, Lxy, Lyx, Lyy)
+// (cpu::stress::velocity_gradient).
+fn velocity_gradient(st: Stencil, field: u32) -> vec4<f32> {
+    var l = vec4<f32>(0.0, 0.0, 0.0, 0.0);
+    for (var b = 0u; b < STENCIL_N; b++) {
+        for (var a = 0u; a < STENCIL_N; a++) {
+            let n = stencil_node(st, a, b);
+            let wg = stencil_weight(st, a, b);
+            let o = node_offset(n, field);
+            let v = node_velocity(load_node(o + Q_MASS), load_node(o + Q_PX), load_node(o + Q_PY), n);
+            l.x += v.x * wg.y;
+            l.y += v.x * wg.z;
+            l.z += v.y * wg.y;
+            l.w += v.y * wg.z;
+        }
+    }
+    return l;
+}
+
+// Word of the (cell, field) sums of particle p in the cell buffer; cells are
+// numbered by their lower-left node (physics::shape::GridFrame::cell).
+fn cell_offset(p: Particle) -> u32 {
+    let origin = vec2<f32>(params.origin_x, params.origin_y);
+    let h = vec2<f32>(params.cell_x, params.cell_y);
+    let x = position(p);
+    let i = u32(i32(floor((x.x - origin.x) * (1.0 / h.x))) + 1);
+    let j = u32(i32(floor((x.y - origin.y) * (1.0 / h.y))) + 1);
+    return ((j * params.nodes_x + i) * N_FIELDS + p.field) * CELL_STRIDE;
+}
+
+// A cell's volume-weighted mean, `own` where the cell has none (cpu::stress::cell_mean).
+fn cell_mean(sum: f32, vol: f32, own: f32) -> f32 {
+    if vol > 0.0 {
+        return sum / vol;
+    }
+    return own;
 }

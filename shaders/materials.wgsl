@@ -92,6 +92,99 @@ fn stress(m: Material, h: vec4<f32>) -> vec4<f32> {
     return vec4<f32>(0.0, 0.0, 0.0, 0.0);
 }
 
+// Mean dilatation (materials.rs mean_dilatation): the in-plane tr L replaced by the cell's mean.
+fn mean_dilatation(l: vec4<f32>, div: f32) -> vec4<f32> {
+    let d = 0.5 * (div - (l.x + l.w));
+    return vec4<f32>(l.x + d, l.y, l.z, l.w + d);
+}
+
+// The stress a plastic particle spreads as force: its in-plane mean replaced by the cell's
+// (materials.rs mean_dilatation_stress).
+fn mean_dilatation_stress(s: vec4<f32>, t_cell: f32) -> vec4<f32> {
+    let d = t_cell - 0.5 * (s.x + s.y);
+    return vec4<f32>(s.x + d, s.y + d, s.z, s.w);
+}
+
+// Yield stress sigma_y0 (1 + K ep)^n, linear when n = 1 (materials.rs yield_stress).
+fn yield_stress(m: Material, ep: f32) -> f32 {
+    if m.hard_n == 1.0 {
+        return m.yield_stress * (1.0 + m.hard_k * ep);
+    }
+    return m.yield_stress * pow(1.0 + m.hard_k * ep, m.hard_n);
+}
+
+fn hardening_slope(m: Material, ep: f32) -> f32 {
+    if m.hard_n == 1.0 {
+        return m.yield_stress * m.hard_k;
+    }
+    return m.yield_stress * m.hard_k * m.hard_n * pow(1.0 + m.hard_k * ep, m.hard_n - 1.0);
+}
+
+// b^e_zz - 1 from det b^e = J^2, in the small terms (materials.rs plastic_bzz_minus_one).
+fn plastic_bzz_minus_one(e: vec3<f32>, jm1: f32) -> f32 {
+    let det2m1 = (e.x + e.y) + (e.x * e.y - e.z * e.z);
+    let j2m1 = jm1 * (2.0 + jm1);
+    return (j2m1 - det2m1) / (1.0 + det2m1);
+}
+
+// Cauchy stress of the plastic law from b^e = I + e (xx, yy, xy) and J - 1.
+fn plastic_stress(m: Material, e: vec3<f32>, jm1: f32) -> vec4<f32> {
+    let ezz = plastic_bzz_minus_one(e, jm1);
+    let j = 1.0 + jm1;
+    let a = m.mu / j;
+    let p = m.lambda * ln_1p(jm1) / j;
+    return vec4<f32>(a * e.x + p, a * e.y + p, a * e.z, a * ezz + p);
+}
+
+struct PlasticUpdate {
+    state: vec4<f32>, // b^e_xx - 1, b^e_yy - 1, b^e_xy, ep
+    stress: vec4<f32>,
+}
+
+// One increment of J2 plasticity at large strain: Simo's return on b^e
+// (materials.rs update_plastic, operation for operation).
+fn update_plastic(m: Material, state: vec4<f32>, l: vec4<f32>, dt: f32, h: vec4<f32>) -> PlasticUpdate {
+    let a = dt * l;
+    let exx = state.x;
+    let eyy = state.y;
+    let exy = state.z;
+    let m00 = a.x + exx + (a.x * exx + a.y * exy);
+    let m01 = a.y + exy + (a.x * exy + a.y * eyy);
+    let m10 = a.z + exy + (a.z * exx + a.w * exy);
+    let m11 = a.w + eyy + (a.z * exy + a.w * eyy);
+    let txx = m00 + a.x + (m00 * a.x + m01 * a.y);
+    let tyy = m11 + a.w + (m10 * a.z + m11 * a.w);
+    let txy = 0.5 * ((m01 + a.z + (m00 * a.z + m01 * a.w)) + (m10 + a.y + (m10 * a.x + m11 * a.y)));
+    let jm1 = jacobian_minus_one(h);
+    let tzz = plastic_bzz_minus_one(vec3<f32>(txx, tyy, txy), jm1);
+    let third = (txx + tyy + tzz) / 3.0;
+    let dxx = txx - third;
+    let dyy = tyy - third;
+    let dzz = tzz - third;
+    let norm = sqrt(dxx * dxx + dyy * dyy + dzz * dzz + 2.0 * txy * txy);
+    let q = m.mu * norm;
+    let ep = state.w;
+    let f_trial = q - SQRT_2_3 * yield_stress(m, ep);
+    var e = vec3<f32>(txx, tyy, txy);
+    var ep_new = ep;
+    if f_trial > 0.0 {
+        let mu_bar = m.mu * (1.0 + third);
+        var dg = f_trial / (2.0 * mu_bar + (2.0 / 3.0) * hardening_slope(m, ep));
+        if m.hard_n != 1.0 {
+            for (var k = 0u; k < RETURN_ITERATIONS; k++) {
+                let e_try = ep + SQRT_2_3 * dg;
+                let g = q - 2.0 * mu_bar * dg - SQRT_2_3 * yield_stress(m, e_try);
+                let dgdg = 2.0 * mu_bar + (2.0 / 3.0) * hardening_slope(m, e_try);
+                dg += g / dgdg;
+            }
+        }
+        let c = 1.0 - 2.0 * mu_bar * dg / q;
+        e = vec3<f32>(c * dxx + third, c * dyy + third, c * txy);
+        ep_new = ep + SQRT_2_3 * dg;
+    }
+    return PlasticUpdate(vec4<f32>(e, ep_new), plastic_stress(m, e, jm1));
+}
+
 // F <- (I + dt L) F for the velocity gradient l = (Lxx, Lxy, Lyx, Lyy), written
 // for H = F - I: H <- H + A + A H with A = dt L (materials.rs advance_disp_grad).
 fn advance_disp_grad(h: vec4<f32>, l: vec4<f32>, dt: f32) -> vec4<f32> {

@@ -3,7 +3,9 @@
 // the gathers read it, the node kernels read and write their own words. Plain
 // loads and stores need no atomic instruction (which lavapipe scalarises) and
 // no float atomics. No f32 tallies here: a kernel that adds to them scatters.
+// The mean-dilatation cell sums (binding 11) are read here, added to in p2g.wgsl.
 
+@group(0) @binding(11) var<storage, read_write> cells: array<f32>;
 @group(0) @binding(4) var<storage, read_write> nodes: array<f32>;
 
 fn load_node(idx: u32) -> f32 {
@@ -12,4 +14,8 @@ fn load_node(idx: u32) -> f32 {
 
 fn store_node(idx: u32, v: f32) {
     nodes[idx] = v;
+}
+
+fn load_cell(idx: u32) -> f32 {
+    return cells[idx];
 }

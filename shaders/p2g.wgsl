@@ -31,7 +31,11 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     if POSITION_VECTOR {
         c = position(p);
     }
-    let s = p.stress;
+    var s = p.stress;
+    if PLASTIC && mat.kind == KIND_PLASTIC {
+        let cc = cell_offset(p);
+        s = mean_dilatation_stress(s, cell_mean(load_cell(cc + CELL_STRESS), load_cell(cc + CELL_STRESS_VOL), 0.5 * (s.x + s.y)));
+    }
     let mv = m * v;
     // -V sigma by rows: (xx, xy) and (xy, yy).
     let fx = vec2<f32>(-vol * s.x, -vol * s.z);
@@ -75,7 +79,8 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
         return;
     }
     let p = particles[pi];
-    if tables.materials[p.material].kind == KIND_RIGID {
+    let kind = tables.materials[p.material].kind;
+    if kind == KIND_RIGID {
         return;
     }
     let st = stencil(p);
@@ -84,7 +89,11 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     }
     note_touched(st.base, STENCIL_N);
     let vol = jacobian(p.disp_grad) * p.vol0;
-    let s = p.stress;
+    var s = p.stress;
+    if PLASTIC && kind == KIND_PLASTIC {
+        let cc = cell_offset(p);
+        s = mean_dilatation_stress(s, cell_mean(load_cell(cc + CELL_STRESS), load_cell(cc + CELL_STRESS_VOL), 0.5 * (s.x + s.y)));
+    }
     for (var b = 0u; b < STENCIL_N; b++) {
         for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);
@@ -96,4 +105,49 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
             add_node(o + Q_FY, -(vol * (s.z * gx + s.y * gy)));
         }
     }
+}
+
+// Each plastic particle adds its volume and volume x tr L to its cell's sums
+// (cpu::p2g cell_dilatation).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn cell_dilatation(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi >= params.n_particles {
+        return;
+    }
+    let p = particles[pi];
+    if tables.materials[p.material].kind != KIND_PLASTIC {
+        return;
+    }
+    let st = stencil(p);
+    if !st.ok {
+        return;
+    }
+    let l = velocity_gradient(st, p.field);
+    let vol = jacobian(p.disp_grad) * p.vol0;
+    let c = cell_offset(p);
+    add_cell(c + CELL_DIL_VOL, vol);
+    add_cell(c + CELL_DIL, vol * (l.x + l.w));
+}
+
+// Each plastic particle adds its volume and volume x in-plane mean stress to
+// its cell's sums (cpu::p2g cell_stress).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn cell_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi >= params.n_particles {
+        return;
+    }
+    let p = particles[pi];
+    if tables.materials[p.material].kind != KIND_PLASTIC {
+        return;
+    }
+    let st = stencil(p);
+    if !st.ok {
+        return;
+    }
+    let vol = jacobian(p.disp_grad) * p.vol0;
+    let c = cell_offset(p);
+    add_cell(c + CELL_STRESS_VOL, vol);
+    add_cell(c + CELL_STRESS, vol * 0.5 * (p.stress.x + p.stress.y));
 }

@@ -2,6 +2,10 @@
 // velocity gradient over FRACTION dt, src/cpu/stress.rs; the laws are in
 // materials.wgsl). One thread per particle.
 
+// model::PlasticState per particle (binding 10): one per particle in scenes
+// with a plastic material, a single unused entry otherwise.
+@group(0) @binding(10) var<storage, read_write> plastic: array<vec4<f32>>;
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pi = thread_index(gid, nwg);
@@ -17,22 +21,19 @@ fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if !st.ok {
         return;
     }
-    var l = vec4<f32>(0.0, 0.0, 0.0, 0.0);
-    for (var b = 0u; b < STENCIL_N; b++) {
-        for (var a = 0u; a < STENCIL_N; a++) {
-            let n = stencil_node(st, a, b);
-            let wg = stencil_weight(st, a, b);
-            let gx = wg.y;
-            let gy = wg.z;
-            let o = node_offset(n, p.field);
-            let v = node_velocity(load_node(o + Q_MASS), load_node(o + Q_PX), load_node(o + Q_PY), n);
-            l.x += v.x * gx;
-            l.y += v.x * gy;
-            l.z += v.y * gx;
-            l.w += v.y * gy;
-        }
+    var l = velocity_gradient(st, p.field);
+    let plastic_particle = PLASTIC && mat.kind == KIND_PLASTIC;
+    if plastic_particle {
+        let c = cell_offset(p);
+        l = mean_dilatation(l, cell_mean(load_cell(c + CELL_DIL), load_cell(c + CELL_DIL_VOL), l.x + l.w));
     }
     let nh = advance_disp_grad(p.disp_grad, l, step_params.dt * FRACTION);
     particles[pi].disp_grad = nh;
-    particles[pi].stress = stress(mat, nh);
+    if plastic_particle {
+        let r = update_plastic(mat, plastic[pi], l, step_params.dt * FRACTION, nh);
+        plastic[pi] = r.state;
+        particles[pi].stress = r.stress;
+    } else {
+        particles[pi].stress = stress(mat, nh);
+    }
 }

@@ -192,8 +192,10 @@ fn drive(
             let is_output = model.is_output_step(step, n_steps);
             if is_output {
                 let time = step as f64 * model.dt;
-                let read = solver.particles().and_then(|p| solver.take_tally().map(|t| (p, t)));
-                let (particles, tally) = match read {
+                let read = solver
+                    .particles()
+                    .and_then(|p| solver.plastic().and_then(|s| solver.take_tally().map(|t| (p, s, t))));
+                let (particles, plastic, tally) = match read {
                     Ok(v) => v,
                     Err(e) => {
                         out.failure = Some(e);
@@ -216,7 +218,7 @@ fn drive(
                     interface_energy: tally.interface_energy / span,
                     interface_fallback_nodes: tally.interface_fallback_nodes as f64 / span,
                 };
-                let rows = history::measure(model, &particles, step, time, &reaction, columns);
+                let rows = history::measure(model, &particles, &plastic, step, time, &reaction, columns);
                 if let Some(h) = hist.as_mut() {
                     h.append(model, &rows).map_err(|e| RunError::Output {
                         path: h.path().display().to_string(),
@@ -233,7 +235,7 @@ fn drive(
                 if snap && snapshots {
                     let dir = opts.out_dir.expect("checked above");
                     let path = dir.join(format!("snap_{frame:05}.png"));
-                    let img = snapshot::render(model, &particles, time, &style);
+                    let img = snapshot::render(model, &particles, &plastic, time, &style);
                     snapshot::write_png(&path, &img).map_err(|e| RunError::Output {
                         path: path.display().to_string(),
                         message: e.to_string(),
@@ -248,6 +250,7 @@ fn drive(
                         frame,
                         time,
                         &particles,
+                        &plastic,
                         parts,
                         nodes_pvd.as_mut(),
                     )?;
@@ -308,6 +311,7 @@ fn write_vtk(
     frame: usize,
     time: f64,
     particles: &[crate::model::Particle],
+    plastic: &[crate::model::PlasticState],
     parts: &mut vtk::Collection,
     nodes_pvd: Option<&mut vtk::Collection>,
 ) -> Result<(), RunError> {
@@ -324,7 +328,7 @@ fn write_vtk(
     let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, time, n, particles));
     let name = format!("{}/particles_{frame:05}.vtp", vtk::VTK_DIR);
     let path = dir.join(&name);
-    write_atomic(&path, &vtk::particles_vtp(model, particles, contacts.as_deref(), time)).map_err(|e| io(&path, &e))?;
+    write_atomic(&path, &vtk::particles_vtp(model, particles, plastic, contacts.as_deref(), time)).map_err(|e| io(&path, &e))?;
     parts.push(time, &name).map_err(|e| io(parts.path(), &e))?;
     if let (Some(c), Some(nodes), Some(contacts)) = (nodes_pvd, nodes, contacts) {
         let name = format!("{}/contact_nodes_{frame:05}.vtp", vtk::VTK_DIR);

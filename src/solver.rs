@@ -1,7 +1,7 @@
 //! What both paths offer the driver.
 
 use crate::error::SolverError;
-use crate::model::Particle;
+use crate::model::{Particle, PlasticState};
 use crate::physics::ContactTally;
 use crate::step::Stage;
 
@@ -22,6 +22,9 @@ pub trait Solver {
     fn steps_done(&self) -> u64;
     /// Current particles (a readback on the GPU); checks for faults.
     fn particles(&mut self) -> Result<Vec<Particle>, SolverError>;
+    /// The particles' plastic states (a readback on the GPU), one per particle
+    /// in scenes with a plastic material, else none.
+    fn plastic(&mut self) -> Result<Vec<PlasticState>, SolverError>;
     /// Node quantities, node-major (node, field, quantity).
     fn nodes(&mut self) -> Result<Vec<f32>, SolverError>;
     /// Contact counts and rigid reaction since the last call (summed over steps).

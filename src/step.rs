@@ -29,8 +29,14 @@ pub enum Stage {
     BinParticles,
     /// Contact detection, normals and momentum correction at multi-field nodes.
     ContactCorrect(ContactPass),
+    /// Sum each cell's plastic particles' volumes and dilatation rates tr L
+    /// (the mean dilatation the next `UpdateStress` gives them).
+    CellDilatation,
     /// Strain and stress from the grid velocity gradient over `fraction`·Δt.
     UpdateStress { fraction: f32 },
+    /// Sum each cell's plastic particles' volumes and in-plane mean stresses
+    /// (the mean stress the next internal-force scatter spreads for them).
+    CellStress,
     /// Scatter internal forces from the current stress.
     GridForces,
     /// p ← p + (f + m g) Δt.
@@ -48,12 +54,14 @@ pub enum Stage {
 impl Stage {
     /// One stage of each kind (the parameters are arbitrary), for what is per
     /// kind: the kernels (gpu::kernels::ShaderFile::entry_points).
-    pub const EACH: [Stage; 10] = [
+    pub const EACH: [Stage; 12] = [
         Stage::ResetGrid,
         Stage::P2g { forces: false },
         Stage::BinParticles,
         Stage::ContactCorrect(ContactPass::PostExtrapolation),
+        Stage::CellDilatation,
         Stage::UpdateStress { fraction: 1.0 },
+        Stage::CellStress,
         Stage::GridForces,
         Stage::UpdateMomenta,
         Stage::GridBc,
@@ -69,7 +77,9 @@ impl Stage {
             Stage::P2g { .. } => "p2g",
             Stage::BinParticles => "bin_particles",
             Stage::ContactCorrect(_) => "contact_correct",
+            Stage::CellDilatation => "cell_dilatation",
             Stage::UpdateStress { .. } => "update_stress",
+            Stage::CellStress => "cell_stress",
             Stage::GridForces => "grid_forces",
             Stage::UpdateMomenta => "update_momenta",
             Stage::GridBc => "grid_bc",
@@ -79,25 +89,40 @@ impl Stage {
     }
 }
 
-/// The stages of one step, in order.
+/// The stages of one step, in order. With a plastic material, each stress
+/// update is preceded by `CellDilatation` and each internal-force scatter by
+/// `CellStress` (mean dilatation, physics::materials::mean_dilatation).
 pub fn stages(config: &StepConfig) -> Vec<Stage> {
     use Stage::*;
     let contact = config.contact.is_some();
-    let mut s = vec![
-        ResetGrid,
-        P2g {
-            forces: config.forces_in_p2g(),
-        },
-    ];
+    let plastic = config.plastic;
+    let mut s = vec![ResetGrid];
+    if plastic && config.forces_in_p2g() {
+        s.push(CellStress);
+    }
+    s.push(P2g {
+        forces: config.forces_in_p2g(),
+    });
     if config.bins() {
         s.push(BinParticles);
     }
     if contact {
         s.push(ContactCorrect(ContactPass::PostExtrapolation));
     }
+    let update = |s: &mut Vec<Stage>, fraction: f32| {
+        if plastic {
+            s.push(CellDilatation);
+        }
+        s.push(UpdateStress { fraction });
+    };
     match config.method {
-        Method::Usf => s.extend([UpdateStress { fraction: 1.0 }, GridForces]),
-        Method::UsavgPlus => s.extend([UpdateStress { fraction: 0.5 }, GridForces]),
+        Method::Usf | Method::UsavgPlus => {
+            update(&mut s, if config.method == Method::Usf { 1.0 } else { 0.5 });
+            if plastic {
+                s.push(CellStress);
+            }
+            s.push(GridForces);
+        }
         Method::UslMinus | Method::UslPlus => {}
     }
     s.push(UpdateMomenta);
@@ -118,8 +143,7 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
             if contact {
                 s.push(ContactCorrect(ContactPass::Reextrapolation));
             }
-            let fraction = if config.method == Method::UslPlus { 1.0 } else { 0.5 };
-            s.push(UpdateStress { fraction });
+            update(&mut s, if config.method == Method::UslPlus { 1.0 } else { 0.5 });
         }
     }
     s

@@ -63,7 +63,7 @@ fn the_estimate_matches_the_built_models() {
             (model.n_nodes() * model.fields.len() * model.bytes_per_node_field()) as u64,
             "{name}"
         );
-        assert_eq!(est.particle_bytes, est.particles * Model::bytes_per_particle() as u64);
+        assert_eq!(est.particle_bytes, est.particles * est.bytes_per_particle);
         let device = est.gpu_device_bytes as f64;
         assert!(
             (device - model.device_bytes() as f64).abs() <= 0.05 * device + 4.0 * model.n_nodes() as f64,

@@ -37,20 +37,21 @@ const BUDGET: u64 = 4_000_000;
 /// changes f32 results by round-off (~1e-7 per sum) that the dynamics carry and
 /// amplify: little in elastic bodies, much more where a node's contact
 /// decision can flip (stick/slip on a rigid floor: slide_flat, slide_ramp).
-const SPREAD: [(&str, f64); 13] = [
+const SPREAD: [(&str, f64); 14] = [
     ("bar_vibration", 2.0e-7),       // omega
     ("block_on_ramp", 9.9e-3),       // contact_nodes (the gap check takes a node in or out; omega 1.1e-3, vy 1.6e-4)
     ("disks_contact", 2.6e-5),       // penetration
     ("disks_single_field", 2.7e-6),  // omega
-    ("identity_single", 4.2e-8),     // omega
-    ("identity_stick", 4.9e-8),      // omega
-    ("interface_shear", 3.5e-6),     // omega
-    ("interface_tension", 5.7e-6),   // px
+    ("ecap", 8.6e-1), // penetration (the billet's flow at the die's corners amplifies round-off to order one in penetration, vx and omega; strain energy 3.2e-2, plastic work 9.6e-4): a weak check here, tests/verification_plastic.rs checks the physics
+    ("identity_single", 4.2e-8), // omega
+    ("identity_stick", 4.9e-8), // omega
+    ("interface_shear", 3.5e-6), // omega
+    ("interface_tension", 5.7e-6), // px
     ("interface_vibration", 8.5e-7), // interface_energy
-    ("punch", 3.5e-5),               // px
-    ("roll_flat", 5.6e-6),           // fx
-    ("slide_flat", 1.5e-3),          // fy (the reaction force; contact_nodes 6.5e-4)
-    ("slide_ramp", 9.0e-4),          // contact_nodes
+    ("punch", 3.5e-5), // px
+    ("roll_flat", 5.6e-6), // fx
+    ("slide_flat", 1.5e-3), // fy (the reaction force; contact_nodes 6.5e-4)
+    ("slide_ramp", 9.0e-4), // contact_nodes
 ];
 
 /// The tolerance of a scene: 5× its measured spread, at least 1e-6 (5× the
@@ -302,6 +303,7 @@ regression_tests!(
     block_on_ramp,
     disks_contact,
     disks_single_field,
+    ecap,
     identity_single,
     identity_stick,
     interface_shear,

@@ -138,9 +138,9 @@ fn unknown_material_in_a_body() {
 fn other_checks() {
     check(&GOOD.replace("cell = 0.05", "cell = 0.03"), Some("grid.cell"), &["not a whole number of cells"]);
     check(
-        &GOOD.replace("kind = \"elastic\"", "kind = \"plastic\""),
+        &GOOD.replace("kind = \"elastic\"", "kind = \"viscous\""),
         Some("material[0].kind"),
-        &["unknown material kind 'plastic'"],
+        &["unknown material kind 'viscous'", "plastic"],
     );
     check(&format!("{GOOD}\n[run2]\n"), None, &["unknown field `run2`"]);
     check(
@@ -227,5 +227,46 @@ fn logistic_normals_and_their_gap_check() {
         &format!("{GOOD}\n[multimaterial]\nnormals = 5\n[[contact]]\nlaw = \"stick\"\n"),
         Some("multimaterial.normals"),
         &["unknown normal method 5", "6 (logistic)"],
+    );
+}
+
+#[test]
+fn plastic_material_errors() {
+    let plastic = |extra: &str| GOOD.replace("kind = \"elastic\"", &format!("kind = \"plastic\"\n{extra}"));
+    // A plastic material that passes, for contrast.
+    Model::build(&Scene::parse(&plastic("yield_stress = 1.0e4\nhardening = 1.0e4"), "ok.toml").unwrap()).unwrap();
+    Model::build(&Scene::parse(&plastic("yield_stress = 1.0e4\nhardening = { K = 10.0, n = 0.3 }"), "ok.toml").unwrap()).unwrap();
+    check(&plastic(""), Some("material[0].yield_stress"), &["required key is missing"]);
+    check(&plastic("yield_stress = -1.0"), Some("material[0].yield_stress"), &["must be positive"]);
+    check(&plastic("yield_stress = 2.0e6"), Some("material[0].yield_stress"), &["below E"]);
+    check(
+        &plastic("yield_stress = 1.0e4\nhardening = -3.0"),
+        Some("material[0].hardening"),
+        &["at least 0"],
+    );
+    check(
+        &plastic("yield_stress = 1.0e4\nhardening = { K = 1.0, n = 1.5 }"),
+        Some("material[0].hardening.n"),
+        &["(0, 1]"],
+    );
+    check(
+        &plastic("yield_stress = 1.0e4\nhardening = { K = -1.0, n = 0.5 }"),
+        Some("material[0].hardening.K"),
+        &["at least 0"],
+    );
+    check(
+        &GOOD.replace("rho = 1000.0", "rho = 1000.0\nyield_stress = 1.0e4"),
+        Some("material[0].yield_stress"),
+        &["only plastic materials yield"],
+    );
+    check(
+        &plastic("yield_stress = 1.0e4").replace("output_interval = 0.001", "output_interval = 0.001\nmethod = \"USL-\""),
+        Some("run.method"),
+        &["USL- with a plastic material is not implemented", "USAVG+"],
+    );
+    check(
+        &format!("{GOOD}\n[output]\ncolor = \"plastic_strain\"\n"),
+        Some("output.color"),
+        &["no material is plastic"],
     );
 }

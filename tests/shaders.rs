@@ -131,7 +131,7 @@ fn configs() -> Vec<StepConfig> {
     let mut out = Vec::new();
     for method in Method::ALL {
         for shape in [ShapeFunction::Linear, ShapeFunction::Ugimp] {
-            out.push(StepConfig {
+            let single = StepConfig {
                 method,
                 shape,
                 n_fields: 1,
@@ -141,7 +141,12 @@ fn configs() -> Vec<StepConfig> {
                 regression: false,
                 rigid_particle_gap: false,
                 scatter: Default::default(),
-            });
+                plastic: false,
+            };
+            out.push(single);
+            if method != Method::UslMinus {
+                out.push(StepConfig { plastic: true, ..single });
+            }
             for normals in [
                 Normals::MaxGrad,
                 Normals::MaxVol,
@@ -170,6 +175,7 @@ fn configs() -> Vec<StepConfig> {
                             regression: normals == Normals::Logistic,
                             rigid_particle_gap: rigid_geometry,
                             scatter: mmpm::model::ContactScatter::ALL,
+                            plastic: method == Method::UsavgPlus && n_fields == 3,
                         });
                     }
                 }
@@ -313,7 +319,12 @@ fn wgsl_structs_mirror_the_rust_layouts() {
         size_of::<Particle>(),
         fields!(Particle: u, v, x0, half, disp_grad, stress, mass, vol0, material, field),
     );
-    check_layout(&module, "Material", size_of::<MaterialGpu>(), fields!(MaterialGpu: lambda, mu, kind, field));
+    check_layout(
+        &module,
+        "Material",
+        size_of::<MaterialGpu>(),
+        fields!(MaterialGpu: lambda, mu, kind, field, yield_stress, hard_k, hard_n, _pad),
+    );
     check_layout(
         &module,
         "Params",

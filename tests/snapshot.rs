@@ -95,7 +95,7 @@ fn material_snapshot_layout_colours_and_png() {
     let st = SnapshotStyle::from_output(&model.scene.output);
     assert_eq!(st, style(SnapshotColor::Material));
     let lay = Layout::new(&model, &st);
-    let img = snapshot::render(&model, &model.particles, 1.234e-3, &st);
+    let img = snapshot::render(&model, &model.particles, &[], 1.234e-3, &st);
     keep("material.png", &img);
 
     let dir = tempfile::tempdir().unwrap();
@@ -163,7 +163,7 @@ fn speed_and_stress_modes_have_a_colour_bar() {
     for (mode, name) in [(SnapshotColor::Speed, "speed.png"), (SnapshotColor::Stress, "stress.png")] {
         let st = style(mode);
         let lay = Layout::new(&model, &st);
-        let img = snapshot::render(&model, &parts, 5e-4, &st);
+        let img = snapshot::render(&model, &parts, &[], 5e-4, &st);
         keep(name, &img);
         assert_eq!((img.width(), img.height()), (800, lay.height));
         assert!((lay.plot_w as f64 / 2.0 - lay.plot_h as f64).abs() <= 0.5);
@@ -192,10 +192,10 @@ fn speed_and_stress_modes_have_a_colour_bar() {
         stress_range: None,
     };
     let lay = Layout::new(&model, &st);
-    let img = snapshot::render(&model, &parts, 5e-4, &st);
+    let img = snapshot::render(&model, &parts, &[], 5e-4, &st);
     assert_eq!(pixel_at(&img, &lay, [0.25, 0.2]), snapshot::colormap(1.0));
     // At rest, a per-frame range is degenerate: still renders, all at the low end.
-    let img = snapshot::render(&model, &model.particles, 0.0, &style(SnapshotColor::Stress));
+    let img = snapshot::render(&model, &model.particles, &[], 0.0, &style(SnapshotColor::Stress));
     assert_eq!(
         pixel_at(&img, &Layout::new(&model, &style(SnapshotColor::Stress)), [0.7, 0.25]),
         snapshot::colormap(0.0)
@@ -209,8 +209,8 @@ fn rendering_is_deterministic() {
     let dir = tempfile::tempdir().unwrap();
     for mode in [SnapshotColor::Material, SnapshotColor::Speed, SnapshotColor::Stress] {
         let st = style(mode);
-        let a = snapshot::render(&model, &parts, 1e-3, &st);
-        let b = snapshot::render(&model, &parts, 1e-3, &st);
+        let a = snapshot::render(&model, &parts, &[], 1e-3, &st);
+        let b = snapshot::render(&model, &parts, &[], 1e-3, &st);
         assert_eq!(a.as_raw(), b.as_raw());
         let (pa, pb) = (dir.path().join("a.png"), dir.path().join("b.png"));
         snapshot::write_png(&pa, &a).unwrap();
@@ -220,8 +220,8 @@ fn rendering_is_deterministic() {
     // The same on a one-thread pool: the band split, not the thread count, fixes the order.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let st = style(SnapshotColor::Stress);
-    let one = pool.install(|| snapshot::render(&model, &parts, 1e-3, &st));
-    assert_eq!(one, snapshot::render(&model, &parts, 1e-3, &st));
+    let one = pool.install(|| snapshot::render(&model, &parts, &[], 1e-3, &st));
+    assert_eq!(one, snapshot::render(&model, &parts, &[], 1e-3, &st));
 }
 
 #[test]
@@ -252,7 +252,7 @@ fn deformed_particles_tile_without_gaps() {
         .collect();
     let st = style(SnapshotColor::Material);
     let lay = Layout::new(&model, &st);
-    let img = snapshot::render(&model, &parts, 0.0, &st);
+    let img = snapshot::render(&model, &parts, &[], 0.0, &st);
     keep("deformed.png", &img);
     // A disk well inside the deformed block is solid blue.
     let r = 0.06;
@@ -277,7 +277,7 @@ fn deformed_particles_tile_without_gaps() {
 #[test]
 fn write_png_errors_name_the_path() {
     let model = model();
-    let img = snapshot::render(&model, &model.particles, 0.0, &style(SnapshotColor::Material));
+    let img = snapshot::render(&model, &model.particles, &[], 0.0, &style(SnapshotColor::Material));
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("missing").join("snap.png");
     let err = snapshot::write_png(&path, &img).unwrap_err();
@@ -297,7 +297,7 @@ fn renders_a_million_particles() {
         let (model, parts) = lattice(n);
         for mode in [SnapshotColor::Material, SnapshotColor::Stress] {
             let st = style(mode);
-            let img = snapshot::render(&model, &parts, 0.0, &st);
+            let img = snapshot::render(&model, &parts, &[], 0.0, &st);
             let lay = Layout::new(&model, &st);
             assert_eq!((img.width(), img.height()), (lay.width, lay.height), "{n} {mode:?}");
             if n == 1000 {
@@ -343,7 +343,7 @@ fn odd_sizes_and_shapes_render() {
                 stress_range: None,
             };
             let lay = Layout::new(&model, &st);
-            let img = snapshot::render(&model, &parts, 2.5e-2, &st);
+            let img = snapshot::render(&model, &parts, &[], 2.5e-2, &st);
             assert_eq!((img.width(), img.height()), (width, lay.height), "{size} {width} {mode:?}");
             // The domain keeps its aspect: pixels per metre along x and y agree to
             // within the half pixel that rounding the derived side leaves over the
@@ -365,4 +365,34 @@ fn odd_sizes_and_shapes_render() {
             }
         }
     }
+}
+
+/// `plastic_strain` colouring: plastic particles by their equivalent plastic
+/// strain (the colour bar's ends at the frame's least and most), the others
+/// grey.
+#[test]
+fn plastic_strain_colouring() {
+    let text = SCENE.replacen("kind = \"elastic\"", "kind = \"plastic\"\nyield_stress = 1e4", 1);
+    let model = Model::build(&Scene::parse(&text, "snap.toml").unwrap()).unwrap();
+    assert!(model.has_plastic());
+    // ε̄ grows with x over the plastic block.
+    let plastic: Vec<[f32; 4]> = model.particles.iter().map(|p| [0.0, 0.0, 0.0, p.x0[0]]).collect();
+    let st = style(SnapshotColor::PlasticStrain);
+    let lay = Layout::new(&model, &st);
+    let img = snapshot::render(&model, &model.particles, &plastic, 0.0, &st);
+    assert!(lay.colorbar.is_some(), "plastic_strain mode has a colour bar");
+    let near = |a: [u8; 3], b: [u8; 3]| a.iter().zip(b).all(|(x, y)| (*x as i32 - y as i32).abs() <= 12);
+    // The block's left end is near the low end of the colour map, its right end near the high end.
+    assert!(
+        near(pixel_at(&img, &lay, [0.11, 0.2]), snapshot::colormap(0.0)),
+        "{:?}",
+        pixel_at(&img, &lay, [0.11, 0.2])
+    );
+    assert!(
+        near(pixel_at(&img, &lay, [0.39, 0.2]), snapshot::colormap(1.0)),
+        "{:?}",
+        pixel_at(&img, &lay, [0.39, 0.2])
+    );
+    // The elastic disk is grey.
+    assert_eq!(pixel_at(&img, &lay, [0.7, 0.25]), snapshot::ELASTIC_COLOR);
 }

@@ -187,3 +187,20 @@ fn single_field_scene_writes_particles_only() {
     assert!(arrays["velocity"]["max_abs"].as_f64().unwrap() > 0.0);
     assert!(arrays["strain"]["max_abs"].as_f64().unwrap() > 0.0);
 }
+
+/// A scene with a plastic material writes each particle's equivalent plastic
+/// strain (`plastic_strain`, 0 for the other materials); other scenes do not.
+#[test]
+fn plastic_strain_is_written_with_a_plastic_material() {
+    let elastic = common::model(&common::parse(common::GOOD));
+    let plastic = common::model(&common::parse(
+        &common::GOOD.replace("kind = \"elastic\"", "kind = \"plastic\"\nyield_stress = 1.0e4"),
+    ));
+    let states: Vec<[f32; 4]> = plastic.particles.iter().map(|_| [0.0, 0.0, 0.0, 0.25]).collect();
+    let with = mmpm::output::vtk::particles_vtp(&plastic, &plastic.particles, &states, None, 0.0);
+    let without = mmpm::output::vtk::particles_vtp(&elastic, &elastic.particles, &[], None, 0.0);
+    let has = |b: &[u8]| String::from_utf8_lossy(b).contains("Name=\"plastic_strain\"");
+    assert!(has(&with) && !has(&without));
+    // The values: 0.25 as f32 in the appended data.
+    assert!(with.windows(4).any(|w| w == 0.25f32.to_le_bytes()), "ε̄ = 0.25 not in the file");
+}

@@ -29,7 +29,7 @@ fn render(c: &mut Criterion) {
                 stress_range: None,
             };
             group.bench_function(BenchmarkId::new(format!("{mode:?}"), parts.len()), |b| {
-                b.iter(|| snapshot::render(&model, &parts, 0.0, &st))
+                b.iter(|| snapshot::render(&model, &parts, &[], 0.0, &st))
             });
         }
     }

@@ -207,7 +207,7 @@ fn check(path: &Path) -> Result<()> {
     println!(
         "memory     {:.2} MiB on the device ({} B per particle, {} B per node and field)",
         m.device_bytes() as f64 / (1 << 20) as f64,
-        Model::bytes_per_particle(),
+        m.bytes_per_particle(),
         m.bytes_per_node_field()
     );
     if let Some((seconds, rate, timed)) = estimate_wall_time(&m) {

@@ -252,6 +252,7 @@ impl CpuSolver {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         self.active.rows(&mut self.nodes, nx, len).for_each(|(_, row)| row.fill(0.0));
         self.active = Region::EMPTY;
+        self.cells.fill(0.0);
     }
 
     pub fn update_momenta(&mut self) {

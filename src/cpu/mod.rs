@@ -8,7 +8,7 @@ mod p2g;
 mod stress;
 
 use crate::error::SolverError;
-use crate::model::{Model, Particle, StepParams};
+use crate::model::{Model, Particle, PlasticState, StepParams};
 use crate::physics::regression::ParticleBins;
 use crate::physics::ContactTally;
 use crate::solver::Solver;
@@ -17,6 +17,11 @@ use crate::step::{stages, Stage};
 pub struct CpuSolver {
     pub(crate) model: Model,
     pub(crate) particles: Vec<Particle>,
+    /// One per particle in scenes with a plastic material, else empty.
+    pub(crate) plastic: Vec<PlasticState>,
+    /// The mean-dilatation sums, `model::cell::STRIDE` per (node, field), in
+    /// scenes with a plastic material; else empty.
+    pub(crate) cells: Vec<f32>,
     /// (node × field × quantity), node-major: all fields of a node are adjacent.
     pub(crate) nodes: Vec<f32>,
     /// One grid-sized buffer per thread: copy t > 0 takes thread t's
@@ -55,6 +60,8 @@ impl CpuSolver {
         CpuSolver {
             model: model.without_particles(),
             particles: model.particles.clone(),
+            plastic: model.initial_plastic(),
+            cells: vec![0.0; model.cell_words()],
             nodes: vec![0.0; len],
             scratch: (0..threads).map(|_| vec![0.0; len]).collect(),
             dirty: vec![grid::Region::EMPTY; threads],
@@ -93,7 +100,9 @@ impl Solver for CpuSolver {
             Stage::P2g { forces } => self.p2g(forces),
             Stage::BinParticles => self.bins.build(&self.model.params, &self.particles),
             Stage::ContactCorrect(pass) => self.contact_correct(pass),
+            Stage::CellDilatation => self.cell_dilatation(),
             Stage::UpdateStress { fraction } => self.update_stress(fraction),
+            Stage::CellStress => self.cell_stress(),
             Stage::GridForces => self.grid_forces(),
             Stage::UpdateMomenta => self.update_momenta(),
             Stage::GridBc => self.grid_bc(),
@@ -125,6 +134,10 @@ impl Solver for CpuSolver {
 
     fn particles(&mut self) -> Result<Vec<Particle>, SolverError> {
         Ok(self.particles.clone())
+    }
+
+    fn plastic(&mut self) -> Result<Vec<PlasticState>, SolverError> {
+        Ok(self.plastic.clone())
     }
 
     fn nodes(&mut self) -> Result<Vec<f32>, SolverError> {

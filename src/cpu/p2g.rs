@@ -2,9 +2,10 @@
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
 use super::grid::{NodeBox, Region};
+use super::stress::{cell_mean, cell_offset, velocity_gradient};
 use super::CpuSolver;
-use crate::model::{node, Particle, KIND_RIGID};
-use crate::physics::materials::jacobian;
+use crate::model::{cell, node, Particle, KIND_PLASTIC, KIND_RIGID};
+use crate::physics::materials::{jacobian, mean_dilatation_stress};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::Vec4;
 use rayon::prelude::*;
@@ -81,7 +82,9 @@ impl CpuSolver {
         let sc = self.model.config.scatter;
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
-        self.scatter(move |p, buf, region| {
+        // The scatter borrows the solver; the cell sums are only read.
+        let cells = std::mem::take(&mut self.cells);
+        self.scatter(|p, buf, region| {
             let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
@@ -96,7 +99,12 @@ impl CpuSolver {
                 (p.mass, p.v)
             };
             let c = if position_vector { p.position() } else { p.u };
-            let s = p.stress;
+            let s = if FORCES && materials[p.material as usize].kind == KIND_PLASTIC {
+                let c = &cells[cell_offset(&frame, p, nf)..][..cell::STRIDE];
+                mean_dilatation_stress(p.stress, cell_mean(c[cell::STRESS], c[cell::STRESS_VOL], 0.5 * (p.stress[0] + p.stress[1])))
+            } else {
+                p.stress
+            };
             // Each node gets S·(m, m v) + ∂S/∂x·fx + ∂S/∂y·fy over (MASS, PX, PY,
             // FX) in four lanes, and FY apart.
             let forces = FORCES && !rigid;
@@ -135,6 +143,7 @@ impl CpuSolver {
                 }
             }
         });
+        self.cells = cells;
     }
 
     pub fn grid_forces(&mut self) {
@@ -147,8 +156,9 @@ impl CpuSolver {
         let nf = params.n_fields as usize;
         let stride = params.node_stride as usize;
         let materials = self.model.materials.clone();
+        let cells = std::mem::take(&mut self.cells);
         // The scatter zeroes its buffers and adds into the grid: keep the grid.
-        self.scatter(move |p, buf, region| {
+        self.scatter(|p, buf, region| {
             if materials[p.material as usize].kind == KIND_RIGID {
                 return;
             }
@@ -157,12 +167,67 @@ impl CpuSolver {
             };
             region.add(st.base, N);
             let vol = jacobian(p.disp_grad) * p.vol0;
-            let s = p.stress;
+            let s = if materials[p.material as usize].kind == KIND_PLASTIC {
+                let c = &cells[cell_offset(&frame, p, nf)..][..cell::STRIDE];
+                mean_dilatation_stress(p.stress, cell_mean(c[cell::STRESS], c[cell::STRESS_VOL], 0.5 * (p.stress[0] + p.stress[1])))
+            } else {
+                p.stress
+            };
             st.for_each(&params, |n, _w, gx, gy| {
                 let o = (n * nf + p.field as usize) * stride;
                 buf[o + node::FX] -= vol * (s[0] * gx + s[2] * gy);
                 buf[o + node::FY] -= vol * (s[2] * gx + s[1] * gy);
             });
         });
+        self.cells = cells;
+    }
+
+    /// `cell_dilatation`: each plastic particle adds its volume and volume ×
+    /// tr L to its cell's sums (the particles in parallel, the sums in
+    /// particle order, so the result does not depend on the thread count).
+    pub fn cell_dilatation(&mut self) {
+        with_stencil_size!(self.model.config.shape, N => self.cell_dilatation_n::<N>())
+    }
+
+    fn cell_dilatation_n<const N: usize>(&mut self) {
+        let params = self.model.params;
+        let frame = GridFrame::new(&params);
+        let nf = params.n_fields as usize;
+        let materials = &self.model.materials;
+        let nodes = &self.nodes;
+        let adds: Vec<Option<(usize, f32, f32)>> = self
+            .particles
+            .par_iter()
+            .map(|p| {
+                if materials[p.material as usize].kind != KIND_PLASTIC {
+                    return None;
+                }
+                let st = frame.stencil::<N>(p)?;
+                let l = velocity_gradient(&params, nodes, &st, p.field as usize);
+                let vol = jacobian(p.disp_grad) * p.vol0;
+                Some((cell_offset(&frame, p, nf), vol, vol * (l[0] + l[3])))
+            })
+            .collect();
+        for (o, vol, d) in adds.into_iter().flatten() {
+            self.cells[o + cell::DIL_VOL] += vol;
+            self.cells[o + cell::DIL] += d;
+        }
+    }
+
+    /// `cell_stress`: each plastic particle adds its volume and volume × its
+    /// in-plane mean stress to its cell's sums.
+    pub fn cell_stress(&mut self) {
+        let params = self.model.params;
+        let frame = GridFrame::new(&params);
+        let nf = params.n_fields as usize;
+        for p in &self.particles {
+            if self.model.materials[p.material as usize].kind != KIND_PLASTIC || frame.stencil::<2>(p).is_none() {
+                continue;
+            }
+            let vol = jacobian(p.disp_grad) * p.vol0;
+            let o = cell_offset(&frame, p, nf);
+            self.cells[o + cell::STRESS_VOL] += vol;
+            self.cells[o + cell::STRESS] += vol * 0.5 * (p.stress[0] + p.stress[1]);
+        }
     }
 }

@@ -3,10 +3,43 @@
 
 use super::grid::node_velocity;
 use super::CpuSolver;
-use crate::model::KIND_RIGID;
-use crate::physics::materials::{advance_disp_grad, stress};
-use crate::physics::shape::{with_stencil_size, GridFrame};
+use crate::model::{cell, Params, Particle, PlasticState, KIND_PLASTIC, KIND_RIGID};
+use crate::physics::materials::{advance_disp_grad, mean_dilatation, stress, update_plastic};
+use crate::physics::shape::{with_stencil_size, GridFrame, StencilN};
 use rayon::prelude::*;
+
+/// L = Σ v_i ⊗ ∇N_i of the particle's field, row major.
+#[inline(always)]
+pub(crate) fn velocity_gradient<const N: usize>(params: &Params, nodes: &[f32], st: &StencilN<N>, field: usize) -> [f32; 4] {
+    let nf = params.n_fields as usize;
+    let stride = params.node_stride as usize;
+    let mut l = [0.0f32; 4];
+    st.for_each_ij(params, |n, i, j, _w, gx, gy| {
+        let v = node_velocity(params, &nodes[(n * nf + field) * stride..][..stride], i, j);
+        l[0] += v[0] * gx;
+        l[1] += v[0] * gy;
+        l[2] += v[1] * gx;
+        l[3] += v[1] * gy;
+    });
+    l
+}
+
+/// Offset of the (cell, field) sums of particle `p` in the cell buffer.
+#[inline(always)]
+pub(crate) fn cell_offset(frame: &GridFrame, p: &Particle, nf: usize) -> usize {
+    let [i, j] = frame.cell(p);
+    ((j * frame.nx + i) * nf + p.field as usize) * cell::STRIDE
+}
+
+/// The mean of a cell's sums (volume-weighted); `own` where the cell has none.
+#[inline(always)]
+pub(crate) fn cell_mean(sum: f32, vol: f32, own: f32) -> f32 {
+    if vol > 0.0 {
+        sum / vol
+    } else {
+        own
+    }
+}
 
 impl CpuSolver {
     pub fn update_stress(&mut self, fraction: f32) {
@@ -17,11 +50,11 @@ impl CpuSolver {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
         let nf = params.n_fields as usize;
-        let stride = params.node_stride as usize;
         let dt = self.step_params.dt * fraction;
         let nodes = &self.nodes;
+        let cells = &self.cells;
         let materials = &self.model.materials;
-        self.particles.par_iter_mut().for_each(|p| {
+        let update = |p: &mut Particle, plastic: Option<&mut PlasticState>| {
             let mat = &materials[p.material as usize];
             if mat.kind == KIND_RIGID {
                 return;
@@ -29,16 +62,29 @@ impl CpuSolver {
             let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
-            let mut l = [0.0f32; 4];
-            st.for_each_ij(&params, |n, i, j, _w, gx, gy| {
-                let v = node_velocity(&params, &nodes[(n * nf + p.field as usize) * stride..][..stride], i, j);
-                l[0] += v[0] * gx;
-                l[1] += v[0] * gy;
-                l[2] += v[1] * gx;
-                l[3] += v[1] * gy;
-            });
-            p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
-            p.stress = stress(mat, p.disp_grad);
-        });
+            let l = velocity_gradient(&params, nodes, &st, p.field as usize);
+            match plastic {
+                Some(state) if mat.kind == KIND_PLASTIC => {
+                    let c = &cells[cell_offset(&frame, p, nf)..][..cell::STRIDE];
+                    let l = mean_dilatation(l, cell_mean(c[cell::DIL], c[cell::DIL_VOL], l[0] + l[3]));
+                    p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
+                    let (s, sigma) = update_plastic(mat, *state, l, dt, p.disp_grad);
+                    *state = s;
+                    p.stress = sigma;
+                }
+                _ => {
+                    p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
+                    p.stress = stress(mat, p.disp_grad);
+                }
+            }
+        };
+        if self.plastic.is_empty() {
+            self.particles.par_iter_mut().for_each(|p| update(p, None));
+        } else {
+            self.particles
+                .par_iter_mut()
+                .zip(self.plastic.par_iter_mut())
+                .for_each(|(p, s)| update(p, Some(s)));
+        }
     }
 }

@@ -12,7 +12,7 @@
 //! (wgpu's default limit), above the bare GL ES 3.1 minimum of 4.
 
 use super::GpuError;
-use crate::model::{MaterialGpu, Model, PairLaw, Params, Particle, StepParams, MAX_FIELDS, MAX_MATERIALS};
+use crate::model::{MaterialGpu, Model, PairLaw, Params, Particle, PlasticState, StepParams, MAX_FIELDS, MAX_MATERIALS};
 use crate::model::{RigidGeometry, RigidSurface, MAX_RIGID_SURFACES};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
@@ -142,6 +142,12 @@ pub struct GpuBuffers {
     pub contact_list: wgpu::Buffer,
     pub ftally: wgpu::Buffer,
     pub geometry: wgpu::Buffer,
+    /// model::PlasticState per particle (binding 10), one unused entry in
+    /// scenes without a plastic material.
+    pub plastic: wgpu::Buffer,
+    /// The mean-dilatation sums (binding 11, model::cell), one unused word
+    /// without a plastic material.
+    pub cells: wgpu::Buffer,
     /// Indirect dispatch arguments of the compacted `contact_correct` and of
     /// the node kernels over the swept box (DISPATCH_*).
     pub dispatch_args: wgpu::Buffer,
@@ -205,6 +211,8 @@ pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             storage_entry(7),
             storage_entry(8),
             read_only_entry(9),
+            storage_entry(10),
+            storage_entry(11),
         ],
     })
 }
@@ -242,6 +250,11 @@ impl GpuBuffers {
             ("particle", model.particles.len() * std::mem::size_of::<Particle>()),
             ("node", node_words * 4),
             ("node list", list_words * 4),
+            (
+                "plastic state",
+                model.particles.len() * std::mem::size_of::<PlasticState>() * model.has_plastic() as usize,
+            ),
+            ("cell", model.cell_words() * 4),
         ];
         for (what, bytes) in sizes {
             let max = limits.max_storage_buffer_binding_size.min(limits.max_buffer_size);
@@ -278,6 +291,13 @@ impl GpuBuffers {
         let contact_list = init("node list", bytemuck::cast_slice(&list), storage);
         let ftally = init("f32 tally", bytemuck::cast_slice(&[0u32; FTALLY_WORDS]), storage);
         let geometry = init("rigid surfaces", &GeometryGpu::bytes(&model.geometry), storage);
+        let initial_plastic = model.initial_plastic();
+        let plastic = init(
+            "plastic state",
+            bytemuck::cast_slice(if initial_plastic.is_empty() { &[[0.0f32; 4]] } else { &initial_plastic[..] }),
+            storage,
+        );
+        let cells = init("cells", bytemuck::cast_slice(&vec![0.0f32; model.cell_words().max(1)]), storage);
         let dispatch_args = init(
             "dispatch args",
             bytemuck::cast_slice(&NO_DISPATCH.repeat(DISPATCH_ARGS_WORDS / 4)),
@@ -303,6 +323,8 @@ impl GpuBuffers {
                 entry(7, &contact_list),
                 entry(8, &ftally),
                 entry(9, &geometry),
+                entry(10, &plastic),
+                entry(11, &cells),
             ],
         });
         let args_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -321,6 +343,8 @@ impl GpuBuffers {
             contact_list,
             ftally,
             geometry,
+            plastic,
+            cells,
             dispatch_args,
             layout: layout.clone(),
             bind_group,

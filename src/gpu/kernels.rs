@@ -77,7 +77,7 @@ impl ShaderFile {
     pub fn of_stage(stage: Stage) -> ShaderFile {
         match stage {
             Stage::ResetGrid | Stage::UpdateMomenta | Stage::GridBc => ShaderFile::Grid,
-            Stage::P2g { .. } | Stage::GridForces => ShaderFile::P2g,
+            Stage::P2g { .. } | Stage::GridForces | Stage::CellDilatation | Stage::CellStress => ShaderFile::P2g,
             Stage::ContactCorrect(_) | Stage::BinParticles => ShaderFile::Contact,
             Stage::UpdateStress { .. } => ShaderFile::Stress,
             Stage::G2p | Stage::StressG2p => ShaderFile::G2p,
@@ -236,10 +236,12 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
                 ("SCATTER_CVEC", b(config.scatter.vector)),
                 ("FORCES", b(forces)),
                 ("POSITION_VECTOR", b(position)),
+                ("PLASTIC", b(config.plastic && forces)),
             ];
             (with(&scatter), Threads::Particles)
         }
-        Stage::GridForces => (with(&[("SHAPE", shape)]), Threads::Particles),
+        Stage::GridForces => (with(&[("SHAPE", shape), ("PLASTIC", b(config.plastic))]), Threads::Particles),
+        Stage::CellDilatation | Stage::CellStress => (with(&[("SHAPE", shape)]), Threads::Particles),
         Stage::BinParticles => (grid.clone(), Threads::Particles),
         Stage::ContactCorrect(pass) => {
             let c = config.contact?;
@@ -255,7 +257,10 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             ];
             (with(&options), Threads::ContactList)
         }
-        Stage::UpdateStress { fraction } => (with(&[("SHAPE", shape), ("FRACTION", fraction as f64)]), Threads::Particles),
+        Stage::UpdateStress { fraction } => (
+            with(&[("SHAPE", shape), ("FRACTION", fraction as f64), ("PLASTIC", b(config.plastic))]),
+            Threads::Particles,
+        ),
         Stage::G2p | Stage::StressG2p => (with(&[("SHAPE", shape)]), Threads::Particles),
     };
     Some(KernelSpec {

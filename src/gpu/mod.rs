@@ -37,7 +37,7 @@ pub use context::{format_adapters, list_adapters, AdapterSummary, AtomicsMode, B
 
 pub use crate::error::GpuError;
 use crate::error::SolverError;
-use crate::model::{Model, Particle, MAX_FIELDS};
+use crate::model::{Model, Particle, PlasticState, MAX_FIELDS};
 use crate::physics::ContactTally;
 use crate::solver::Solver;
 use crate::step::{stages, ContactPass, Stage};
@@ -375,6 +375,10 @@ impl GpuSolver {
                 let words = 2 * MAX_FIELDS * MAX_FIELDS;
                 encoder.clear_buffer(&self.buffers.ftally, (4 * FTALLY_AREA_NOW) as u64, Some((4 * words) as u64));
             }
+            if p.stage == Stage::ResetGrid && self.model.config.plastic {
+                // The mean-dilatation sums start over with the grid.
+                encoder.clear_buffer(&self.buffers.cells, 0, None);
+            }
             if p.stage == Stage::BinParticles {
                 // Empty every node's list; bin_particles refills them.
                 let n = self.model.n_nodes() as u64;
@@ -544,6 +548,17 @@ impl Solver for GpuSolver {
         }
         self.checked = self.step;
         Ok(particles)
+    }
+
+    fn plastic(&mut self) -> Result<Vec<PlasticState>, SolverError> {
+        if !self.model.has_plastic() {
+            return Ok(Vec::new());
+        }
+        self.check()?;
+        let n = self.buffers.n_particles as u64 * std::mem::size_of::<PlasticState>() as u64;
+        let bytes = read_buffer(&self.ctx.device, &self.ctx.queue, &self.buffers.plastic, n)?;
+        self.check()?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
     fn nodes(&mut self) -> Result<Vec<f32>, SolverError> {

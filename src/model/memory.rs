@@ -20,6 +20,9 @@ pub struct MemoryEstimate {
     /// Particles over all bodies, and those of the body with the most.
     pub particles: u64,
     pub largest_body: (usize, u64),
+    /// Bytes of one particle: 80, and 16 more for a plastic state in scenes
+    /// with a plastic material.
+    pub bytes_per_particle: u64,
     /// Bytes of one copy of the particles.
     pub particle_bytes: u64,
     /// Grid nodes (with the ghost layer), velocity fields and values per (field, node).
@@ -70,7 +73,7 @@ impl MemoryEstimate {
     /// this bounds the filling even where the estimate is off).
     pub fn particle_limit(&self, budget: &MemoryBudget) -> usize {
         let other = self.host_bytes().saturating_sub(self.particle_bytes.saturating_mul(3));
-        let per = 3 * std::mem::size_of::<Particle>() as u64;
+        let per = 3 * self.bytes_per_particle;
         // A filling a little above the estimate is not refused for it.
         let floor = self.particles.saturating_add(self.particles / 10).saturating_add(1024);
         (budget.bytes.saturating_sub(other) / per).max(floor).min(usize::MAX as u64) as usize
@@ -124,7 +127,7 @@ impl std::fmt::Display for MemoryEstimate {
             f,
             "particles: about {} × {} B = {}, 3 copies on the CPU path; grid: {} nodes × {} field{} × {} values × 4 B = {}, {} copies on the CPU path (the grid and one scratch copy per thread, {} threads); history {}; CPU path {}, GPU path {} on the device and {} on the host",
             self.particles,
-            std::mem::size_of::<Particle>(),
+            self.bytes_per_particle,
             bytes(self.particle_bytes),
             self.nodes,
             self.fields,
@@ -261,13 +264,21 @@ pub fn estimate_body_particles(b: &BodySpec, g: &crate::scene::GridSpec) -> f64 
     (area.min(grid_area) / per).round().max(1.0)
 }
 
+/// One particle's bytes in `scene`: the particle, and a plastic state where
+/// some material is plastic.
+pub fn bytes_per_particle(scene: &Scene) -> u64 {
+    let plastic = scene.materials.iter().any(|m| matches!(m.kind, crate::scene::MaterialKind::Plastic { .. }));
+    (std::mem::size_of::<Particle>() + if plastic { std::mem::size_of::<super::PlasticState>() } else { 0 }) as u64
+}
+
 /// The memory a scene needs, before building anything: see [`MemoryEstimate`].
 pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     let g = &scene.grid;
     let counts: Vec<u64> = scene.bodies.iter().map(|b| estimate_body_particles(b, g) as u64).collect();
     let particles = counts.iter().fold(0u64, |a, c| a.saturating_add(*c));
     let largest_body = counts.iter().copied().enumerate().max_by_key(|&(_, c)| c).unwrap_or((0, 0));
-    let particle_bytes = particles.saturating_mul(std::mem::size_of::<Particle>() as u64);
+    let bytes_per_particle = bytes_per_particle(scene);
+    let particle_bytes = particles.saturating_mul(bytes_per_particle);
     let nodes = (g.cells[0] as u64 + 3) * (g.cells[1] as u64 + 3);
     // Fields as velocity_fields() makes them (at most MAX_FIELDS + 1 are counted
     // here; more are refused before anything is built).
@@ -284,7 +295,10 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     };
     let contact = scene.multimaterial.is_some() && fields > 1;
     let node_stride = if contact { node::STRIDE_CONTACT } else { node::STRIDE_SINGLE } as u64;
-    let grid_bytes = nodes.saturating_mul(fields).saturating_mul(node_stride).saturating_mul(4);
+    // With a plastic material, the mean-dilatation cell sums (model::cell) too.
+    let plastic = scene.materials.iter().any(|m| matches!(m.kind, crate::scene::MaterialKind::Plastic { .. }));
+    let cell_words = if plastic { super::cell::STRIDE as u64 } else { 0 };
+    let grid_bytes = nodes.saturating_mul(fields).saturating_mul(node_stride + cell_words).saturating_mul(4);
     let threads = cpu_threads();
     // Output rows: every material at the first, each interval's and the last step.
     let outputs = ((scene.run.end_time / scene.run.output_interval).floor() + 2.0).min(1e18) as u64;
@@ -323,6 +337,7 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     MemoryEstimate {
         particles,
         largest_body,
+        bytes_per_particle,
         particle_bytes,
         nodes,
         fields,

@@ -54,14 +54,28 @@ impl Particle {
 pub struct MaterialGpu {
     pub lambda: f32,
     pub mu: f32,
-    /// 0 neo-Hookean, 1 linear elastic, 2 rigid.
+    /// KIND_*.
     pub kind: u32,
     pub field: u32,
+    /// Plastic only (0 otherwise): σ_y(ε̄) = yield_stress (1 + hard_k ε̄)^hard_n.
+    pub yield_stress: f32,
+    pub hard_k: f32,
+    pub hard_n: f32,
+    pub _pad: f32,
 }
 
 pub const KIND_NEO_HOOKEAN: u32 = 0;
 pub const KIND_LINEAR: u32 = 1;
 pub const KIND_RIGID: u32 = 2;
+/// J2 plasticity on the neo-Hookean law; its particles carry a plastic state
+/// (`PlasticState`).
+pub const KIND_PLASTIC: u32 = 3;
+
+/// Per-particle state of the plastic law: b^e_xx − 1, b^e_yy − 1, b^e_xy (the
+/// elastic left Cauchy–Green tensor; b^e_zz follows from det b^e = J²) and the
+/// equivalent plastic strain ε̄. Kept in a buffer of its own, only in scenes
+/// with a plastic material, so other scenes keep 80 B per particle.
+pub type PlasticState = [f32; 4];
 
 /// Contact law codes in the field-pair table.
 pub const LAW_SINGLE: u32 = 0;
@@ -192,6 +206,21 @@ pub struct StepConfig {
     pub rigid_particle_gap: bool,
     /// Which contact quantities P2G scatters (none without contact).
     pub scatter: ContactScatter,
+    /// Some material is plastic: the mean-dilatation stages run and the cell
+    /// sums (`CELL_*`) are kept.
+    pub plastic: bool,
+}
+
+/// Sums per (cell, field) of the mean dilatation, in this order (cells are
+/// numbered by their lower-left node): volume and volume × tr L of the
+/// plastic particles (`CellDilatation`), volume and volume × in-plane mean
+/// stress (`CellStress`).
+pub mod cell {
+    pub const DIL_VOL: usize = 0;
+    pub const DIL: usize = 1;
+    pub const STRESS_VOL: usize = 2;
+    pub const STRESS: usize = 3;
+    pub const STRIDE: usize = 4;
 }
 
 /// The contact quantities a scene's contact laws and options read; P2G
@@ -248,6 +277,32 @@ fn regression_pairs(mm: &MultimaterialSpec, laws: &[PairLaw], fields: &[Field]) 
 }
 
 impl Model {
+    /// Whether some material is plastic: then every particle has a plastic
+    /// state (zero for the others).
+    pub fn has_plastic(&self) -> bool {
+        self.materials.iter().any(|m| m.kind == KIND_PLASTIC)
+    }
+
+    /// f32 words of the cell sums: `cell::STRIDE` per (node, field) with a
+    /// plastic material, none otherwise.
+    pub fn cell_words(&self) -> usize {
+        if self.config.plastic {
+            self.n_nodes() * self.fields.len() * cell::STRIDE
+        } else {
+            0
+        }
+    }
+
+    /// The initial plastic states: one per particle where some material is
+    /// plastic, none otherwise.
+    pub fn initial_plastic(&self) -> Vec<PlasticState> {
+        if self.has_plastic() {
+            vec![[0.0; 4]; self.particles.len()]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// Whether some pair of fields is joined by an imperfect interface.
     pub fn has_interfaces(&self) -> bool {
         self.config.contact.is_some() && self.laws.iter().any(|l| l.law == LAW_INTERFACE)
@@ -330,6 +385,7 @@ impl Model {
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),
+            plastic: materials.iter().any(|m| m.kind == KIND_PLASTIC),
         };
         let params = grid_params(scene, &config, particles.len());
         let dt = scene.dt();
@@ -412,15 +468,17 @@ impl Model {
         p
     }
 
-    /// Bytes of device memory one particle and one (field, node) pair take.
-    pub fn bytes_per_particle() -> usize {
-        std::mem::size_of::<Particle>()
+    /// Bytes of device memory one particle and one (field, node) pair take:
+    /// 80 B a particle, 96 B with a plastic state; the node quantities, and
+    /// the mean-dilatation cell sums with a plastic material.
+    pub fn bytes_per_particle(&self) -> usize {
+        std::mem::size_of::<Particle>() + if self.has_plastic() { std::mem::size_of::<PlasticState>() } else { 0 }
     }
     pub fn bytes_per_node_field(&self) -> usize {
-        self.config.node_stride() * 4
+        self.config.node_stride() * 4 + if self.config.plastic { cell::STRIDE * 4 } else { 0 }
     }
     pub fn device_bytes(&self) -> usize {
-        self.particles.len() * Self::bytes_per_particle() + self.n_nodes() * self.fields.len() * self.bytes_per_node_field()
+        self.particles.len() * self.bytes_per_particle() + self.n_nodes() * self.fields.len() * self.bytes_per_node_field()
     }
 }
 
@@ -511,13 +569,33 @@ fn material_table(scene: &Scene, material_field: &[u32]) -> Vec<MaterialGpu> {
                     mu: mu as f32,
                     kind,
                     field,
+                    ..Default::default()
+                }
+            }
+            MaterialKind::Plastic {
+                e,
+                nu,
+                yield_stress,
+                hardening,
+                ..
+            } => {
+                let (lambda, mu) = lame(e, nu);
+                let (k, n) = hardening.k_n(yield_stress);
+                MaterialGpu {
+                    lambda: lambda as f32,
+                    mu: mu as f32,
+                    kind: KIND_PLASTIC,
+                    field,
+                    yield_stress: yield_stress as f32,
+                    hard_k: k as f32,
+                    hard_n: n as f32,
+                    _pad: 0.0,
                 }
             }
             MaterialKind::Rigid { .. } => MaterialGpu {
-                lambda: 0.0,
-                mu: 0.0,
                 kind: KIND_RIGID,
                 field,
+                ..Default::default()
             },
         })
         .collect()

@@ -1,7 +1,7 @@
 //! `history.csv`: one row per material per output time, from the particles.
 
-use crate::model::{Model, Particle};
-use crate::physics::materials::strain_energy_density;
+use crate::model::{Model, Particle, PlasticState, KIND_PLASTIC};
+use crate::physics::materials::{plastic_strain_energy_density, plastic_work_density, strain_energy_density};
 use std::fmt::Write;
 
 /// Per-material measures at one output time (f64 sums over particles).
@@ -17,7 +17,11 @@ pub struct HistoryRow {
     /// Angular velocity about the centre of mass.
     pub omega: f64,
     pub kinetic_energy: f64,
+    /// Elastic strain energy (for a plastic material, of its elastic part).
     pub strain_energy: f64,
+    /// Work dissipated by plastic flow since the start, J: the plastic term of
+    /// the energy balance (0 for other materials).
+    pub plastic_work: f64,
     /// Gravitational potential energy −Σ m g·x at the current (ramped) gravity.
     pub gravity_energy: f64,
     pub p: [f64; 2],
@@ -47,19 +51,35 @@ pub struct ContactColumns {
     pub interface_fallback_nodes: f64,
 }
 
-pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration,interface_energy,interface_fallback_nodes";
+pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration,interface_energy,interface_fallback_nodes,plastic_work";
 
-/// Measure every material. `reaction` is the force on each field.
-pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reaction: &[[f64; 2]], contact: ContactColumns) -> Vec<HistoryRow> {
+/// Measure every material. `reaction` is the force on each field; `plastic`
+/// the plastic states (one per particle, or none without plastic materials).
+pub fn measure(
+    model: &Model,
+    particles: &[Particle],
+    plastic: &[PlasticState],
+    step: u64,
+    time: f64,
+    reaction: &[[f64; 2]],
+    contact: ContactColumns,
+) -> Vec<HistoryRow> {
     let g = model.gravity_at(time);
     (0..model.materials.len())
         .map(|mi| {
-            let ps = particles.iter().filter(|p| p.material as usize == mi);
+            let mat = &model.materials[mi];
+            let mut wp_sum = 0.0;
+            if mat.kind == KIND_PLASTIC {
+                for (p, s) in particles.iter().zip(plastic).filter(|(p, _)| p.material as usize == mi) {
+                    wp_sum += plastic_work_density(mat, s[3]) * p.vol0 as f64;
+                }
+            }
+            let ps = particles.iter().enumerate().filter(|(_, p)| p.material as usize == mi);
             let rigid = model.scene.materials[mi].is_rigid();
             // Rigid particles have no mass: weight them by volume for position and velocity.
             let weight = |p: &Particle| if rigid { p.vol0 as f64 } else { p.mass as f64 };
             let (mut w, mut mass, mut wx, mut wv, mut ke, mut se, mut ge) = (0.0, 0.0, [0.0; 2], [0.0; 2], 0.0, 0.0, 0.0);
-            for p in ps.clone() {
+            for (pi, p) in ps.clone() {
                 let px = p.position();
                 let wp = weight(p);
                 let m = p.mass as f64;
@@ -70,13 +90,17 @@ pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reac
                     wv[k] += wp * p.v[k] as f64;
                 }
                 ke += 0.5 * m * (p.v[0] as f64).powi(2) + 0.5 * m * (p.v[1] as f64).powi(2);
-                se += strain_energy_density(&model.materials[mi], p.disp_grad) * p.vol0 as f64;
+                se += p.vol0 as f64
+                    * match plastic.get(pi) {
+                        Some(s) if mat.kind == KIND_PLASTIC => plastic_strain_energy_density(mat, *s, p.disp_grad),
+                        _ => strain_energy_density(mat, p.disp_grad),
+                    };
                 ge -= m * (g[0] * px[0] as f64 + g[1] * px[1] as f64);
             }
             let x = [wx[0] / w, wx[1] / w];
             let v = [wv[0] / w, wv[1] / w];
             let (mut l, mut i) = (0.0, 0.0);
-            for p in ps {
+            for (_, p) in ps {
                 let wp = weight(p);
                 let px = p.position();
                 let r = [px[0] as f64 - x[0], px[1] as f64 - x[1]];
@@ -96,6 +120,7 @@ pub fn measure(model: &Model, particles: &[Particle], step: u64, time: f64, reac
                 omega: if i > 0.0 { l / i } else { 0.0 },
                 kinetic_energy: ke,
                 strain_energy: se,
+                plastic_work: wp_sum,
                 gravity_energy: ge,
                 p: [mass * v[0], mass * v[1]],
                 f,
@@ -126,7 +151,7 @@ pub fn rows_csv(model: &Model, rows: &[HistoryRow]) -> String {
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e},{:.9e},{:.3}",
+            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e},{:.9e},{:.3},{:.9e}",
             r.step,
             r.time,
             csv_field(&model.scene.materials[r.material].name),
@@ -149,7 +174,8 @@ pub fn rows_csv(model: &Model, rows: &[HistoryRow]) -> String {
             r.contact.friction_work,
             r.contact.penetration,
             r.contact.interface_energy,
-            r.contact.interface_fallback_nodes
+            r.contact.interface_fallback_nodes,
+            r.plastic_work
         );
     }
     s

@@ -24,8 +24,8 @@
 //! same particles give the same bytes whatever the thread count.
 
 use super::font::glyph;
-use crate::model::{Model, Particle};
-use crate::scene::{OutputSpec, SnapshotColor};
+use crate::model::{Model, Particle, PlasticState, KIND_PLASTIC};
+use crate::scene::{MaterialKind, OutputSpec, SnapshotColor};
 use image::RgbImage;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -84,6 +84,9 @@ pub const PALETTE: [[u8; 3]; 7] = [
     [204, 121, 167], // reddish purple
     [240, 228, 66],  // yellow
 ];
+/// Materials that do not yield, in `PlasticStrain` mode.
+pub const ELASTIC_COLOR: [u8; 3] = [200, 200, 200];
+
 /// Rigid materials, in every colouring mode.
 pub const RIGID_COLOR: [u8; 3] = [77, 77, 77];
 /// Particles with a non-finite value or an unknown material index.
@@ -222,10 +225,10 @@ fn legend_items(model: &Model, style: &SnapshotStyle) -> Vec<Item> {
             })
             .collect(),
         mode => {
-            let label = if mode == SnapshotColor::Speed {
-                "speed |v|"
-            } else {
-                "von Mises stress (plane strain)"
+            let label = match mode {
+                SnapshotColor::Speed => "speed |v|",
+                SnapshotColor::PlasticStrain => "equivalent plastic strain",
+                _ => "von Mises stress (plane strain)",
             };
             let mut items = vec![Item {
                 swatch: None,
@@ -235,6 +238,16 @@ fn legend_items(model: &Model, style: &SnapshotStyle) -> Vec<Item> {
                 swatch: Some(RIGID_COLOR),
                 text: format!("{} (rigid)", m.name),
             }));
+            if mode == SnapshotColor::PlasticStrain {
+                items.extend(
+                    mats.iter()
+                        .filter(|m| !m.is_rigid() && !matches!(m.kind, MaterialKind::Plastic { .. }))
+                        .map(|m| Item {
+                            swatch: Some(ELASTIC_COLOR),
+                            text: format!("{} (elastic)", m.name),
+                        }),
+                );
+            }
             items
         }
     }
@@ -534,15 +547,20 @@ fn fmt_value(v: f64) -> String {
 }
 
 /// The per-particle colour source, resolved once per frame.
-struct Colouring {
+struct Colouring<'a> {
     mode: SnapshotColor,
+    /// The plastic states (`PlasticStrain` mode; empty without plastic materials).
+    plastic: &'a [PlasticState],
     mat: Vec<[f32; 3]>,
     rigid: Vec<bool>,
+    plastic_mat: Vec<bool>,
     range: (f64, f64),
 }
 
-impl Colouring {
-    fn value(&self, p: &Particle) -> Option<f64> {
+impl Colouring<'_> {
+    /// The coloured value of particle `i` (`p`), `None` for rigid materials
+    /// and, in `PlasticStrain` mode, for materials that are not plastic.
+    fn value(&self, i: usize, p: &Particle) -> Option<f64> {
         let m = p.material as usize;
         if m >= self.rigid.len() || self.rigid[m] {
             return None;
@@ -551,9 +569,13 @@ impl Colouring {
             SnapshotColor::Material => None,
             SnapshotColor::Speed => Some(speed(p.v)),
             SnapshotColor::Stress => Some(von_mises(p.stress)),
+            SnapshotColor::PlasticStrain => self.plastic_strain(i, p),
         }
     }
-    fn color(&self, p: &Particle) -> [f32; 3] {
+    fn plastic_strain(&self, i: usize, p: &Particle) -> Option<f64> {
+        self.plastic.get(i).filter(|_| self.plastic_mat[p.material as usize]).map(|s| s[3] as f64)
+    }
+    fn color(&self, i: usize, p: &Particle) -> [f32; 3] {
         let m = p.material as usize;
         let bad = BAD_COLOR.map(|v| v as f32);
         if m >= self.mat.len() {
@@ -562,7 +584,10 @@ impl Colouring {
         if self.mode == SnapshotColor::Material || self.rigid[m] {
             return self.mat[m];
         }
-        let v = self.value(p).unwrap_or(f64::NAN);
+        if self.mode == SnapshotColor::PlasticStrain && !self.plastic_mat[m] {
+            return ELASTIC_COLOR.map(|v| v as f32);
+        }
+        let v = self.value(i, p).unwrap_or(f64::NAN);
         if !v.is_finite() {
             return bad;
         }
@@ -574,10 +599,10 @@ impl Colouring {
 
 /// Renders the particles over the model's grid domain. `particles` may be the
 /// model's own or a solver's current state (same materials).
-pub fn render(model: &Model, particles: &[Particle], time: f64, style: &SnapshotStyle) -> RgbImage {
+pub fn render(model: &Model, particles: &[Particle], plastic: &[PlasticState], time: f64, style: &SnapshotStyle) -> RgbImage {
     let lay = Layout::new(model, style);
     let (w, h) = (lay.width, lay.height);
-    let col = colouring(model, particles, style);
+    let col = colouring(model, particles, plastic, style);
     let mut buf = vec![255u8; w as usize * h as usize * 3];
     draw_grid(&mut Canvas { buf: &mut buf, w, h }, model, &lay);
     draw_particles(&mut buf, particles, &col, &lay);
@@ -589,26 +614,29 @@ pub fn render(model: &Model, particles: &[Particle], time: f64, style: &Snapshot
 
 /// How particles are coloured, with the value range of a colour bar (fixed by
 /// the style, else the particles' own range).
-fn colouring(model: &Model, particles: &[Particle], style: &SnapshotStyle) -> Colouring {
+fn colouring<'a>(model: &Model, particles: &[Particle], plastic: &'a [PlasticState], style: &SnapshotStyle) -> Colouring<'a> {
     let mats = &model.scene.materials;
     let mut col = Colouring {
         mode: style.color,
+        plastic,
         mat: material_colors(model).into_iter().map(|c| c.map(|v| v as f32)).collect(),
         rigid: mats.iter().map(|m| m.is_rigid()).collect(),
+        plastic_mat: model.materials.iter().map(|m| m.kind == KIND_PLASTIC).collect(),
         range: (0.0, 0.0),
     };
     if style.color != SnapshotColor::Material {
-        let fixed = if style.color == SnapshotColor::Speed {
-            style.speed_range
-        } else {
-            style.stress_range
+        let fixed = match style.color {
+            SnapshotColor::Speed => style.speed_range,
+            SnapshotColor::Stress => style.stress_range,
+            _ => None,
         };
         col.range = match fixed {
             Some((lo, hi)) => (lo as f64, hi as f64),
             None => {
                 let (lo, hi) = particles
                     .par_iter()
-                    .filter_map(|p| col.value(p).filter(|v| v.is_finite()))
+                    .enumerate()
+                    .filter_map(|(i, p)| col.value(i, p).filter(|v| v.is_finite()))
                     .fold(|| (f64::INFINITY, f64::NEG_INFINITY), |r, v| (r.0.min(v), r.1.max(v)))
                     .reduce(|| (f64::INFINITY, f64::NEG_INFINITY), |a, b| (a.0.min(b.0), a.1.max(b.1)));
                 if lo <= hi {
@@ -682,7 +710,7 @@ fn draw_particles(buf: &mut [u8], particles: &[Particle], col: &Colouring, lay: 
         for &i in &index[start[b]..start[b + 1]] {
             let p = &particles[i as usize];
             if let Some(g) = geometry(p, lay) {
-                rasterise(&g, col.color(p), lay, &mut acc, y0, nrows);
+                rasterise(&g, col.color(i as usize, p), lay, &mut acc, y0, nrows);
             }
         }
         for r in 0..nrows as usize {
@@ -718,7 +746,11 @@ fn draw_colorbar(cv: &mut Canvas, col: &Colouring, style: &SnapshotStyle, lay: &
             cv.fill(bx, by + r, bw, 1, colormap(t));
         }
         cv.outline(bx - 1, by - 1, bw + 2, bh + 2, 1, OUTLINE_COLOR);
-        let unit = if style.color == SnapshotColor::Speed { "|v| (m/s)" } else { "vM (Pa)" };
+        let unit = match style.color {
+            SnapshotColor::Speed => "|v| (m/s)",
+            SnapshotColor::PlasticStrain => "e_p (-)",
+            _ => "vM (Pa)",
+        };
         cv.text(bx, py, unit, k, TEXT_COLOR);
         let lx = bx + bw + 4 * k as i64;
         let (lo, hi) = col.range;

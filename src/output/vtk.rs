@@ -5,7 +5,7 @@
 //! glyph filter; 2D vectors and tensors are written with z components (plane
 //! strain: zero shear out of plane) because ParaView expects 3 and 6 components.
 
-use crate::model::{node, Model, Particle};
+use crate::model::{node, Model, Particle, PlasticState, KIND_PLASTIC};
 use crate::physics::regression::{Linking, ParticleBins};
 use crate::physics::{node_contact, shape, NodeContact};
 use std::fmt::Write as _;
@@ -151,8 +151,10 @@ pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], particles: &[Parti
 /// multimaterial scenes (given [`contact_nodes`] of the last step's grid) also
 /// the number of the particle's nodes at which its field meets another
 /// (`contact_nodes`) and the shape-weighted surface normal out of its field
-/// there (`contact_normal`).
-pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(usize, NodeContact)]>, time: f64) -> Vec<u8> {
+/// there (`contact_normal`); in scenes with a plastic material (given the
+/// `plastic` states) the equivalent plastic strain (`plastic_strain`, 0 for
+/// materials that do not yield).
+pub fn particles_vtp(model: &Model, particles: &[Particle], plastic: &[PlasticState], contacts: Option<&[(usize, NodeContact)]>, time: f64) -> Vec<u8> {
     let mut pd = PolyData::new(
         particles
             .iter()
@@ -171,6 +173,19 @@ pub fn particles_vtp(model: &Model, particles: &[Particle], contacts: Option<&[(
         particles.iter().flat_map(|p| sym6(p.stress[0], p.stress[1], p.stress[3], p.stress[2])),
     );
     pd.float("strain", 6, particles.iter().flat_map(|p| green_strain(p.disp_grad)));
+    if plastic.len() == particles.len() && model.has_plastic() {
+        pd.float(
+            "plastic_strain",
+            1,
+            particles.iter().zip(plastic).map(|(p, s)| {
+                if model.materials[p.material as usize].kind == KIND_PLASTIC {
+                    s[3]
+                } else {
+                    0.0
+                }
+            }),
+        );
+    }
     if let Some(contacts) = contacts.filter(|_| model.config.contact.is_some()) {
         let mut at = vec![None; model.n_nodes()];
         for &(i, c) in contacts {

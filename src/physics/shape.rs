@@ -107,6 +107,18 @@ impl GridFrame {
         }
     }
 
+    /// Grid indices (ghost layer included) of the lower-left node of the cell
+    /// holding `p`; valid wherever `stencil` is (the cell's four nodes are in
+    /// every stencil of the particle).
+    #[inline(always)]
+    pub fn cell(&self, p: &Particle) -> [usize; 2] {
+        let x = p.position();
+        [
+            (floor((x[0] - self.origin[0]) * self.inv_h[0]) + 1.0) as usize,
+            (floor((x[1] - self.origin[1]) * self.inv_h[1]) + 1.0) as usize,
+        ]
+    }
+
     /// The stencil of the shape `N` names (2 linear, 3 uGIMP) at a particle;
     /// `None` when the particle is outside the region the ghost layer covers.
     #[inline(always)]

@@ -243,6 +243,34 @@ pub enum MaterialKind {
     Rigid {
         velocity: RigidVelocity,
     },
+    /// J2 (von Mises) plasticity at large strain on the neo-Hookean law, plane
+    /// strain: yield stress σ_y(ε̄) = σ_y0 (1 + K ε̄)^n.
+    Plastic {
+        e: f64,
+        nu: f64,
+        rho: f64,
+        yield_stress: f64,
+        hardening: Hardening,
+    },
+}
+
+/// Isotropic hardening of a plastic material.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Hardening {
+    /// σ_y = σ_y0 + H ε̄ (H = 0: perfectly plastic).
+    Linear(f64),
+    /// σ_y = σ_y0 (1 + K ε̄)^n.
+    Power { k: f64, n: f64 },
+}
+
+impl Hardening {
+    /// (K, n) of the common form σ_y0 (1 + K ε̄)^n.
+    pub fn k_n(self, yield_stress: f64) -> (f64, f64) {
+        match self {
+            Hardening::Linear(h) => (h / yield_stress, 1.0),
+            Hardening::Power { k, n } => (k, n),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -260,7 +288,7 @@ impl MaterialSpec {
     /// P-wave speed of the plane-strain material (zero for rigid ones).
     pub fn wave_speed(&self) -> f64 {
         match self.kind {
-            MaterialKind::Elastic { e, nu, rho } | MaterialKind::LinearElastic { e, nu, rho } => {
+            MaterialKind::Elastic { e, nu, rho } | MaterialKind::LinearElastic { e, nu, rho } | MaterialKind::Plastic { e, nu, rho, .. } => {
                 (e * (1.0 - nu) / (rho * (1.0 + nu) * (1.0 - 2.0 * nu))).sqrt()
             }
             MaterialKind::Rigid { .. } => 0.0,
@@ -268,7 +296,7 @@ impl MaterialSpec {
     }
     pub fn density(&self) -> Option<f64> {
         match self.kind {
-            MaterialKind::Elastic { rho, .. } | MaterialKind::LinearElastic { rho, .. } => Some(rho),
+            MaterialKind::Elastic { rho, .. } | MaterialKind::LinearElastic { rho, .. } | MaterialKind::Plastic { rho, .. } => Some(rho),
             MaterialKind::Rigid { .. } => None,
         }
     }
@@ -399,6 +427,8 @@ pub enum SnapshotColor {
     Material,
     Speed,
     Stress,
+    /// Equivalent plastic strain of plastic materials (others grey).
+    PlasticStrain,
 }
 
 #[derive(Debug, Clone)]
@@ -539,6 +569,10 @@ fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SceneError {
         ("RawVelocity", "`velocity` must be [vx, vy] (m/s) or { table = [[t, vx, vy], ...] }"),
         ("ScalarOrPair", "`cell` must be a number or a pair [dx, dy] (m)"),
         ("NormalsValue", "`normals` must be a name (\"maxgrad\", ...) or a number 0–3"),
+        (
+            "RawHardening",
+            "`hardening` must be a linear modulus H (Pa) or { K = .., n = .. } for yield_stress (1 + K ε̄)^n",
+        ),
     ] {
         if message.contains(&format!("untagged enum {ty}")) {
             message = what.to_string();
@@ -730,6 +764,20 @@ impl Validator<'_> {
             }
         }
         let output = self.output(raw.output)?;
+        if run.method == Method::UslMinus && materials.iter().any(|m| matches!(m.kind, MaterialKind::Plastic { .. })) {
+            return Err(self.err(
+                "run.method",
+                "USL- with a plastic material is not implemented: its stress update shares the gather of G2P, where the mean dilatation of plastic particles has no cell sums",
+                "use method = \"USAVG+\" (the default), \"USF\" or \"USL+\"",
+            ));
+        }
+        if output.color == SnapshotColor::PlasticStrain && !materials.iter().any(|m| matches!(m.kind, MaterialKind::Plastic { .. })) {
+            return Err(self.err(
+                "output.color",
+                "colours by equivalent plastic strain, but no material is plastic",
+                "give some material kind = \"plastic\", or colour by material, speed or stress",
+            ));
+        }
         let scene = Scene {
             file: self.file.to_string(),
             run,
@@ -1006,9 +1054,21 @@ impl Validator<'_> {
         if name.is_empty() {
             return Err(self.err(key("name"), "is empty", "give the material a name"));
         }
-        let kind = self.required(m.kind, &key("kind"), "add kind = \"elastic\", \"linear_elastic\" or \"rigid\"")?;
+        let kind = self.required(m.kind, &key("kind"), "add kind = \"elastic\", \"linear_elastic\", \"plastic\" or \"rigid\"")?;
+        if kind != "plastic" {
+            for (k, given) in [("yield_stress", m.yield_stress.is_some()), ("hardening", m.hardening.is_some())] {
+                if given {
+                    return Err(self.err(
+                        key(k),
+                        format!("only plastic materials yield; this one is {kind}"),
+                        format!("remove {k}, or write kind = \"plastic\""),
+                    ));
+                }
+            }
+        }
+        let (raw_yield, raw_hardening) = (m.yield_stress, m.hardening.clone());
         let kind = match kind.as_str() {
-            "elastic" | "linear_elastic" => {
+            "elastic" | "linear_elastic" | "plastic" => {
                 if m.velocity.is_some() {
                     return Err(self.err(
                         key("velocity"),
@@ -1045,10 +1105,19 @@ impl Validator<'_> {
                         "lower E, or take nu further from 0.5",
                     ));
                 }
-                if kind == "elastic" {
-                    MaterialKind::Elastic { e, nu, rho }
-                } else {
-                    MaterialKind::LinearElastic { e, nu, rho }
+                match kind.as_str() {
+                    "elastic" => MaterialKind::Elastic { e, nu, rho },
+                    "linear_elastic" => MaterialKind::LinearElastic { e, nu, rho },
+                    _ => {
+                        let (yield_stress, hardening) = self.plasticity(raw_yield, raw_hardening, e, &key)?;
+                        MaterialKind::Plastic {
+                            e,
+                            nu,
+                            rho,
+                            yield_stress,
+                            hardening,
+                        }
+                    }
                 }
             }
             "rigid" => {
@@ -1100,10 +1169,68 @@ impl Validator<'_> {
                 };
                 MaterialKind::Rigid { velocity }
             }
-            other => return Err(self.err(key("kind"), format!("unknown material kind '{other}'"), "use elastic, linear_elastic or rigid")),
+            other => {
+                return Err(self.err(
+                    key("kind"),
+                    format!("unknown material kind '{other}'"),
+                    "use elastic, linear_elastic, plastic or rigid",
+                ))
+            }
         };
         let field = m.field.unwrap_or_else(|| name.clone());
         Ok(MaterialSpec { name, kind, field })
+    }
+
+    /// `yield_stress` and `hardening` of a plastic material.
+    fn plasticity(
+        &self,
+        yield_stress: Option<f64>,
+        hardening: Option<RawHardening>,
+        e: f64,
+        key: &dyn Fn(&str) -> String,
+    ) -> Result<(f64, Hardening), SceneError> {
+        let sy = self.required(yield_stress, &key("yield_stress"), "add yield_stress = <initial yield stress in Pa>")?;
+        if !(sy.is_finite() && sy > 0.0 && sy < e) {
+            return Err(self.err(
+                key("yield_stress"),
+                format!("must be positive and below E = {e:e} Pa, got {sy}"),
+                "give the initial (tensile) yield stress in Pa",
+            ));
+        }
+        self.f32_positive(sy, &key("yield_stress"))?;
+        let hardening = match hardening {
+            None => Hardening::Linear(0.0),
+            Some(RawHardening::Linear(h)) => {
+                if !(h.is_finite() && h >= 0.0 && h < e) {
+                    return Err(self.err(
+                        key("hardening"),
+                        format!("a linear hardening modulus must be at least 0 and below E = {e:e} Pa, got {h}"),
+                        "give hardening = H in Pa (σ_y = yield_stress + H ε̄), 0 for perfectly plastic",
+                    ));
+                }
+                self.f32_range(h, &key("hardening"))?;
+                Hardening::Linear(h)
+            }
+            Some(RawHardening::Power { k, n }) => {
+                if !(k.is_finite() && k >= 0.0) {
+                    return Err(self.err(
+                        key("hardening.K"),
+                        format!("must be at least 0, got {k}"),
+                        "σ_y = yield_stress (1 + K ε̄)^n: give K ≥ 0",
+                    ));
+                }
+                if !(n.is_finite() && n > 0.0 && n <= 1.0) {
+                    return Err(self.err(
+                        key("hardening.n"),
+                        format!("must be in (0, 1], got {n}"),
+                        "σ_y = yield_stress (1 + K ε̄)^n: give 0 < n ≤ 1 (n = 1 is linear hardening)",
+                    ));
+                }
+                self.f32_range(k, &key("hardening.K"))?;
+                Hardening::Power { k, n }
+            }
+        };
+        Ok((sy, hardening))
     }
 
     fn body(&self, i: usize, b: RawBody, materials: &[MaterialSpec], grid: &GridSpec) -> Result<BodySpec, SceneError> {
@@ -1466,7 +1593,14 @@ impl Validator<'_> {
             "material" => SnapshotColor::Material,
             "speed" => SnapshotColor::Speed,
             "stress" => SnapshotColor::Stress,
-            other => return Err(self.err("output.color", format!("unknown colouring '{other}'"), "use material, speed or stress")),
+            "plastic_strain" => SnapshotColor::PlasticStrain,
+            other => {
+                return Err(self.err(
+                    "output.color",
+                    format!("unknown colouring '{other}'"),
+                    "use material, speed, stress or plastic_strain",
+                ))
+            }
         };
         let width = o.width.unwrap_or(800);
         if !(64..=8192).contains(&width) {

@@ -1101,6 +1101,13 @@ impl<'d, 'i: 'd> Reader<'d, 'i> {
             Some("1") => Ty::Isotropic,
             Some("35") => Ty::RigidContact,
             Some("60") | Some("61") | Some("62") => Ty::Law,
+            Some(t @ ("9" | "24")) => {
+                return Err(self.err(
+                    n,
+                    format!("material Type {t} (NairnMPM's {} J2 plasticity) is not imported", if t == "9" { "small-strain, hypoelastic" } else { "hyperelastic, volume-split" }),
+                    "its elastic law is not mmpm's: mmpm's kind = \"plastic\" is J2 on the compressible neo-Hookean law (τ = μ(b^e − I) + λ ln J I), so the constants would not mean the same; write the material in TOML with kind = \"plastic\", yield_stress and hardening",
+                ))
+            }
             Some(t) => {
                 return Err(self.err(
                     n,

@@ -158,6 +158,23 @@ pub struct RawMaterial {
     pub velocity: Option<RawVelocity>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub field: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub yield_stress: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hardening: Option<RawHardening>,
+}
+
+/// `hardening = H` (linear modulus, Pa) or `hardening = { K = .., n = .. }`
+/// (σ_y0 (1 + K ε̄)^n).
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(untagged)]
+pub enum RawHardening {
+    Linear(f64),
+    Power {
+        #[serde(rename = "K")]
+        k: f64,
+        n: f64,
+    },
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]

@@ -116,6 +116,12 @@ pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::m
 /// The run and its final particles, to the end time or `max_steps`; a
 /// failure of the solver fails the test.
 fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
+    run_with_plastic(path, model, max_steps).map(|(out, ps, _)| (out, ps))
+}
+
+/// `run_with`, also returning the final plastic states (none without a
+/// plastic material).
+pub fn run_with_plastic(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOutcome, Vec<mmpm::model::Particle>, Vec<mmpm::model::PlasticState>)> {
     let mut solver = solver_on(path, model)?;
     let opts = RunOptions {
         out_dir: None,
@@ -128,7 +134,8 @@ fn run_with(path: Path, model: &Model, max_steps: Option<u64>) -> Option<(RunOut
         panic!("{path:?} run failed: {f}");
     }
     let particles = solver.particles().unwrap();
-    Some((out, particles))
+    let plastic = solver.plastic().unwrap();
+    Some((out, particles, plastic))
 }
 
 /// Times where `y(t)` crosses zero, by linear interpolation.

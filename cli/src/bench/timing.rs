@@ -309,7 +309,7 @@ pub fn bench_solver(model: &Model, solver: &mut dyn Solver, case: &str, label: &
         wall_seconds: wall,
         rounds,
         particle_steps_per_second: model.particles.len() as f64 * opts.steps as f64 / wall.max(1e-12),
-        bytes_per_particle: Model::bytes_per_particle(),
+        bytes_per_particle: model.bytes_per_particle(),
         bytes_per_node_field: model.bytes_per_node_field(),
         device_bytes: model.device_bytes(),
         gpu_buffer_bytes: gpu_buffer_bytes(model),

@@ -292,7 +292,7 @@ fn mean(v: impl Iterator<Item = f64>) -> f64 {
 
 fn elastic_constants(model: &Model, material: usize) -> (f64, f64) {
     match model.scene.materials[material].kind {
-        MaterialKind::LinearElastic { e, nu, .. } | MaterialKind::Elastic { e, nu, .. } => (e, nu),
+        MaterialKind::LinearElastic { e, nu, .. } | MaterialKind::Elastic { e, nu, .. } | MaterialKind::Plastic { e, nu, .. } => (e, nu),
         MaterialKind::Rigid { .. } => (f64::NAN, f64::NAN),
     }
 }
