@@ -10,7 +10,9 @@ use mmpm::{Model, Scene, SceneError};
 
 #[test]
 fn nairnmpm_inputs_on_the_gpu() {
-    for (name, nairn_a) in CASES {
+    // The μ = 0.3 input (sliding with friction against a rigid floor, the one
+    // NairnMPM's own acceleration differs most on); the CPU test runs all three.
+    for &(name, nairn_a) in CASES.iter().filter(|(n, _)| n.contains("mu030")) {
         let model = Model::build(&Scene::load(&nairn(name)).unwrap()).unwrap();
         // The file's 100 ms take ~50 s each on lavapipe: the GPU run stops at
         // 45 ms, which leaves 30 ms of sliding for the slope.
@@ -415,4 +417,19 @@ fn consistent_units_give_the_same_model() {
     );
     let e = Scene::parse(&xml.replace(" mass=\"kg\"", ""), "si.xml").unwrap_err();
     assert!(e.to_string().starts_with("si.xml:5: <ConsistentUnits>: no mass attribute"), "{e}");
+}
+
+/// NairnMPM's plastic materials are refused with the reason: their elastic
+/// laws differ from mmpm's plastic kind, so their constants would not mean the same.
+#[test]
+fn plastic_materials_are_refused_with_the_reason() {
+    for ty in ["9", "24"] {
+        let (msg, line) = error_for(
+            "<Material Type=\"35\" Name=\"Floor\">",
+            &format!("<Material Type=\"{ty}\" Name=\"Floor\">"),
+            &format!("Type=\"{ty}\""),
+        );
+        assert!(msg.starts_with(&format!("in.xml:{line}: <Material>")), "{msg}");
+        assert!(msg.contains("J2 plasticity") && msg.contains("kind = \"plastic\""), "{msg}");
+    }
 }

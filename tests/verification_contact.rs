@@ -25,8 +25,14 @@ fn along(rows: &[&HistoryRow], dir: [f64; 2], t0: f64) -> (Vec<f64>, Vec<f64>) {
 /// Acceleration along the slope after the gravity ramp and its transient, and
 /// the final speed along the slope, on each path that runs (CPU first).
 fn slide(m: &Model, dir: [f64; 2]) -> Vec<(f64, f64)> {
-    [Path::Cpu, Path::Gpu]
-        .into_iter()
+    slide_on(&[Path::Cpu, Path::Gpu], m, dir)
+}
+
+/// `slide` on the given paths only.
+fn slide_on(paths: &[Path], m: &Model, dir: [f64; 2]) -> Vec<(f64, f64)> {
+    paths
+        .iter()
+        .copied()
         .filter_map(|p| run_on(p, m))
         .map(|out| {
             let (t, v) = along(&out.material_rows(0), dir, 0.015);
@@ -71,7 +77,9 @@ const DOWN_RAMP: [f64; 2] = [-0.8660254037844386, -0.5];
 fn v1_sliding_block_both_poses() {
     let th = 30f64.to_radians();
     let exact = G * (th.sin() - 0.3 * th.cos());
-    let flat_runs = slide(&flat("0.3"), [1.0, 0.0]);
+    // The GPU runs the drawn ramp, the pose off the grid axes; the flat pose
+    // and the frictionless run are on the CPU (their arithmetic is the same).
+    let flat_runs = slide_on(&[Path::Cpu], &flat("0.3"), [1.0, 0.0]);
     let ramp_runs = slide(&ramp("0.3"), DOWN_RAMP);
     for ((a_flat, _), (a_ramp, _)) in flat_runs.iter().zip(&ramp_runs) {
         let (e_flat, e_ramp) = ((a_flat - exact) / exact, (a_ramp - exact) / exact);
@@ -86,9 +94,12 @@ fn v1_sliding_block_both_poses() {
         // Measured 0.003%; bound 0.015% = 5× (was 1%).
         assert!(((a_flat - a_ramp) / exact).abs() < 1.5e-4, "the two poses disagree");
     }
-    agree("V1 flat a", &flat_runs.iter().map(|r| r.0).collect::<Vec<_>>(), 0.005, exact);
     agree("V1 ramp a", &ramp_runs.iter().map(|r| r.0).collect::<Vec<_>>(), 0.005, exact);
-    let free = slide(&flat("0.0"), [1.0, 0.0]);
+    if let [_, (a_gpu, _)] = ramp_runs[..] {
+        let e = (a_gpu - exact) / exact;
+        assert!(e.abs() < 3e-4, "GPU ramp acceleration off the answer by {:+.4}%", 100.0 * e);
+    }
+    let free = slide_on(&[Path::Cpu], &flat("0.0"), [1.0, 0.0]);
     for (a0, _) in &free {
         let e0 = (a0 - G * th.sin()) / (G * th.sin());
         eprintln!("V1 frictionless flat: {a0:.5} vs {:.5} ({:+.4}%)", G * th.sin(), 100.0 * e0);
@@ -105,10 +116,12 @@ fn v1_sliding_block_both_poses() {
 /// 98% of the tangential change slows the creep instead.
 #[test]
 fn v1_sticking_block_both_poses() {
-    for (name, m, dir) in [("flat", flat("0.7"), [1.0, 0.0]), ("ramp", ramp("0.7"), DOWN_RAMP)] {
+    // The GPU runs the drawn ramp (the pose off the grid axes) only.
+    let (cpu, both): (&[Path], &[Path]) = (&[Path::Cpu], &[Path::Cpu, Path::Gpu]);
+    for (name, m, dir, paths) in [("flat", flat("0.7"), [1.0, 0.0], cpu), ("ramp", ramp("0.7"), DOWN_RAMP, both)] {
         let end = m.n_steps as f64 * m.dt;
         let free = free_speed(30.0, end, m.scene.run.gravity_ramp);
-        for (_, v) in slide(&m, dir) {
+        for (_, v) in slide_on(paths, &m, dir) {
             eprintln!(
                 "V1 sticking ({name}): v = {v:.3e} m/s after {end:.3} s, free sliding {free:.3} m/s ({:.3}%)",
                 100.0 * v.abs() / free
@@ -138,7 +151,9 @@ fn v2_disk_rolls_or_slips() {
     for (mu, rolls) in [(0.5, true), (0.1, false)] {
         let m = variant("roll_flat.toml", &[("friction = 0.5", &format!("friction = {mu}"))]);
         let mut accel = Vec::new();
-        for out in [Path::Cpu, Path::Gpu].into_iter().filter_map(|p| run_on(p, &m)) {
+        // The GPU runs the rolling disk (stick at the contact point) only.
+        let paths: &[Path] = if rolls { &[Path::Cpu, Path::Gpu] } else { &[Path::Cpu] };
+        for out in paths.iter().filter_map(|&p| run_on(p, &m)) {
             let rows: Vec<_> = out.material_rows(0).into_iter().filter(|r| r.time >= 0.01).collect();
             let t: Vec<f64> = rows.iter().map(|r| r.time).collect();
             let v: Vec<f64> = rows.iter().map(|r| r.v[0]).collect();

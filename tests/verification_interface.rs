@@ -76,7 +76,11 @@ fn v4_interface_in_uniaxial_tension() {
         let (_, m1, _) = moduli(&m, 0);
         let (_, m2, _) = moduli(&m, 1);
         let (l1, l2, height, elongation) = (0.02, 0.02, 0.004, 2.0e-6);
-        for path in [Path::Cpu, Path::Gpu] {
+        // The GPU runs the stiff interface only (the soft one's arithmetic is
+        // the same; interface_bar_matches_cpu and interface_pull_gpu_matches_cpu
+        // compare the paths closely).
+        let paths: &[Path] = if d_n > 1e7 { &[Path::Cpu, Path::Gpu] } else { &[Path::Cpu] };
+        for &path in paths {
             let Some((out, ps)) = run_on_full(path, &m) else { continue };
             let reaction = -hold_mean(&out, 2, 0.105, |r| r.f[0]) / (height * m.scene.grid.thickness);
             let sigma = mean_stress(&ps, 0, |p| p.material < 2);
@@ -277,6 +281,11 @@ fn interface_limits_equal_bonded_and_frictionless() {
         let d = history_difference(&a, &b, 2e-6, 4e-5);
         eprintln!("interface D = -1 vs single {path:?}: largest history difference {d:.2e} (of the pull's travel / peak speed)");
         assert!(d < 1e-3, "bonded interface differs from one body by {d:e}");
+        if path == Path::Gpu {
+            // The open-interface identity is law arithmetic shared with the
+            // CPU (physics::contact); the CPU checks it.
+            continue;
+        }
         let (a, b) = (
             run_on_steps(path, &open, open.n_steps / 2).unwrap(),
             run_on_steps(path, &frictionless, frictionless.n_steps / 2).unwrap(),

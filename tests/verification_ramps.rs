@@ -150,29 +150,25 @@ fn check(path: Path, deg: f64, mu: f64, end: f64) -> Option<(f64, f64)> {
 
 #[test]
 fn v9_blocks_on_drawn_ramps_cpu() {
-    for deg in [15.0, 25.0, 35.0, 45.0] {
-        for mu in [0.0, 0.2, 0.5] {
-            check(Path::Cpu, deg, mu, 0.04);
-        }
+    // Each angle, each friction and both regimes, in six runs (the study,
+    // `mmpm study`, runs all twelve at three cell sizes).
+    for (deg, mu) in [(15.0, 0.0), (15.0, 0.5), (25.0, 0.2), (35.0, 0.5), (45.0, 0.0), (45.0, 0.2)] {
+        check(Path::Cpu, deg, mu, 0.04);
     }
 }
 
 #[test]
 fn v9_blocks_on_drawn_ramps_gpu_matches_cpu() {
-    for (deg, mu) in [(25.0, 0.2), (15.0, 0.5), (45.0, 0.5), (35.0, 0.0)] {
-        let end = 0.03;
-        let cpu = check(Path::Cpu, deg, mu, end).unwrap();
-        let Some(gpu) = check(Path::Gpu, deg, mu, end) else {
-            return;
-        };
-        let scale = if mu >= f64::tan(deg.to_radians()) {
-            free_speed(deg, end, RAMP)
-        } else {
-            cpu.1
-        };
-        eprintln!("V9 {deg}° mu={mu}: final speed CPU {:.6}, GPU {:.6}", cpu.1, gpu.1);
-        assert!((cpu.1 - gpu.1).abs() <= 0.005 * scale, "{deg}° mu={mu}: CPU {cpu:?}, GPU {gpu:?}");
-    }
+    // One sliding case (the bundled scene's 25°, μ = 0.2): the GPU's rigid
+    // geometry and gap check are the same arithmetic at every angle, and
+    // v9_disk_on_a_drawn_ramp_gpu_matches_cpu compares the 45° ramp.
+    let (deg, mu, end) = (25.0, 0.2, 0.03);
+    let cpu = check(Path::Cpu, deg, mu, end).unwrap();
+    let Some(gpu) = check(Path::Gpu, deg, mu, end) else {
+        return;
+    };
+    eprintln!("V9 {deg}° mu={mu}: final speed CPU {:.6}, GPU {:.6}", cpu.1, gpu.1);
+    assert!((cpu.1 - gpu.1).abs() <= 0.005 * cpu.1, "{deg}° mu={mu}: CPU {cpu:?}, GPU {gpu:?}");
 }
 
 /// A 10 mm elastic block (E = 1 MPa) sliding at μ = 0.2 down an elastic,
