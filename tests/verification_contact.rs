@@ -382,9 +382,11 @@ fn v8_contact_momentum_by_normal_method() {
             );
         }
         // owngrad's change depends on how far the two own normals are from
-        // equal and opposite: measured 852 (CPU) and 618 (GPU) of the ulp
-        // scale; it must clear the pair methods' bound by far.
-        assert!(owngrad > 50.0, "owngrad on {path:?} should not conserve momentum: {errors:?}");
+        // equal and opposite: measured 852 (CPU) and 45–627 (GPU, run to run:
+        // the order of the atomic sums moves the run, and the largest pass is
+        // a rare one) of the ulp scale; it must clear the pair methods' bound
+        // (1) by far.
+        assert!(owngrad > 10.0, "owngrad on {path:?} should not conserve momentum: {errors:?}");
     }
 }
 
