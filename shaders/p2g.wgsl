@@ -4,6 +4,16 @@
 // One thread per particle; sums meet in `add_node` (atomics), so their order,
 // and the last bits of each sum, differ from the CPU's.
 
+// The stress a particle spreads as internal force: its own, or for a plastic
+// particle the one whose in-plane mean is its cell's (cpu::stress::force_stress).
+fn force_stress(p: Particle, kind: u32) -> vec4<f32> {
+    if PLASTIC && kind == KIND_PLASTIC {
+        let c = cell_offset(p);
+        return mean_dilatation_stress(p.stress, cell_mean(load_cell(c + CELL_STRESS), load_cell(c + CELL_STRESS_VOL), 0.5 * (p.stress.x + p.stress.y)));
+    }
+    return p.stress;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let pi = thread_index(gid, nwg);
@@ -31,11 +41,7 @@ fn p2g(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) n
     if POSITION_VECTOR {
         c = position(p);
     }
-    var s = p.stress;
-    if PLASTIC && mat.kind == KIND_PLASTIC {
-        let cc = cell_offset(p);
-        s = mean_dilatation_stress(s, cell_mean(load_cell(cc + CELL_STRESS), load_cell(cc + CELL_STRESS_VOL), 0.5 * (s.x + s.y)));
-    }
+    let s = force_stress(p, mat.kind);
     let mv = m * v;
     // -V sigma by rows: (xx, xy) and (xy, yy).
     let fx = vec2<f32>(-vol * s.x, -vol * s.z);
@@ -89,11 +95,7 @@ fn grid_forces(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workg
     }
     note_touched(st.base, STENCIL_N);
     let vol = jacobian(p.disp_grad) * p.vol0;
-    var s = p.stress;
-    if PLASTIC && kind == KIND_PLASTIC {
-        let cc = cell_offset(p);
-        s = mean_dilatation_stress(s, cell_mean(load_cell(cc + CELL_STRESS), load_cell(cc + CELL_STRESS_VOL), 0.5 * (s.x + s.y)));
-    }
+    let s = force_stress(p, kind);
     for (var b = 0u; b < STENCIL_N; b++) {
         for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);

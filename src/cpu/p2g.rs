@@ -2,10 +2,10 @@
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
 use super::grid::{NodeBox, Region};
-use super::stress::{cell_mean, cell_offset, velocity_gradient};
+use super::stress::{cell_offset, force_stress, velocity_gradient};
 use super::CpuSolver;
 use crate::model::{cell, node, Particle, KIND_PLASTIC, KIND_RIGID};
-use crate::physics::materials::{jacobian, mean_dilatation_stress};
+use crate::physics::materials::jacobian;
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::Vec4;
 use rayon::prelude::*;
@@ -84,6 +84,7 @@ impl CpuSolver {
         let rigid_v = self.step_params.field_velocity;
         // The scatter borrows the solver; the cell sums are only read.
         let cells = std::mem::take(&mut self.cells);
+        let plastic = FORCES && self.model.config.plastic;
         self.scatter(|p, buf, region| {
             let Some(st) = frame.stencil::<N>(p) else {
                 return;
@@ -99,12 +100,7 @@ impl CpuSolver {
                 (p.mass, p.v)
             };
             let c = if position_vector { p.position() } else { p.u };
-            let s = if FORCES && materials[p.material as usize].kind == KIND_PLASTIC {
-                let c = &cells[cell_offset(&frame, p, nf)..][..cell::STRIDE];
-                mean_dilatation_stress(p.stress, cell_mean(c[cell::STRESS], c[cell::STRESS_VOL], 0.5 * (p.stress[0] + p.stress[1])))
-            } else {
-                p.stress
-            };
+            let s = force_stress(plastic, &materials, &frame, &cells, p, nf);
             // Each node gets S·(m, m v) + ∂S/∂x·fx + ∂S/∂y·fy over (MASS, PX, PY,
             // FX) in four lanes, and FY apart.
             let forces = FORCES && !rigid;
@@ -157,6 +153,7 @@ impl CpuSolver {
         let stride = params.node_stride as usize;
         let materials = self.model.materials.clone();
         let cells = std::mem::take(&mut self.cells);
+        let plastic = self.model.config.plastic;
         // The scatter zeroes its buffers and adds into the grid: keep the grid.
         self.scatter(|p, buf, region| {
             if materials[p.material as usize].kind == KIND_RIGID {
@@ -167,12 +164,7 @@ impl CpuSolver {
             };
             region.add(st.base, N);
             let vol = jacobian(p.disp_grad) * p.vol0;
-            let s = if materials[p.material as usize].kind == KIND_PLASTIC {
-                let c = &cells[cell_offset(&frame, p, nf)..][..cell::STRIDE];
-                mean_dilatation_stress(p.stress, cell_mean(c[cell::STRESS], c[cell::STRESS_VOL], 0.5 * (p.stress[0] + p.stress[1])))
-            } else {
-                p.stress
-            };
+            let s = force_stress(plastic, &materials, &frame, &cells, p, nf);
             st.for_each(&params, |n, _w, gx, gy| {
                 let o = (n * nf + p.field as usize) * stride;
                 buf[o + node::FX] -= vol * (s[0] * gx + s[2] * gy);

@@ -3,8 +3,8 @@
 
 use super::grid::node_velocity;
 use super::CpuSolver;
-use crate::model::{cell, Params, Particle, PlasticState, KIND_PLASTIC, KIND_RIGID};
-use crate::physics::materials::{advance_disp_grad, mean_dilatation, stress, update_plastic};
+use crate::model::{cell, MaterialGpu, Params, Particle, PlasticState, KIND_PLASTIC, KIND_RIGID};
+use crate::physics::materials::{advance_disp_grad, mean_dilatation, mean_dilatation_stress, stress, update_plastic};
 use crate::physics::shape::{with_stencil_size, GridFrame, StencilN};
 use rayon::prelude::*;
 
@@ -29,6 +29,20 @@ pub(crate) fn velocity_gradient<const N: usize>(params: &Params, nodes: &[f32], 
 pub(crate) fn cell_offset(frame: &GridFrame, p: &Particle, nf: usize) -> usize {
     let [i, j] = frame.cell(p);
     ((j * frame.nx + i) * nf + p.field as usize) * cell::STRIDE
+}
+
+/// The stress a particle spreads as internal force: its own, or for a plastic
+/// particle (`plastic`: the scene has a plastic material) the one whose
+/// in-plane mean is its cell's (`mean_dilatation_stress`, the `cell_stress`
+/// sums). The WGSL twin is `force_stress` in p2g.wgsl.
+#[inline(always)]
+pub(crate) fn force_stress(plastic: bool, materials: &[MaterialGpu], frame: &GridFrame, cells: &[f32], p: &Particle, nf: usize) -> [f32; 4] {
+    if plastic && materials[p.material as usize].kind == KIND_PLASTIC {
+        let c = &cells[cell_offset(frame, p, nf)..][..cell::STRIDE];
+        mean_dilatation_stress(p.stress, cell_mean(c[cell::STRESS], c[cell::STRESS_VOL], 0.5 * (p.stress[0] + p.stress[1])))
+    } else {
+        p.stress
+    }
 }
 
 /// The mean of a cell's sums (volume-weighted); `own` where the cell has none.

@@ -267,8 +267,7 @@ pub fn estimate_body_particles(b: &BodySpec, g: &crate::scene::GridSpec) -> f64 
 /// One particle's bytes in `scene`: the particle, and a plastic state where
 /// some material is plastic.
 pub fn bytes_per_particle(scene: &Scene) -> u64 {
-    let plastic = scene.materials.iter().any(|m| matches!(m.kind, crate::scene::MaterialKind::Plastic { .. }));
-    (std::mem::size_of::<Particle>() + if plastic { std::mem::size_of::<super::PlasticState>() } else { 0 }) as u64
+    (std::mem::size_of::<Particle>() + if scene.has_plastic() { std::mem::size_of::<super::PlasticState>() } else { 0 }) as u64
 }
 
 /// The memory a scene needs, before building anything: see [`MemoryEstimate`].
@@ -296,8 +295,7 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     let contact = scene.multimaterial.is_some() && fields > 1;
     let node_stride = if contact { node::STRIDE_CONTACT } else { node::STRIDE_SINGLE } as u64;
     // With a plastic material, the mean-dilatation cell sums (model::cell) too.
-    let plastic = scene.materials.iter().any(|m| matches!(m.kind, crate::scene::MaterialKind::Plastic { .. }));
-    let cell_words = if plastic { super::cell::STRIDE as u64 } else { 0 };
+    let cell_words = if scene.has_plastic() { super::cell::STRIDE as u64 } else { 0 };
     let grid_bytes = nodes.saturating_mul(fields).saturating_mul(node_stride + cell_words).saturating_mul(4);
     let threads = cpu_threads();
     // Output rows: every material at the first, each interval's and the last step.

@@ -278,15 +278,15 @@ fn regression_pairs(mm: &MultimaterialSpec, laws: &[PairLaw], fields: &[Field]) 
 
 impl Model {
     /// Whether some material is plastic: then every particle has a plastic
-    /// state (zero for the others).
+    /// state (zero for the others) and the mean-dilatation stages run.
     pub fn has_plastic(&self) -> bool {
-        self.materials.iter().any(|m| m.kind == KIND_PLASTIC)
+        self.config.plastic
     }
 
     /// f32 words of the cell sums: `cell::STRIDE` per (node, field) with a
     /// plastic material, none otherwise.
     pub fn cell_words(&self) -> usize {
-        if self.config.plastic {
+        if self.has_plastic() {
             self.n_nodes() * self.fields.len() * cell::STRIDE
         } else {
             0
@@ -385,7 +385,7 @@ impl Model {
             scatter: contact.map_or(ContactScatter::default(), |mm| {
                 ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
             }),
-            plastic: materials.iter().any(|m| m.kind == KIND_PLASTIC),
+            plastic: scene.has_plastic(),
         };
         let params = grid_params(scene, &config, particles.len());
         let dt = scene.dt();
@@ -475,7 +475,7 @@ impl Model {
         std::mem::size_of::<Particle>() + if self.has_plastic() { std::mem::size_of::<PlasticState>() } else { 0 }
     }
     pub fn bytes_per_node_field(&self) -> usize {
-        self.config.node_stride() * 4 + if self.config.plastic { cell::STRIDE * 4 } else { 0 }
+        self.config.node_stride() * 4 + if self.has_plastic() { cell::STRIDE * 4 } else { 0 }
     }
     pub fn device_bytes(&self) -> usize {
         self.particles.len() * self.bytes_per_particle() + self.n_nodes() * self.fields.len() * self.bytes_per_node_field()

@@ -68,17 +68,11 @@ pub fn measure(
     (0..model.materials.len())
         .map(|mi| {
             let mat = &model.materials[mi];
-            let mut wp_sum = 0.0;
-            if mat.kind == KIND_PLASTIC {
-                for (p, s) in particles.iter().zip(plastic).filter(|(p, _)| p.material as usize == mi) {
-                    wp_sum += plastic_work_density(mat, s[3]) * p.vol0 as f64;
-                }
-            }
             let ps = particles.iter().enumerate().filter(|(_, p)| p.material as usize == mi);
             let rigid = model.scene.materials[mi].is_rigid();
             // Rigid particles have no mass: weight them by volume for position and velocity.
             let weight = |p: &Particle| if rigid { p.vol0 as f64 } else { p.mass as f64 };
-            let (mut w, mut mass, mut wx, mut wv, mut ke, mut se, mut ge) = (0.0, 0.0, [0.0; 2], [0.0; 2], 0.0, 0.0, 0.0);
+            let (mut w, mut mass, mut wx, mut wv, mut ke, mut se, mut ge, mut wp_sum) = (0.0, 0.0, [0.0; 2], [0.0; 2], 0.0, 0.0, 0.0, 0.0);
             for (pi, p) in ps.clone() {
                 let px = p.position();
                 let wp = weight(p);
@@ -90,11 +84,13 @@ pub fn measure(
                     wv[k] += wp * p.v[k] as f64;
                 }
                 ke += 0.5 * m * (p.v[0] as f64).powi(2) + 0.5 * m * (p.v[1] as f64).powi(2);
-                se += p.vol0 as f64
-                    * match plastic.get(pi) {
-                        Some(s) if mat.kind == KIND_PLASTIC => plastic_strain_energy_density(mat, *s, p.disp_grad),
-                        _ => strain_energy_density(mat, p.disp_grad),
-                    };
+                match plastic.get(pi) {
+                    Some(s) if mat.kind == KIND_PLASTIC => {
+                        se += plastic_strain_energy_density(mat, *s, p.disp_grad) * p.vol0 as f64;
+                        wp_sum += plastic_work_density(mat, s[3]) * p.vol0 as f64;
+                    }
+                    _ => se += strain_energy_density(mat, p.disp_grad) * p.vol0 as f64,
+                }
                 ge -= m * (g[0] * px[0] as f64 + g[1] * px[1] as f64);
             }
             let x = [wx[0] / w, wx[1] / w];

@@ -25,7 +25,7 @@
 
 use super::font::glyph;
 use crate::model::{Model, Particle, PlasticState, KIND_PLASTIC};
-use crate::scene::{MaterialKind, OutputSpec, SnapshotColor};
+use crate::scene::{OutputSpec, SnapshotColor};
 use image::RgbImage;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -239,14 +239,10 @@ fn legend_items(model: &Model, style: &SnapshotStyle) -> Vec<Item> {
                 text: format!("{} (rigid)", m.name),
             }));
             if mode == SnapshotColor::PlasticStrain {
-                items.extend(
-                    mats.iter()
-                        .filter(|m| !m.is_rigid() && !matches!(m.kind, MaterialKind::Plastic { .. }))
-                        .map(|m| Item {
-                            swatch: Some(ELASTIC_COLOR),
-                            text: format!("{} (elastic)", m.name),
-                        }),
-                );
+                items.extend(mats.iter().filter(|m| !m.is_rigid() && !m.is_plastic()).map(|m| Item {
+                    swatch: Some(ELASTIC_COLOR),
+                    text: format!("{} (elastic)", m.name),
+                }));
             }
             items
         }

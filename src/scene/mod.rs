@@ -285,6 +285,9 @@ impl MaterialSpec {
     pub fn is_rigid(&self) -> bool {
         matches!(self.kind, MaterialKind::Rigid { .. })
     }
+    pub fn is_plastic(&self) -> bool {
+        matches!(self.kind, MaterialKind::Plastic { .. })
+    }
     /// P-wave speed of the plane-strain material (zero for rigid ones).
     pub fn wave_speed(&self) -> f64 {
         match self.kind {
@@ -530,6 +533,12 @@ impl Scene {
     }
 
     /// Largest P-wave speed over the deformable materials.
+    /// Whether some material is plastic (then every particle carries a
+    /// plastic state and the mean-dilatation stages run).
+    pub fn has_plastic(&self) -> bool {
+        self.materials.iter().any(MaterialSpec::is_plastic)
+    }
+
     pub fn max_wave_speed(&self) -> f64 {
         self.materials.iter().map(|m| m.wave_speed()).fold(0.0, f64::max)
     }
@@ -764,14 +773,14 @@ impl Validator<'_> {
             }
         }
         let output = self.output(raw.output)?;
-        if run.method == Method::UslMinus && materials.iter().any(|m| matches!(m.kind, MaterialKind::Plastic { .. })) {
+        if run.method == Method::UslMinus && materials.iter().any(MaterialSpec::is_plastic) {
             return Err(self.err(
                 "run.method",
                 "USL- with a plastic material is not implemented: its stress update shares the gather of G2P, where the mean dilatation of plastic particles has no cell sums",
                 "use method = \"USAVG+\" (the default), \"USF\" or \"USL+\"",
             ));
         }
-        if output.color == SnapshotColor::PlasticStrain && !materials.iter().any(|m| matches!(m.kind, MaterialKind::Plastic { .. })) {
+        if output.color == SnapshotColor::PlasticStrain && !materials.iter().any(MaterialSpec::is_plastic) {
             return Err(self.err(
                 "output.color",
                 "colours by equivalent plastic strain, but no material is plastic",
