@@ -288,7 +288,8 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: 
                 return pair_result(PAIR_LOW_MASS);
             }
         }
-        var gap = contact_gap(a, b, n, face);
+        let now = contact_gap(a, b, n, face);
+        var gap = now;
         let extrapolate = !face.present || !face.has_gap || face.extrapolate;
         if PASS == PASS_POST_UPDATE && extrapolate {
             let dt = step_params.dt;
@@ -297,7 +298,9 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: 
         if !(gap < 0.0) {
             return pair_result(PAIR_SEPARATE);
         }
-        penetration = -gap;
+        // The overlap as it is, not as predicted: at a node where one side
+        // has a sliver of mass the prediction's acceleration is unbounded.
+        penetration = max(-now, 0.0);
     }
     // Tangential part of the stick change, and the change the law allows.
     let tan = vec2<f32>(dp.x - dn * n.x, dp.y - dn * n.y);
@@ -466,8 +469,8 @@ fn record(r: Record, res: PairResult) -> Record {
 
 // Correct one node's fields in place.
 fn correct_node(n: u32) {
-    var side: array<Side, 8>;
-    var present: array<bool, 8>;
+    var side: array<Side, MAX_FIELDS>;
+    var present: array<bool, MAX_FIELDS>;
     var count = 0u;
     var total_vol = 0.0;
     var rigid = -1;
@@ -487,7 +490,7 @@ fn correct_node(n: u32) {
     if count < 2u || total_vol < params.vmin_volume {
         return;
     }
-    var deformable: array<u32, 8>;
+    var deformable: array<u32, MAX_FIELDS>;
     var nd = 0u;
     for (var f = 0u; f < N_FIELDS; f++) {
         if present[f] && step_params.field_velocity[f].z == 0.0 {
@@ -498,8 +501,8 @@ fn correct_node(n: u32) {
     if nd == 0u {
         return;
     }
-    var change: array<vec2<f32>, 8>;
-    var force: array<vec2<f32>, 8>;
+    var change: array<vec2<f32>, MAX_FIELDS>;
+    var force: array<vec2<f32>, MAX_FIELDS>;
     var rec = Record(false, false, false, false, 0.0, 0.0, 0.0, false, 0.0);
     if rigid >= 0 {
         let r = u32(rigid);

@@ -195,6 +195,16 @@ fn beta_normal(beta: vec3<f32>) -> MaybeUnit {
     return unit(vec2<f32>(beta.x / params.cell_x, beta.y / params.cell_y));
 }
 
+// physics::regression::centroid_normal: from a's particle centroid to the
+// partner's, out of the linear pass's sums.
+fn centroid_normal(s: RegressionSums) -> MaybeUnit {
+    let na = f32(s.count.x);
+    let nb = f32(s.count.y);
+    let ca = vec2<f32>((s.m[2] - s.r.x) / (2.0 * na), (s.m[4] - s.r.y) / (2.0 * na));
+    let cb = vec2<f32>((s.m[2] + s.r.x) / (2.0 * nb), (s.m[4] + s.r.y) / (2.0 * nb));
+    return unit(vec2<f32>((cb.x - ca.x) * params.cell_x, (cb.y - ca.y) * params.cell_y));
+}
+
 // One pass of the fit over the particles node n sees: the lists of the
 // 3 x 3 nodes around it.
 fn regression_sums(n: u32, a: u32, partner: u32, logistic: bool, beta: vec3<f32>) -> RegressionSums {
@@ -259,12 +269,17 @@ fn regression_normal(n: u32, a: u32, partner: u32) -> Face {
         return no_face();
     }
     let lin = regression_solve(s, zero);
-    if !lin.ok {
-        return no_face();
+    var ln = MaybeUnit(vec2<f32>(0.0, 0.0), false);
+    if lin.ok {
+        ln = beta_normal(lin.x);
     }
-    let ln = beta_normal(lin.x);
     if !ln.ok {
-        return no_face();
+        // No fit: the line between the sides' centroids, and the gap along it.
+        let c = centroid_normal(s);
+        if !c.ok {
+            return no_face();
+        }
+        return Face(true, true, c.v, true, regression_separation(n, a, partner, c.v), false);
     }
     var beta = lin.x * REGRESSION_START;
     var nv = ln.v;

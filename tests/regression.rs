@@ -37,12 +37,13 @@ const BUDGET: u64 = 4_000_000;
 /// changes f32 results by round-off (~1e-7 per sum) that the dynamics carry and
 /// amplify: little in elastic bodies, much more where a node's contact
 /// decision can flip (stick/slip on a rigid floor: slide_flat, slide_ramp).
-const SPREAD: [(&str, f64); 14] = [
+const SPREAD: [(&str, f64); 15] = [
     ("bar_vibration", 2.0e-7),       // omega
     ("block_on_ramp", 9.9e-3),       // contact_nodes (the gap check takes a node in or out; omega 1.1e-3, vy 1.6e-4)
     ("disks_contact", 2.6e-5),       // penetration
     ("disks_single_field", 2.7e-6),  // omega
     ("ecap", 8.6e-1), // penetration (the billet's flow at the die's corners amplifies round-off to order one in penetration, vx and omega; strain energy 3.2e-2, plastic work 9.6e-4): a weak check here, tests/verification_plastic.rs checks the physics
+    ("grains", 1.05), // penetration (granular flow: order one in velocities and ω too over the full run); the default test compares a prefix, PREFIX_SPREAD
     ("identity_single", 4.2e-8), // omega
     ("identity_stick", 4.9e-8), // omega
     ("interface_shear", 3.5e-6), // omega
@@ -69,6 +70,22 @@ fn tolerance(scene: &str) -> f64 {
         .unwrap_or_else(|| panic!("{scene} has no measured spread"))
         .1;
     (5.0 * spread).max(1e-6)
+}
+
+/// Scenes whose full-length spread is of order one (granular flow carries
+/// round-off into every contact between grains), with the spread over the
+/// prefix the default test compares (`BUDGET`), measured the same way: there
+/// the check still has teeth.
+const PREFIX_SPREAD: [(&str, f64); 1] = [
+    ("grains", 4.2e-4), // low_mass_nodes, over steps 0..=812 of 8122 (omega 1.1e-7 with 1 thread)
+];
+
+/// The tolerance for a comparison over steps 0..=`steps`.
+fn tolerance_for(model: &Model, scene: &str, steps: u64) -> f64 {
+    match PREFIX_SPREAD.iter().find(|(s, _)| *s == scene) {
+        Some((_, spread)) if steps < model.n_steps => (5.0 * spread).max(1e-6),
+        _ => tolerance(scene),
+    }
 }
 
 fn stored_path(scene: &str) -> PathBuf {
@@ -274,7 +291,7 @@ fn regress(scene: &str) {
     } else {
         assert_eq!(new.rows.len(), stored.rows.len(), "{scene}: row count");
     }
-    let rtol = tolerance(scene);
+    let rtol = tolerance_for(&model, scene, steps);
     let s = compare(&stored, &new, rows, length(&model), rtol).unwrap_or_else(|e| panic!("{scene}: {e}"));
     if let Some((line, col, a, b, rel)) = &s.first_above {
         let (wc, (w, wl, wa, wb)) = s.worst();
@@ -304,6 +321,7 @@ regression_tests!(
     disks_contact,
     disks_single_field,
     ecap,
+    grains,
     identity_single,
     identity_stick,
     interface_shear,
@@ -376,6 +394,19 @@ fn thread_spread() {
             );
             if w.0 > tolerance(scene) {
                 over.push(format!("{scene} ({n} threads): {:.2e} > {:.0e}", w.0, tolerance(scene)));
+            }
+            if PREFIX_SPREAD.iter().any(|(s, _)| s == scene) {
+                let steps = prefix_steps(&model, BUDGET);
+                let p = compare(&stored, &new, rows_through(&stored, steps), length(&model), f64::INFINITY).unwrap_or_else(|e| panic!("{scene}: {e}"));
+                let (pc, pw) = p.worst();
+                eprintln!("{scene}: {n} threads, prefix to step {steps}: worst {:.3e} in {pc} at line {}", pw.0, pw.1);
+                if pw.0 > tolerance_for(&model, scene, steps) {
+                    over.push(format!(
+                        "{scene} ({n} threads, prefix): {:.2e} > {:.0e}",
+                        pw.0,
+                        tolerance_for(&model, scene, steps)
+                    ));
+                }
             }
         }
     }

@@ -270,3 +270,163 @@ fn plastic_material_errors() {
         &["no material is plastic"],
     );
 }
+
+/// `[multimaterial] fields = "body"` and the `field` key on bodies.
+#[test]
+fn body_field_errors() {
+    let base = r#"
+[run]
+end_time = 0.01
+output_interval = 0.001
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 1.0]
+cell = 0.05
+
+[[material]]
+name = "grain"
+kind = "elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "floor"
+kind = "rigid"
+
+[[body]]
+material = "grain"
+shape = { disk = { center = [0.3, 0.5], radius = 0.1 } }
+
+[[body]]
+material = "grain"
+shape = { disk = { center = [0.6, 0.5], radius = 0.1 } }
+
+[[body]]
+material = "floor"
+shape = { rect = { min = [0.0, 0.0], max = [1.0, 0.1] } }
+
+[multimaterial]
+fields = "body"
+
+[[contact]]
+law = "frictionless"
+"#;
+    let m = Model::build(&Scene::parse(base, "good.toml").unwrap()).unwrap();
+    let names: Vec<&str> = m.fields.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(names, ["grain#1", "grain#2", "floor"]);
+    assert!(m.fields[2].rigid && !m.fields[0].rigid);
+    let mode = base.replace("fields = \"body\"", "fields = \"grain\"");
+    check(&mode, Some("multimaterial.fields"), &["unknown field mode 'grain'", "\"body\""]);
+    // A row for a material against itself needs a field per body.
+    let row = "[[contact]]\nmaterials = [\"grain\", \"grain\"]\nlaw = \"stick\"\n";
+    Model::build(&Scene::parse(&format!("{base}\n{row}"), "good.toml").unwrap()).unwrap();
+    check(
+        &format!("{}\n{row}", base.replace("fields = \"body\"", "")),
+        Some("contact[1].materials"),
+        &["share one velocity field", "fields = \"body\""],
+    );
+    check(
+        &format!("{base}\n{row}normal = [1.0, 0.0]\n"),
+        Some("contact[1].normal"),
+        &["two different materials"],
+    );
+    let on_body = |text: &str, k: usize, field: &str| {
+        let mut parts: Vec<String> = text.split("[[body]]").map(str::to_string).collect();
+        parts[k + 1] = format!("\nfield = \"{field}\"{}", parts[k + 1]);
+        parts.join("[[body]]")
+    };
+    check(
+        &on_body(&base.replace("fields = \"body\"", ""), 0, "x"),
+        Some("body[0].field"),
+        &["only with [multimaterial] fields = \"body\""],
+    );
+    check(&on_body(base, 2, "x"), Some("body[2].field"), &["rigid body moves in its material's field"]);
+    check(
+        &on_body(base, 1, "grain#1"),
+        Some("body[1].field"),
+        &["'grain#1' is the field name mmpm gives body[0]"],
+    );
+    check(&on_body(base, 1, ""), Some("body[1].field"), &["is empty"]);
+    check(
+        &on_body(base, 1, "floor"),
+        Some("body[1].field"),
+        &["holds a rigid body (body[2]) and a deformable one"],
+    );
+    check(
+        &base.replace("kind = \"elastic\"", "kind = \"elastic\"\nfield = \"g\""),
+        Some("material[0].field"),
+        &["set per body, not per material"],
+    );
+    // Two bodies that name one field move as one: two fields in all.
+    let shared = on_body(&on_body(base, 0, "pair"), 1, "pair");
+    let m = Model::build(&Scene::parse(&shared, "good.toml").unwrap()).unwrap();
+    assert_eq!(m.fields.len(), 2);
+    // More bodies than fields: the message says how to group them.
+    let mut many = base.to_string();
+    for k in 0..15 {
+        many.push_str(&format!(
+            "\n[[body]]\nmaterial = \"grain\"\nshape = {{ disk = {{ center = [{:.3}, 0.8], radius = 0.02 }} }}\n",
+            0.05 + 0.06 * k as f64
+        ));
+    }
+    check(&many, Some("body"), &["18 velocity fields, more than the 16", "field = \"...\""]);
+}
+
+/// `[[pack]]`: disks placed at random in a region.
+#[test]
+fn pack_errors() {
+    let base = std::fs::read_to_string(common::scene_path("grains.toml")).unwrap();
+    let m = Model::build(&Scene::parse(&base, "good.toml").unwrap()).unwrap();
+    assert_eq!(m.fields.len(), 13);
+    let edit = |from: &str, to: &str| {
+        assert!(base.contains(from), "{from}");
+        base.replace(from, to)
+    };
+    check(
+        &edit("material = \"grain\"\nregion", "material = \"sand\"\nregion"),
+        Some("pack[0].material"),
+        &["unknown material 'sand'"],
+    );
+    check(
+        &edit("material = \"grain\"\nregion", "material = \"platen\"\nregion"),
+        Some("pack[0].material"),
+        &["rigid"],
+    );
+    check(
+        &edit("radius = [0.004, 0.006]", "radius = [0.006, 0.004]"),
+        Some("pack[0].radius"),
+        &["min ≤ max"],
+    );
+    check(&edit("radius = [0.004, 0.006]", "radius = [0.004]"), Some("pack[0].radius"), &["1 values"]);
+    check(
+        &edit("radius = [0.004, 0.006]", "radius = 0.0005"),
+        Some("pack[0].radius"),
+        &["less than a cell"],
+    );
+    check(&edit("count = 12", "count = 12\nfraction = 0.3"), Some("pack[0].fraction"), &["both given"]);
+    check(&edit("count = 12\n", ""), Some("pack[0].count"), &["no count or fraction"]);
+    check(&edit("count = 12", "fraction = 1.5"), Some("pack[0].fraction"), &["between 0 and 1"]);
+    check(
+        &edit("count = 12", "count = 400"),
+        Some("pack[0].count"),
+        &["asks for 400 disks", "found no room", "jams near 55%"],
+    );
+    check(
+        &edit("max = [0.05, 0.045]", "max = [0.06, 0.045]"),
+        Some("pack[0].region"),
+        &["outside the grid"],
+    );
+    check(&edit("seed = 2", "seed = -1"), Some("pack[0].seed"), &["≥ 0"]);
+    // Grains clear of the bodies: a wall across the region.
+    let wall = edit(
+        "[multimaterial]",
+        "[[body]]\nmaterial = \"platen\"\nshape = { rect = { min = [0.024, 0.0], max = [0.026, 0.045] } }\n\n[multimaterial]",
+    );
+    let m = Model::build(&Scene::parse(&wall, "good.toml").unwrap()).unwrap();
+    for b in m.scene.bodies.iter().filter(|b| b.material == 0) {
+        let mmpm::scene::Shape::Disk { center, radius } = b.shape else { panic!() };
+        assert!(center[0] + radius <= 0.024 || center[0] - radius >= 0.026, "{center:?} {radius}");
+    }
+}

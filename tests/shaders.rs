@@ -14,8 +14,8 @@ use mmpm::gpu::buffers::{GeometryGpu, TablesGpu};
 use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, over_region, region_kernels, stage_kernel, KernelSpec, NodeAccess, ShaderFile};
 use mmpm::gpu::prelude::{wgsl_constants, wgsl_prelude, WgslValue};
 use mmpm::gpu::AtomicsMode;
-use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, RigidSurface, StepConfig, StepParams};
-use mmpm::scene::{Method, MultimaterialSpec, Normals, RigidNormals, ShapeFunction};
+use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, RigidSurface, StepConfig, StepParams, MAX_FIELDS, MAX_MATERIALS};
+use mmpm::scene::{FieldMode, Method, MultimaterialSpec, Normals, RigidNormals, ShapeFunction};
 use mmpm::step::{stages, Stage};
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::mem::{offset_of, size_of};
@@ -156,7 +156,7 @@ fn configs() -> Vec<StepConfig> {
                 Normals::Logistic,
             ] {
                 for (dcheck, position) in [(false, None), (true, None), (true, Some(0.8))] {
-                    for (n_fields, has_rigid, rigid_geometry) in [(2, false, false), (3, true, false), (3, true, true)] {
+                    for (n_fields, has_rigid, rigid_geometry) in [(2, false, false), (3, true, false), (MAX_FIELDS as u32, true, true)] {
                         let contact = Some(MultimaterialSpec {
                             vmin: 0.0,
                             dcheck,
@@ -164,6 +164,7 @@ fn configs() -> Vec<StepConfig> {
                             rigid_normals: if rigid_geometry { RigidNormals::Geometry } else { RigidNormals::Particles },
                             rigid_bias: 1.0,
                             contact_position: position,
+                            fields: FieldMode::Material,
                         });
                         out.push(StepConfig {
                             method,
@@ -360,7 +361,10 @@ fn wgsl_structs_mirror_the_rust_layouts() {
     check_layout(&module, "Tables", size_of::<TablesGpu>(), fields!(TablesGpu: materials, laws));
     // The law table is a uniform array: its stride must be a multiple of 16.
     assert_eq!(size_of::<PairLaw>() % 16, 0);
-    assert_eq!(size_of::<TablesGpu>(), 16 * size_of::<MaterialGpu>() + 64 * size_of::<PairLaw>());
+    assert_eq!(
+        size_of::<TablesGpu>(),
+        MAX_MATERIALS * size_of::<MaterialGpu>() + MAX_FIELDS * MAX_FIELDS * size_of::<PairLaw>()
+    );
     assert_eq!(size_of::<PairLaw>(), 48);
 }
 

@@ -396,3 +396,27 @@ fn plastic_strain_colouring() {
     // The elastic disk is grey.
     assert_eq!(pixel_at(&img, &lay, [0.7, 0.25]), snapshot::ELASTIC_COLOR);
 }
+
+/// `body` colouring: two bodies of one material in their own fields
+/// (`fields = "body"`) get the palette's first two colours, where colouring
+/// by material paints both with the first; no colour bar.
+#[test]
+fn body_colouring_tells_bodies_of_one_material_apart() {
+    let text = SCENE.replacen("material = \"rubber\"", "material = \"steel\"", 1).replacen(
+        "[[material]]\nname = \"rubber\"\nkind = \"elastic\"\nE = 1e5\nnu = 0.3\nrho = 1000\n",
+        "",
+        1,
+    ) + "[multimaterial]\nfields = \"body\"\n[[contact]]\nlaw = \"frictionless\"\n";
+    let model = Model::build(&Scene::parse(&text, "snap.toml").unwrap()).unwrap();
+    assert_eq!(model.fields.len(), 2);
+    assert_eq!(model.scene.materials.len(), 1);
+    for (mode, disk) in [(SnapshotColor::Body, ORANGE), (SnapshotColor::Material, BLUE)] {
+        let st = style(mode);
+        let lay = Layout::new(&model, &st);
+        assert!(lay.colorbar.is_none(), "{mode:?} has no colour bar");
+        let img = snapshot::render(&model, &model.particles, &[], 0.0, &st);
+        keep(&format!("body_{mode:?}"), &img);
+        assert_solid(&img, &lay, [0.12, 0.12], [0.38, 0.28], BLUE, "block");
+        assert_solid(&img, &lay, [0.62, 0.18], [0.78, 0.32], disk, "disk");
+    }
+}

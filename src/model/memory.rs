@@ -279,19 +279,9 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     let bytes_per_particle = bytes_per_particle(scene);
     let particle_bytes = particles.saturating_mul(bytes_per_particle);
     let nodes = (g.cells[0] as u64 + 3) * (g.cells[1] as u64 + 3);
-    // Fields as velocity_fields() makes them (at most MAX_FIELDS + 1 are counted
-    // here; more are refused before anything is built).
-    let fields = if scene.multimaterial.is_none() {
-        1
-    } else {
-        let mut names: Vec<&str> = Vec::new();
-        for m in &scene.materials {
-            if !names.contains(&m.field.as_str()) {
-                names.push(&m.field);
-            }
-        }
-        names.len().max(1) as u64
-    };
+    // Fields as the model numbers them (more than MAX_FIELDS are refused
+    // before anything is built).
+    let fields = scene.field_names().len().max(1) as u64;
     let contact = scene.multimaterial.is_some() && fields > 1;
     let node_stride = if contact { node::STRIDE_CONTACT } else { node::STRIDE_SINGLE } as u64;
     // With a plastic material, the mean-dilatation cell sums (model::cell) too.

@@ -12,7 +12,7 @@ pub use memory::*;
 
 /// Most materials and fields the kernels' fixed-size tables hold.
 pub const MAX_MATERIALS: usize = 16;
-pub const MAX_FIELDS: usize = 8;
+pub const MAX_FIELDS: usize = 16;
 
 /// One material point. Mirrors `struct Particle` in shaders/common.wgsl.
 #[repr(C)]
@@ -361,17 +361,21 @@ impl Model {
                 "merge materials with equal properties",
             ));
         }
-        let (fields, material_field) = velocity_fields(scene)?;
+        let FieldLayout {
+            fields,
+            material_field,
+            body_field,
+        } = velocity_fields(scene)?;
         let nf = fields.len();
         let materials = material_table(scene, &material_field);
-        let laws = law_table(scene, &fields, &material_field)?;
-        let geometry = rigid_geometry(scene, &material_field)?;
+        let laws = law_table(scene, &fields, &body_field)?;
+        let geometry = rigid_geometry(scene, &body_field)?;
         crate::scene::check_step_count(scene)?;
         // Nothing large is allocated before the estimate is within the budget.
         let estimate = memory_estimate(scene);
         let budget = memory_budget(&scene.file)?;
         estimate.check(scene, &budget)?;
-        let particles = fill_particles(scene, &material_field, estimate.particle_limit(&budget))?;
+        let particles = fill_particles(scene, &body_field, estimate.particle_limit(&budget))?;
         let contact = scene.multimaterial.filter(|_| nf > 1);
         let config = StepConfig {
             method: scene.run.method,
@@ -492,7 +496,7 @@ fn invalid(scene: &Scene, key: &str, problem: String, fix: &str) -> SceneError {
 }
 
 /// Each rigid body's exact surface, for contact normals and gaps against it.
-fn rigid_geometry(scene: &Scene, material_field: &[u32]) -> Result<RigidGeometry, SceneError> {
+fn rigid_geometry(scene: &Scene, body_field: &[u32]) -> Result<RigidGeometry, SceneError> {
     let mut g = RigidGeometry::default();
     let rigid: Vec<&BodySpec> = scene.bodies.iter().filter(|b| scene.materials[b.material].is_rigid()).collect();
     let uses_geometry = scene.multimaterial.is_some_and(|m| m.rigid_normals == RigidNormals::Geometry);
@@ -508,46 +512,70 @@ fn rigid_geometry(scene: &Scene, material_field: &[u32]) -> Result<RigidGeometry
         ));
     }
     if uses_geometry {
-        for b in rigid {
-            g.push(&b.shape, material_field[b.material]);
+        for (b, &f) in scene.bodies.iter().zip(body_field).filter(|(b, _)| scene.materials[b.material].is_rigid()) {
+            g.push(&b.shape, f);
         }
     }
     Ok(g)
 }
 
-/// The velocity fields, in order of first appearance, and each material's
-/// field. Classic MPM (no `[multimaterial]`) has one field for everything.
-fn velocity_fields(scene: &Scene) -> Result<(Vec<Field>, Vec<u32>), SceneError> {
-    let mut fields: Vec<Field> = Vec::new();
-    let mut material_field = Vec::new();
-    for (mi, m) in scene.materials.iter().enumerate() {
-        let fi = match fields.iter().position(|f| f.name == m.field) {
-            Some(i) => i,
-            None => {
-                fields.push(Field {
-                    name: m.field.clone(),
-                    rigid: m.is_rigid(),
-                    rigid_material: m.is_rigid().then_some(mi),
-                });
-                fields.len() - 1
+/// The velocity fields (`Scene::field_names`), each material's field (its
+/// first body's) and each body's field. Classic MPM (no `[multimaterial]`) has
+/// one field for everything.
+fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
+    let names = scene.field_names();
+    let body_field: Vec<u32> = if scene.multimaterial.is_none() {
+        vec![0; scene.bodies.len()]
+    } else {
+        scene
+            .bodies
+            .iter()
+            .map(|b| names.iter().position(|n| *n == b.field).unwrap_or(0) as u32)
+            .collect()
+    };
+    let material_field: Vec<u32> = (0..scene.materials.len())
+        .map(|mi| scene.bodies.iter().position(|b| b.material == mi).map_or(0, |b| body_field[b]))
+        .collect();
+    let fields: Vec<Field> = names
+        .iter()
+        .enumerate()
+        .map(|(fi, n)| {
+            let rigid_material = (0..scene.materials.len()).find(|&mi| scene.materials[mi].is_rigid() && material_field[mi] as usize == fi);
+            Field {
+                name: n.to_string(),
+                rigid: rigid_material.is_some(),
+                rigid_material,
             }
-        };
-        material_field.push(fi as u32);
-    }
-    if scene.multimaterial.is_none() {
-        fields.truncate(1);
-        fields[0].name = "all".into();
-        material_field.iter_mut().for_each(|f| *f = 0);
-    }
+        })
+        .collect();
     if fields.len() > MAX_FIELDS {
+        let fix = if scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body) {
+            "give bodies that never touch one field with `field = \"...\"` on their [[body]] tables (sparse field slots per node, for many bodies, are not implemented yet)"
+        } else {
+            "put materials that never touch into one field with `field = \"...\"`"
+        };
         return Err(invalid(
             scene,
-            "material",
+            if scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body) {
+                "body"
+            } else {
+                "material"
+            },
             format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()),
-            "put materials that never touch into one field with `field = \"...\"`",
+            fix,
         ));
     }
-    Ok((fields, material_field))
+    Ok(FieldLayout {
+        fields,
+        material_field,
+        body_field,
+    })
+}
+
+struct FieldLayout {
+    fields: Vec<Field>,
+    material_field: Vec<u32>,
+    body_field: Vec<u32>,
 }
 
 /// Material constants as the kernels read them.
@@ -631,7 +659,7 @@ fn pair_law(l: ContactLaw) -> PairLaw {
 
 /// The contact law of every ordered field pair (nf × nf): pair rows override
 /// the default row; every pair of a multimaterial scene must have one.
-fn law_table(scene: &Scene, fields: &[Field], material_field: &[u32]) -> Result<Vec<PairLaw>, SceneError> {
+fn law_table(scene: &Scene, fields: &[Field], body_field: &[u32]) -> Result<Vec<PairLaw>, SceneError> {
     let nf = fields.len();
     let unset = PairLaw {
         law: u32::MAX,
@@ -641,9 +669,22 @@ fn law_table(scene: &Scene, fields: &[Field], material_field: &[u32]) -> Result<
     if let Some(def) = scene.contacts.iter().find(|r| r.materials.is_none()) {
         laws.iter_mut().for_each(|l| *l = pair_law(def.law));
     }
+    // A row applies to every pair of fields that hold bodies of its two
+    // materials (with fields = "body", a material's bodies are many fields).
+    let fields_of = |m: usize| -> Vec<usize> {
+        let mut out: Vec<usize> = scene
+            .bodies
+            .iter()
+            .zip(body_field)
+            .filter(|(b, _)| b.material == m)
+            .map(|(_, &f)| f as usize)
+            .collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    };
     for r in &scene.contacts {
         if let Some([a, b]) = r.materials {
-            let (fa, fb) = (material_field[a] as usize, material_field[b] as usize);
             let mut ab = pair_law(r.law);
             let mut ba = ab;
             if let Some(n) = r.normal {
@@ -652,8 +693,12 @@ fn law_table(scene: &Scene, fields: &[Field], material_field: &[u32]) -> Result<
                 ba.specified = 1;
                 ba.normal = [-n[0] as f32, -n[1] as f32];
             }
-            laws[fa * nf + fb] = ab;
-            laws[fb * nf + fa] = ba;
+            for fa in fields_of(a) {
+                for fb in fields_of(b).into_iter().filter(|&fb| fb != fa) {
+                    laws[fa * nf + fb] = ab;
+                    laws[fb * nf + fa] = ba;
+                }
+            }
         }
     }
     if let Some(mm) = scene.multimaterial {
@@ -897,7 +942,7 @@ fn thin_body_check(scene: &Scene, bi: usize, d: [f64; 2], count: usize) -> Resul
 
 /// `limit`: the most particles the memory budget allows in all (see
 /// [`MemoryEstimate::particle_limit`]); a scene that would exceed it is refused.
-fn fill_particles(scene: &Scene, material_field: &[u32], limit: usize) -> Result<Vec<Particle>, SceneError> {
+fn fill_particles(scene: &Scene, body_field: &[u32], limit: usize) -> Result<Vec<Particle>, SceneError> {
     let g = &scene.grid;
     let estimate: f64 = scene.bodies.iter().map(|b| estimate_body_particles(b, g)).sum();
     let mut out = Vec::with_capacity(((estimate * 1.02) as usize + 64).min(limit));
@@ -949,7 +994,7 @@ fn fill_particles(scene: &Scene, material_field: &[u32], limit: usize) -> Result
                     mass: (rho * vol0) as f32,
                     vol0: vol0 as f32,
                     material: b.material as u32,
-                    field: material_field[b.material],
+                    field: body_field[bi],
                 });
             }
         }

@@ -150,6 +150,29 @@ pub fn material_colors(model: &Model) -> Vec<[u8; 3]> {
         .collect()
 }
 
+/// A colour per velocity field for `color = "body"`: rigid fields grey, the
+/// others through the material palette in turn.
+pub fn field_colors(model: &Model) -> Vec<[u8; 3]> {
+    let mut n = 0usize;
+    model
+        .fields
+        .iter()
+        .map(|f| {
+            if f.rigid {
+                return RIGID_COLOR;
+            }
+            let c = PALETTE[n % PALETTE.len()];
+            let tint = (n / PALETTE.len()) % 2 == 1;
+            n += 1;
+            if tint {
+                c.map(|v| (v as f32 + 0.45 * (255.0 - v as f32)).round() as u8)
+            } else {
+                c
+            }
+        })
+        .collect()
+}
+
 /// Von Mises stress in plane strain from (xx, yy, xy, zz).
 pub fn von_mises(s: [f32; 4]) -> f64 {
     let [xx, yy, xy, zz] = s.map(|v| v as f64);
@@ -224,6 +247,15 @@ fn legend_items(model: &Model, style: &SnapshotStyle) -> Vec<Item> {
                 text: m.name.clone(),
             })
             .collect(),
+        SnapshotColor::Body => model
+            .fields
+            .iter()
+            .zip(field_colors(model))
+            .map(|(f, c)| Item {
+                swatch: Some(c),
+                text: f.name.clone(),
+            })
+            .collect(),
         mode => {
             let label = match mode {
                 SnapshotColor::Speed => "speed |v|",
@@ -280,7 +312,7 @@ impl Layout {
         let k = text_scale(width);
         let m = 4 * k;
         let lh = 12 * k;
-        let bar = style.color != SnapshotColor::Material;
+        let bar = !matches!(style.color, SnapshotColor::Material | SnapshotColor::Body);
         let panel = if bar { 4 * k + 8 * k + 4 * k + BAR_LABEL_CHARS * 6 * k } else { 0 };
         let mut plot_w = (width as i64 - 2 * m as i64 - panel as i64).max(width as i64 / 2) as u32;
         let mut plot_h = ((ly * plot_w as f64 / lx).round() as u32).max(1);
@@ -548,6 +580,8 @@ struct Colouring<'a> {
     /// The plastic states (`PlasticStrain` mode; empty without plastic materials).
     plastic: &'a [PlasticState],
     mat: Vec<[f32; 3]>,
+    /// Colours per field (`Body` mode).
+    field: Vec<[f32; 3]>,
     rigid: Vec<bool>,
     plastic_mat: Vec<bool>,
     range: (f64, f64),
@@ -562,7 +596,7 @@ impl Colouring<'_> {
             return None;
         }
         match self.mode {
-            SnapshotColor::Material => None,
+            SnapshotColor::Material | SnapshotColor::Body => None,
             SnapshotColor::Speed => Some(speed(p.v)),
             SnapshotColor::Stress => Some(von_mises(p.stress)),
             SnapshotColor::PlasticStrain => self.plastic_strain(i, p),
@@ -576,6 +610,9 @@ impl Colouring<'_> {
         let bad = BAD_COLOR.map(|v| v as f32);
         if m >= self.mat.len() {
             return bad;
+        }
+        if self.mode == SnapshotColor::Body {
+            return self.field.get(p.field as usize).copied().unwrap_or(bad);
         }
         if self.mode == SnapshotColor::Material || self.rigid[m] {
             return self.mat[m];
@@ -616,11 +653,12 @@ fn colouring<'a>(model: &Model, particles: &[Particle], plastic: &'a [PlasticSta
         mode: style.color,
         plastic,
         mat: material_colors(model).into_iter().map(|c| c.map(|v| v as f32)).collect(),
+        field: field_colors(model).into_iter().map(|c| c.map(|v| v as f32)).collect(),
         rigid: mats.iter().map(|m| m.is_rigid()).collect(),
         plastic_mat: model.materials.iter().map(|m| m.kind == KIND_PLASTIC).collect(),
         range: (0.0, 0.0),
     };
-    if style.color != SnapshotColor::Material {
+    if !matches!(style.color, SnapshotColor::Material | SnapshotColor::Body) {
         let fixed = match style.color {
             SnapshotColor::Speed => style.speed_range,
             SnapshotColor::Stress => style.stress_range,

@@ -30,8 +30,9 @@ pub struct ContactTally {
     pub no_normal_nodes: u64,
     /// Nodes skipped by the gap check's low-mass screen.
     pub low_mass_nodes: u64,
-    /// Largest interpenetration (−gap, m) at a node in contact after the
-    /// momentum update (pass 2); only with `dcheck`.
+    /// Largest interpenetration (−gap, m, as it stands, not predicted over
+    /// the step) at a node in contact after the momentum update (pass 2);
+    /// only with `dcheck`.
     pub max_penetration: f32,
     /// Kinetic energy removed by the tangential (friction or stick) part of the
     /// corrections after the momentum update, J.
@@ -440,7 +441,8 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
                 return PairResult::LowMass;
             }
         }
-        let mut gap = contact_gap(ctx.params, a, b, n, face);
+        let now = contact_gap(ctx.params, a, b, n, face);
+        let mut gap = now;
         let extrapolate = face.is_none_or(|f| f.gap.is_none() || f.extrapolate);
         if ctx.pass == ContactPass::PostUpdate && extrapolate {
             let dt = ctx.step.dt;
@@ -449,7 +451,9 @@ pub fn contact_pair(ctx: &ContactCtx, a: &Side, b: &Side, b_rigid: Option<[f32; 
         if !(gap < 0.0) {
             return PairResult::Separate;
         }
-        penetration = -gap;
+        // The overlap as it is, not as predicted: at a node where one side
+        // has a sliver of mass the prediction's acceleration is unbounded.
+        penetration = (-now).max(0.0);
     }
     // Tangential part of the stick change, and the change the law allows.
     let tan = [dp[0] - dn * n[0], dp[1] - dn * n[1]];

@@ -249,6 +249,16 @@ fn beta_normal(params: &Params, beta: [f32; 3]) -> Option<[f32; 2]> {
     unit([beta[0] / params.cell_x, beta[1] / params.cell_y])
 }
 
+/// The unit vector from a's particle centroid to the partner's, from the
+/// linear pass's sums (Σx over both sides and Σ side·x, in cells); `None`
+/// where the centroids coincide.
+fn centroid_normal(params: &Params, s: &RegressionSums) -> Option<[f32; 2]> {
+    let (na, nb) = (s.count[0] as f32, s.count[1] as f32);
+    let a = [(s.m[2] - s.r[0]) / (2.0 * na), (s.m[4] - s.r[1]) / (2.0 * na)];
+    let b = [(s.m[2] + s.r[0]) / (2.0 * nb), (s.m[4] + s.r[1]) / (2.0 * nb)];
+    unit([(b[0] - a[0]) * params.cell_x, (b[1] - a[1]) * params.cell_y])
+}
+
 /// One pass of the fit over the linked particles.
 pub fn regression_sums(q: &LinkedQuery, beta: Option<[f32; 3]>) -> RegressionSums {
     let mut s = RegressionSums::default();
@@ -288,16 +298,28 @@ pub fn regression_separation(q: &LinkedQuery, n: [f32; 2]) -> f32 {
 }
 
 /// The regression face of field a against its partner at a node: normal
-/// from a into the partner and the gap between their particles. `None` where
-/// a side has no particle the node sees or the fit is singular: the caller
-/// falls back to volume-gradient normals.
+/// from a into the partner and the gap between their particles. Where the fit
+/// has no solution (a few particles at a body's edge) the normal is the line
+/// between the two sides' centroids: the gap still comes from the particles,
+/// not from contact vectors, which measure a gap only between bodies that
+/// started touching. `None` where a side has no particle the node sees or
+/// the centroids coincide: the caller falls back to volume-gradient normals.
 pub fn regression_normal(q: &LinkedQuery) -> Option<Face> {
     let s = regression_sums(q, None);
     if s.count[0] == 0 || s.count[1] == 0 {
         return None;
     }
-    let lin = regression_solve(&s, [0.0; 3])?;
-    let linear_normal = beta_normal(q.params, lin)?;
+    let fit = regression_solve(&s, [0.0; 3]).and_then(|lin| beta_normal(q.params, lin).map(|n| (lin, n)));
+    let Some((lin, linear_normal)) = fit else {
+        // No fit (too few particles, or sides without a line between them):
+        // the line between the sides' centroids, and the particles' gap along it.
+        let n = centroid_normal(q.params, &s)?;
+        return Some(Face {
+            normal: Some(n),
+            gap: Some(regression_separation(q, n)),
+            extrapolate: false,
+        });
+    };
     let mut beta = lin.map(|b| b * REGRESSION_START);
     let mut n = linear_normal;
     for _ in 0..REGRESSION_ITERATIONS {

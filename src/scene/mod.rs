@@ -2,6 +2,7 @@
 //! key and the fix; nothing past this module sees the raw text.
 
 mod nairn;
+pub mod pack;
 pub mod raw;
 mod shapes;
 
@@ -335,6 +336,9 @@ pub struct BodySpec {
     pub velocity_sine: Option<SineVelocity>,
     pub particles_per_cell: u32,
     pub lattice: Lattice,
+    /// Name of the velocity field the body moves in: its material's field, or
+    /// with `fields = "body"` its own (or the `field` it names).
+    pub field: String,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -386,6 +390,17 @@ pub struct MultimaterialSpec {
     pub rigid_bias: f64,
     /// `None`: gaps from displacements; `Some(r)`: from positions with cutoff r.
     pub contact_position: Option<f64>,
+    /// What gets a velocity field of its own.
+    pub fields: FieldMode,
+}
+
+/// `[multimaterial] fields`: a velocity field per material (NairnMPM's
+/// multimaterial mode), or per body, so that bodies of one material (grains)
+/// contact each other instead of moving as one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FieldMode {
+    Material,
+    Body,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -432,6 +447,8 @@ pub enum SnapshotColor {
     Stress,
     /// Equivalent plastic strain of plastic materials (others grey).
     PlasticStrain,
+    /// A colour per velocity field: per body with `fields = "body"`.
+    Body,
 }
 
 #[derive(Debug, Clone)]
@@ -537,6 +554,24 @@ impl Scene {
     /// plastic state and the mean-dilatation stages run).
     pub fn has_plastic(&self) -> bool {
         self.materials.iter().any(MaterialSpec::is_plastic)
+    }
+
+    /// The velocity fields' names in the order the model numbers them: by
+    /// first appearance over the materials, or over the bodies with
+    /// `fields = "body"`. Without `[multimaterial]` there is one field.
+    pub fn field_names(&self) -> Vec<&str> {
+        let mut names: Vec<&str> = Vec::new();
+        let order: Vec<&str> = match self.multimaterial.map(|m| m.fields) {
+            None => return vec!["all"],
+            Some(FieldMode::Material) => self.materials.iter().map(|m| m.field.as_str()).collect(),
+            Some(FieldMode::Body) => self.bodies.iter().map(|b| b.field.as_str()).collect(),
+        };
+        for n in order {
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+        names
     }
 
     pub fn max_wave_speed(&self) -> f64 {
@@ -745,15 +780,20 @@ impl Validator<'_> {
                 ));
             }
         }
-        if raw.body.is_empty() {
+        if raw.body.is_empty() && raw.pack.is_empty() {
             return Err(self.err("body", "the scene defines no body", "add a [[body]] table with material and shape"));
         }
-        let bodies = raw
+        let mode = multimaterial.map(|m| m.fields);
+        let mut bodies = raw
             .body
             .into_iter()
             .enumerate()
-            .map(|(i, b)| self.body(i, b, &materials, &grid))
+            .map(|(i, b)| self.body(i, b, &materials, &grid, mode))
             .collect::<Result<Vec<_>, _>>()?;
+        for (k, p) in raw.pack.into_iter().enumerate() {
+            self.pack(k, p, &materials, &grid, &mut bodies)?;
+        }
+        self.body_fields(&mut bodies, &materials, mode)?;
         for (mi, m) in materials.iter().enumerate() {
             if !bodies.iter().any(|b| b.material == mi) {
                 return Err(self.err(
@@ -763,12 +803,12 @@ impl Validator<'_> {
                 ));
             }
         }
-        let contacts = self.contacts(raw.contact, &materials, multimaterial)?;
+        let contacts = self.contacts(raw.contact, &materials, &bodies, multimaterial)?;
         // The regression's gap is checked by default, but where every pair that
         // can meet has its normal written no regression runs, so nor does a check.
         let mut multimaterial = multimaterial;
         if let Some(m) = multimaterial.as_mut() {
-            if !dcheck_written && m.contact_position.is_none() && all_normals_specified(&materials, &contacts) {
+            if !dcheck_written && m.contact_position.is_none() && all_normals_specified(&materials, &bodies, &contacts) {
                 m.dcheck = false;
             }
         }
@@ -1242,7 +1282,182 @@ impl Validator<'_> {
         Ok((sy, hardening))
     }
 
-    fn body(&self, i: usize, b: RawBody, materials: &[MaterialSpec], grid: &GridSpec) -> Result<BodySpec, SceneError> {
+    /// Each body's velocity field. With `fields = "body"` a deformable body
+    /// without a `field` gets its own, named after its material and its place
+    /// among that material's bodies ("grain#3"); rigid bodies of one material
+    /// share its field (they move alike and never contact each other).
+    fn body_fields(&self, bodies: &mut [BodySpec], materials: &[MaterialSpec], mode: Option<FieldMode>) -> Result<(), SceneError> {
+        if mode != Some(FieldMode::Body) {
+            for b in bodies.iter_mut() {
+                b.field = materials[b.material].field.clone();
+            }
+            return Ok(());
+        }
+        if let Some(i) = materials.iter().position(|m| m.field != m.name) {
+            return Err(self.err(
+                format!("material[{i}].field"),
+                "with fields = \"body\" a field is set per body, not per material",
+                "move `field` to the [[body]] tables that should share it, or use fields = \"material\"",
+            ));
+        }
+        let mut auto = Vec::new();
+        for i in 0..bodies.len() {
+            let m = &materials[bodies[i].material];
+            if m.is_rigid() {
+                bodies[i].field = m.name.clone();
+            } else if bodies[i].field.is_empty() {
+                let k = bodies[..i].iter().filter(|o| o.material == bodies[i].material).count() + 1;
+                bodies[i].field = format!("{}#{k}", m.name);
+                auto.push(i);
+            }
+        }
+        for (i, b) in bodies.iter().enumerate() {
+            if auto.contains(&i) {
+                continue;
+            }
+            if let Some(&j) = auto.iter().find(|&&j| bodies[j].field == b.field) {
+                return Err(self.err(
+                    format!("body[{i}].field"),
+                    format!("'{}' is the field name mmpm gives body[{j}]", b.field),
+                    "choose another name",
+                ));
+            }
+            let rigid = |o: &BodySpec| materials[o.material].is_rigid();
+            if let Some(j) = bodies.iter().position(|o| o.field == b.field && rigid(o) != rigid(b)) {
+                let (r, d) = if rigid(b) { (i, j) } else { (j, i) };
+                return Err(self.err(
+                    format!("body[{d}].field"),
+                    format!("field '{}' holds a rigid body (body[{r}]) and a deformable one", b.field),
+                    "give the deformable body another field: a rigid material's bodies keep a field of their own",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `[[pack]]` k: its disks, appended to `bodies` as disk bodies on the
+    /// polar lattice, clear of the bodies already there.
+    fn pack(&self, k: usize, p: RawPack, materials: &[MaterialSpec], grid: &GridSpec, bodies: &mut Vec<BodySpec>) -> Result<(), SceneError> {
+        let key = |name: &str| format!("pack[{k}].{name}");
+        let mname = self.required(p.material, &key("material"), "add material = \"<name of a [[material]]>\"")?;
+        let material = materials.iter().position(|m| m.name == mname).ok_or_else(|| {
+            let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
+            self.err(
+                key("material"),
+                format!("unknown material '{mname}'"),
+                format!("use one of: {}", names.join(", ")),
+            )
+        })?;
+        if materials[material].is_rigid() {
+            return Err(self.err(
+                key("material"),
+                format!("'{mname}' is rigid; packed disks are deformable grains"),
+                "pack a deformable material, and draw rigid bodies with [[body]]",
+            ));
+        }
+        let region = self.required(
+            p.region,
+            &key("region"),
+            "add region = { rect = { min = [x, y], max = [x, y] } } or another shape",
+        )?;
+        let region = Shape::from_raw(region).map_err(|(kk, problem, fix)| self.err(key(&format!("region.{kk}")), problem, fix))?;
+        let (lo, hi) = region.bounds();
+        let gmax = grid.max();
+        if lo[0] < grid.origin[0] || lo[1] < grid.origin[1] || hi[0] > gmax[0] || hi[1] > gmax[1] {
+            return Err(self.err(
+                key("region"),
+                "reaches outside the grid",
+                "draw the region inside the grid, or enlarge grid.size",
+            ));
+        }
+        let cell = grid.cell[0].max(grid.cell[1]);
+        let radius = match self.required(p.radius, &key("radius"), "add radius = r, or radius = [min, max], in metres")? {
+            RawRadius::One(r) => (r, r),
+            RawRadius::Range(v) if v.len() == 2 => (v[0], v[1]),
+            RawRadius::Range(v) => {
+                return Err(self.err(key("radius"), format!("has {} values", v.len()), "give radius = r, or radius = [min, max]"));
+            }
+        };
+        if !(radius.0.is_finite() && radius.1.is_finite() && radius.0 > 0.0 && radius.0 <= radius.1) {
+            return Err(self.err(
+                key("radius"),
+                format!("must be > 0, with min ≤ max, got {radius:?}"),
+                "give radius = r, or radius = [min, max] with 0 < min ≤ max",
+            ));
+        }
+        if radius.0 < cell {
+            return Err(self.err(
+                key("radius"),
+                format!(
+                    "{} is less than a cell ({cell}): a grain that small has no surface the contact can see",
+                    radius.0
+                ),
+                "use radii of at least a cell (five or more for round grains), or a finer grid.cell",
+            ));
+        }
+        let amount = match (p.count, p.fraction) {
+            (Some(n), None) if (1..=1_000_000).contains(&n) => pack::Amount::Count(n as usize),
+            (Some(n), None) => return Err(self.err(key("count"), format!("must be 1 to 1,000,000, got {n}"), "give how many disks to place")),
+            (None, Some(f)) if f > 0.0 && f < 1.0 => pack::Amount::Fraction(f),
+            (None, Some(f)) => {
+                return Err(self.err(
+                    key("fraction"),
+                    format!("must be between 0 and 1, got {f}"),
+                    "give the share of the region's area to fill, e.g. 0.4 (random placement of equal disks jams near 0.55)",
+                ))
+            }
+            (Some(_), Some(_)) => return Err(self.err(key("fraction"), "count and fraction are both given", "keep one of them")),
+            (None, None) => {
+                return Err(self.err(
+                    key("count"),
+                    "no count or fraction",
+                    "add count = n, or fraction = f (share of the region's area)",
+                ))
+            }
+        };
+        let seed = p.seed.unwrap_or(1);
+        if seed < 0 {
+            return Err(self.err(key("seed"), format!("must be ≥ 0, got {seed}"), "give a whole number ≥ 0"));
+        }
+        let velocity = self.finite_pair(p.velocity.unwrap_or([0.0, 0.0]), &key("velocity"))?;
+        let ppc = p.particles_per_cell.unwrap_or(2);
+        if !(1..=8).contains(&ppc) {
+            return Err(self.err(
+                key("particles_per_cell"),
+                format!("must be 1 to 8 per direction, got {ppc}"),
+                "use 2 (4 particles per cell in 2D)",
+            ));
+        }
+        let obstacles: Vec<Shape> = bodies.iter().map(|b| b.shape.clone()).collect();
+        let disks = pack::place(&region, radius, amount, seed as u64, &obstacles).map_err(|j| {
+            let (name, asked) = match amount {
+                pack::Amount::Count(n) => ("count", format!("{n} disks")),
+                pack::Amount::Fraction(f) => ("fraction", format!("{:.0}% of the region", 100.0 * f)),
+            };
+            self.err(
+                key(name),
+                format!(
+                    "asks for {asked}, but after {} disks ({:.0}% of the region's area) the next found no room in {} tries (random placement of equal disks jams near 55%)",
+                    j.placed,
+                    100.0 * j.covered,
+                    pack::ATTEMPTS
+                ),
+                "ask for fewer disks or a smaller fraction, use smaller or more varied radii, or a larger region",
+            )
+        })?;
+        bodies.extend(disks.into_iter().map(|(center, radius)| BodySpec {
+            material,
+            shape: Shape::Disk { center, radius },
+            velocity,
+            velocity_sine: None,
+            particles_per_cell: ppc as u32,
+            lattice: Lattice::Polar,
+            field: String::new(),
+        }));
+        Ok(())
+    }
+
+    fn body(&self, i: usize, b: RawBody, materials: &[MaterialSpec], grid: &GridSpec, mode: Option<FieldMode>) -> Result<BodySpec, SceneError> {
         let key = |k: &str| format!("body[{i}].{k}");
         let mname = self.required(b.material, &key("material"), "add material = \"<name of a [[material]]>\"")?;
         let material = materials.iter().position(|m| m.name == mname).ok_or_else(|| {
@@ -1328,6 +1543,19 @@ impl Validator<'_> {
                 ))
             }
         };
+        let field = match b.field {
+            None => String::new(),
+            Some(_) if mode != Some(FieldMode::Body) => {
+                return Err(self.err(
+                    key("field"),
+                    "a body has a field of its own only with [multimaterial] fields = \"body\"; here a body moves in its material's field",
+                    "set fields = \"body\" in [multimaterial], or put `field` on the [[material]]",
+                ))
+            }
+            Some(_) if materials[material].is_rigid() => return Err(self.err(key("field"), "a rigid body moves in its material's field", "remove the key")),
+            Some(f) if f.trim().is_empty() => return Err(self.err(key("field"), "is empty", "give the field a name, or remove the key")),
+            Some(f) => f,
+        };
         Ok(BodySpec {
             material,
             shape,
@@ -1335,6 +1563,7 @@ impl Validator<'_> {
             velocity_sine,
             particles_per_cell: ppc as u32,
             lattice,
+            field,
         })
     }
 
@@ -1425,6 +1654,17 @@ impl Validator<'_> {
                 "set dcheck = true, or remove contact_position",
             ));
         }
+        let fields = match m.fields.as_deref() {
+            None | Some("material") => FieldMode::Material,
+            Some("body") => FieldMode::Body,
+            Some(other) => {
+                return Err(self.err(
+                    "multimaterial.fields",
+                    format!("unknown field mode '{other}'"),
+                    "use \"material\" (a velocity field per material, the default) or \"body\" (one per body)",
+                ))
+            }
+        };
         Ok(MultimaterialSpec {
             vmin,
             dcheck,
@@ -1432,10 +1672,17 @@ impl Validator<'_> {
             rigid_normals,
             rigid_bias,
             contact_position,
+            fields,
         })
     }
 
-    fn contacts(&self, rows: Vec<RawContact>, materials: &[MaterialSpec], multi: Option<MultimaterialSpec>) -> Result<Vec<ContactRow>, SceneError> {
+    fn contacts(
+        &self,
+        rows: Vec<RawContact>,
+        materials: &[MaterialSpec],
+        bodies: &[BodySpec],
+        multi: Option<MultimaterialSpec>,
+    ) -> Result<Vec<ContactRow>, SceneError> {
         if multi.is_none() && !rows.is_empty() {
             return Err(self.err(
                 "contact",
@@ -1563,11 +1810,23 @@ impl Validator<'_> {
                         })
                     };
                     let (ia, ib) = (find(&a)?, find(&b)?);
-                    if materials[ia].field == materials[ib].field {
+                    if !can_meet(bodies, ia, ib) {
+                        let fix = if ia == ib && multi.is_some_and(|m| m.fields == FieldMode::Material) {
+                            "set fields = \"body\" in [multimaterial] so that each body of the material has its own field, or remove the row"
+                        } else {
+                            "give them separate fields or remove the row"
+                        };
                         return Err(self.err(
                             key("materials"),
                             format!("'{a}' and '{b}' share one velocity field, so they cannot contact each other"),
-                            "give them separate fields or remove the row",
+                            fix,
+                        ));
+                    }
+                    if ia == ib && normal.is_some() {
+                        return Err(self.err(
+                            key("normal"),
+                            "a specified normal needs two different materials (it points from the first into the second)",
+                            "remove the normal, so the normal method finds it",
                         ));
                     }
                     Some([ia, ib])
@@ -1603,11 +1862,12 @@ impl Validator<'_> {
             "speed" => SnapshotColor::Speed,
             "stress" => SnapshotColor::Stress,
             "plastic_strain" => SnapshotColor::PlasticStrain,
+            "body" => SnapshotColor::Body,
             other => {
                 return Err(self.err(
                     "output.color",
                     format!("unknown colouring '{other}'"),
-                    "use material, speed, stress or plastic_strain",
+                    "use material, speed, stress, plastic_strain or body",
                 ))
             }
         };
@@ -1625,12 +1885,21 @@ impl Validator<'_> {
     }
 }
 
-/// Whether there are pairs of materials in different fields and every one has
-/// a contact row with a written `normal` (so no computed normal is ever used).
-fn all_normals_specified(materials: &[MaterialSpec], contacts: &[ContactRow]) -> bool {
+/// Whether bodies of materials a and b (a may equal b) sit in different
+/// velocity fields, so that the two can meet in contact.
+fn can_meet(bodies: &[BodySpec], a: usize, b: usize) -> bool {
+    bodies
+        .iter()
+        .filter(|x| x.material == a)
+        .any(|x| bodies.iter().any(|y| y.material == b && y.field != x.field))
+}
+
+/// Whether there are pairs of materials that can meet and every one has a
+/// contact row with a written `normal` (so no computed normal is ever used).
+fn all_normals_specified(materials: &[MaterialSpec], bodies: &[BodySpec], contacts: &[ContactRow]) -> bool {
     let pairs: Vec<(usize, usize)> = (0..materials.len())
-        .flat_map(|a| (a + 1..materials.len()).map(move |b| (a, b)))
-        .filter(|&(a, b)| materials[a].field != materials[b].field)
+        .flat_map(|a| (a..materials.len()).map(move |b| (a, b)))
+        .filter(|&(a, b)| can_meet(bodies, a, b))
         .collect();
     !pairs.is_empty()
         && pairs.iter().all(|&(a, b)| {

@@ -60,6 +60,8 @@ pub struct RawScene {
     pub material: Vec<RawMaterial>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub body: Vec<RawBody>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pack: Vec<RawPack>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub multimaterial: Option<RawMultimaterial>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -192,6 +194,38 @@ pub struct RawBody {
     pub particles_per_cell: Option<i64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lattice: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+}
+
+/// `[[pack]]`: disks placed at random in a region.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPack {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub material: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub region: Option<RawShape>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<RawRadius>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub count: Option<i64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<i64>,
+    #[serde(default, deserialize_with = "exact::option", skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particles_per_cell: Option<i64>,
+}
+
+/// `radius = r` or `radius = [min, max]`.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(untagged)]
+pub enum RawRadius {
+    One(f64),
+    Range(Vec<f64>),
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
@@ -253,6 +287,8 @@ pub struct RawMultimaterial {
     pub rigid_normals: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_position: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fields: Option<String>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]

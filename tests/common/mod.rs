@@ -108,6 +108,11 @@ pub fn run_on_steps(path: Path, model: &Model, steps: u64) -> Option<RunOutcome>
     run_with(path, model, Some(steps)).map(|(out, _)| out)
 }
 
+/// `run_on_steps`, also returning the final particles.
+pub fn run_on_steps_full(path: Path, model: &Model, steps: u64) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
+    run_with(path, model, Some(steps))
+}
+
 /// `run_on`, also returning the final particles.
 pub fn run_on_full(path: Path, model: &Model) -> Option<(RunOutcome, Vec<mmpm::model::Particle>)> {
     run_with(path, model, None)

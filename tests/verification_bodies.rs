@@ -1,0 +1,242 @@
+//! Many bodies of one material, each in its own velocity field
+//! (`[multimaterial] fields = "body"`, docs/verification.md V12) on both paths.
+
+mod common;
+use common::*;
+use mmpm::model::Particle;
+
+/// Mass-weighted centre and velocity of the particles `pick` selects.
+fn centre(ps: &[Particle], pick: impl Fn(&Particle) -> bool) -> ([f64; 2], [f64; 2], f64) {
+    let (mut m, mut x, mut v) = (0.0, [0.0; 2], [0.0; 2]);
+    for p in ps.iter().filter(|p| pick(p)) {
+        let w = p.mass as f64;
+        let pos = p.position();
+        m += w;
+        for k in 0..2 {
+            x[k] += w * pos[k] as f64;
+            v[k] += w * p.v[k] as f64;
+        }
+    }
+    ([x[0] / m, x[1] / m], [v[0] / m, v[1] / m], m)
+}
+
+/// The CPU path is deterministic: equal to the last bit. The GPU path's float
+/// atomics add in no fixed order, so two runs differ by rounding (measured on
+/// lavapipe: 2e-8 m, 2e-7 m/s at the end of V3): within 1e-6 m and 1e-5 m/s.
+fn same_particles(path: Path, a: &[Particle], b: &[Particle], what: &str) {
+    assert_eq!(a.len(), b.len());
+    for (p, q) in a.iter().zip(b) {
+        assert_eq!(p.field, q.field, "{what}");
+        if path == Path::Cpu {
+            assert_eq!((p.u, p.v), (q.u, q.v), "{path:?}: {what}");
+        } else {
+            let d = (0..2).map(|k| ((p.u[k] - q.u[k]).abs(), (p.v[k] - q.v[k]).abs()));
+            assert!(
+                d.clone().all(|(du, dv)| du < 1e-6 && dv < 1e-5),
+                "{path:?}: {what}: {:?} {:?} against {:?} {:?}",
+                p.u,
+                p.v,
+                q.u,
+                q.v
+            );
+        }
+    }
+}
+
+/// V3's two disks made of one material. With `fields = "body"` each disk has
+/// its own field and the run is V3's two-material run again: the same
+/// fields in the same order, so the same numbers (measured: identical to the
+/// last bit on the CPU path, to rounding on the GPU's). With the default `fields = "material"` the two
+/// share one field: single-field MPM, V3's single-field run to the last bit
+/// (they interact a cell early and rebound through the shared nodes, with no
+/// contact law).
+#[test]
+fn same_material_disks_bounce_only_with_body_fields() {
+    let one_material = [
+        ("material = \"disk_b\"", "material = \"disk_a\""),
+        ("[[material]]\nname = \"disk_b\"\nkind = \"elastic\"\nE = 1000.0\nnu = 0.3\nrho = 1000.0\n", ""),
+    ];
+    let body_mode = [one_material[0], one_material[1], ("[multimaterial]\n", "[multimaterial]\nfields = \"body\"\n")];
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some((two, two_ps)) = run_on_full(path, &variant("disks_contact.toml", &[])) else {
+            continue;
+        };
+        let (body, body_ps) = run_on_full(path, &variant("disks_contact.toml", &body_mode)).unwrap();
+        let (_, shared_ps) = run_on_full(path, &variant("disks_contact.toml", &one_material)).unwrap();
+        let a = |p: &Particle| p.x0[0] < 0.5;
+        let b = |p: &Particle| p.x0[0] > 0.5;
+        let (_, va, _) = centre(&body_ps, a);
+        let (_, vb, _) = centre(&body_ps, b);
+        let (_, va2, _) = centre(&two_ps, a);
+        println!("{path:?}: body fields: disk velocities {va:?} {vb:?}; two materials {va2:?}");
+        assert!(
+            va[0] < -0.05 && va[1] < -0.05 && vb[0] > 0.05 && vb[1] > 0.05,
+            "{path:?}: the disks did not bounce apart"
+        );
+        same_particles(path, &body_ps, &two_ps, "body fields against V3's two-material run");
+        let (e_body, e_two) = (
+            body.material_rows(0).last().unwrap().kinetic_energy,
+            two.material_rows(0).last().unwrap().kinetic_energy,
+        );
+        let e_two_total = e_two + two.material_rows(1).last().unwrap().kinetic_energy;
+        assert!(
+            (e_body / e_two_total - 1.0).abs() < 1e-5,
+            "{path:?}: kinetic energy {e_body} against {e_two_total}"
+        );
+        // One field: single-field MPM, V3's single-field run to the last bit
+        // (no contact law acts; the disks meet as one body, from a cell early).
+        let (_, single_ps) = run_on_full(path, &variant("disks_single_field.toml", &[])).unwrap();
+        same_particles(path, &shared_ps, &single_ps, "one material in one field against V3's single-field run");
+        let (_, sa, _) = centre(&shared_ps, a);
+        println!("{path:?}: one field: disk a ends at {sa:?} (single-field MPM, as V3)");
+    }
+}
+
+/// A column of ten disks (R = 10 mm, 5 cells, E = 0.25 MPa) of one material
+/// on a rigid floor between the grid's slip walls (which keep the frictionless
+/// stack from toppling), gravity ramped in over 0.1 s, every other setting at
+/// its default but `fields = "body"`: eleven fields.
+fn disk_column() -> mmpm::Model {
+    let mut text = String::from(
+        r#"
+[run]
+end_time = 0.25
+output_interval = 0.005
+gravity = [0.0, -9.80665]
+gravity_ramp = 0.1
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.02, 0.23]
+cell = 0.002
+bc = { left = "slip", right = "slip" }
+
+[[material]]
+name = "grain"
+kind = "elastic"
+E = 2.5e5
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "floor"
+kind = "rigid"
+
+[[body]]
+material = "floor"
+shape = { rect = { min = [0.0, 0.0], max = [0.02, 0.01] } }
+
+[multimaterial]
+fields = "body"
+
+[[contact]]
+law = "frictionless"
+"#,
+    );
+    for k in 0..10 {
+        text.push_str(&format!(
+            "\n[[body]]\nmaterial = \"grain\"\nshape = {{ disk = {{ center = [0.01, {:.3}], radius = 0.01 }} }}\n",
+            0.02 + 0.02 * k as f64
+        ));
+    }
+    model(&parse(&text))
+}
+
+/// The column's vertical momentum balance from `t1` on (gravity at full
+/// strength): its momentum change against the impulse of the floor (the
+/// reaction in history.csv, a per-step mean over each output interval) and of
+/// gravity, as a fraction of the gravity impulse.
+fn momentum_closure(out: &mmpm::sim::RunOutcome, t1: f64) -> f64 {
+    let (grain, floor) = (out.material_rows(0), out.material_rows(1));
+    let weight = grain[0].mass * G;
+    let k1 = grain.iter().position(|r| r.time >= t1 - 1e-9).unwrap();
+    let (mut impulse, mut span) = (0.0, 0.0);
+    for k in k1 + 1..grain.len() {
+        let dt = grain[k].time - grain[k - 1].time;
+        impulse -= floor[k].f[1] * dt;
+        span += dt;
+    }
+    let dp = grain.last().unwrap().p[1] - grain[k1].p[1];
+    (dp - (impulse - weight * span)) / (weight * span)
+}
+
+/// The column at rest: the floor's reaction averaged over 0.1–0.25 s against
+/// the weight (the stack still rings by ±7% of it), the momentum balance,
+/// and the disks' interpenetration (their centres against 2R; the contact
+/// flattening is part of it). The GPU path runs the first 600 steps
+/// (lavapipe takes about 10 ms a step here) against the CPU's.
+#[test]
+fn disk_column_rests_on_the_floor() {
+    let m = disk_column();
+    assert_eq!(m.fields.len(), 11);
+    let h = 0.002;
+    let (out, ps) = run_on_full(Path::Cpu, &m).unwrap();
+    let grain = out.material_rows(0);
+    let weight = grain[0].mass * G;
+    let floor: Vec<f64> = out.material_rows(1).iter().filter(|r| r.time > 0.1 + 1e-9).map(|r| r.f[1]).collect();
+    let err = -floor.iter().sum::<f64>() / floor.len() as f64 / weight - 1.0;
+    let closure = momentum_closure(&out, 0.1);
+    let centres: Vec<[f64; 2]> = (1..=10).map(|f| centre(&ps, |p| p.field == f).0).collect();
+    let overlap = centres
+        .windows(2)
+        .map(|w| 0.02 - (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .fold(f64::MIN, f64::max);
+    let into_floor = 0.01 - (centres[0][1] - 0.01);
+    println!(
+        "CPU: floor reaction {:+.2}% of the weight; momentum balance closes to {:+.2e} of the gravity impulse; neighbours' centres at most {:.3} cells closer than 2R, the bottom disk's {:.3} cells closer than R to the floor",
+        100.0 * err,
+        closure,
+        overlap / h,
+        into_floor / h
+    );
+    assert!(err.abs() < 0.02, "floor reaction {:+.2}% of the weight (bound 2%)", 100.0 * err);
+    assert!(closure.abs() < 1e-3, "momentum balance off by {closure:+.2e} of the gravity impulse");
+    assert!(
+        overlap < 0.5 * h && into_floor < 0.5 * h,
+        "disks interpenetrate by {:.2} cells",
+        overlap.max(into_floor) / h
+    );
+    let steps = 600;
+    let Some((_, gpu)) = run_on_steps_full(Path::Gpu, &m, steps) else { return };
+    let (_, cpu) = run_on_steps_full(Path::Cpu, &m, steps).unwrap();
+    let d = (1..=10u32)
+        .map(|f| {
+            let (a, b) = (centre(&cpu, |p| p.field == f), centre(&gpu, |p| p.field == f));
+            ((a.0[0] - b.0[0]).hypot(a.0[1] - b.0[1]), (a.1[0] - b.1[0]).hypot(a.1[1] - b.1[1]))
+        })
+        .fold((0.0f64, 0.0f64), |m, x| (m.0.max(x.0), m.1.max(x.1)));
+    let fall = centre(&cpu, |p| p.field == 10).1[1];
+    println!(
+        "GPU − CPU after {steps} steps: disk centres within {:.2e} cells, velocities within {:.2e} m/s (top disk moving at {fall:.3e} m/s)",
+        d.0 / h,
+        d.1
+    );
+    assert!(d.0 < 0.01 * h, "CPU and GPU disk centres differ by {:.3} cells", d.0 / h);
+}
+
+/// `[[pack]]` places the same grains from the same seed, other grains from
+/// another, none overlapping (the model refuses overlapping bodies), each
+/// grain in its own field.
+#[test]
+fn pack_is_reproducible_from_its_seed() {
+    let a = model(&load("grains.toml"));
+    let b = model(&load("grains.toml"));
+    let c = variant("grains.toml", &[("seed = 2", "seed = 3")]);
+    let centres = |m: &mmpm::Model| -> Vec<[f64; 2]> {
+        m.scene
+            .bodies
+            .iter()
+            .filter_map(|b| match b.shape {
+                mmpm::scene::Shape::Disk { center, .. } => Some(center),
+                _ => None,
+            })
+            .collect()
+    };
+    assert_eq!(centres(&a).len(), 12);
+    assert_eq!(centres(&a), centres(&b));
+    assert_ne!(centres(&a), centres(&c));
+    assert_eq!(a.particles.len(), b.particles.len());
+    assert!(a.particles.iter().zip(&b.particles).all(|(p, q)| p.x0 == q.x0 && p.field == q.field));
+    let fields: std::collections::BTreeSet<u32> = a.particles.iter().filter(|p| p.material == 0).map(|p| p.field).collect();
+    assert_eq!(fields.len(), 12);
+}
