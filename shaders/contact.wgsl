@@ -578,6 +578,28 @@ fn correct_node(n: u32) {
                 force[a] = res.force;
             }
         }
+        // The changes against each lumped rest need not sum to zero: take
+        // their sum back from every field in proportion to its mass, the
+        // least change of kinetic energy that conserves momentum
+        // (physics::contact::conserve_momentum). Not for owngrad, which by
+        // its definition (NairnMPM's) leaves each field to its own normal.
+        if NORMALS != NORMALS_OWNGRAD {
+            var mt = 0.0;
+            var sd = vec2<f32>(0.0, 0.0);
+            var sf = vec2<f32>(0.0, 0.0);
+            for (var k = 0u; k < nd; k++) {
+                let a = deformable[k];
+                mt += side[a].m;
+                sd += change[a];
+                sf += force[a];
+            }
+            for (var k = 0u; k < nd; k++) {
+                let a = deformable[k];
+                let w = side[a].m / mt;
+                change[a] = change[a] - w * sd;
+                force[a] = force[a] - w * sf;
+            }
+        }
     }
     // The tally keeps the post-update pass only, as cpu::CpuSolver::contact_correct
     // does (it adds the node tallies of pass 2 alone, penetration included).

@@ -240,3 +240,108 @@ fn pack_is_reproducible_from_its_seed() {
     let fields: std::collections::BTreeSet<u32> = a.particles.iter().filter(|p| p.material == 0).map(|p| p.field).collect();
     assert_eq!(fields.len(), 12);
 }
+
+/// Three disks of one material (fields = "body", V3's material and grid)
+/// meeting at one point from 120° apart at unequal speeds, every contact
+/// setting at its default: at nodes where all three fields meet, each is
+/// corrected against the lumped rest of the others, and the sum of those
+/// changes is taken back from the fields by mass
+/// (`physics::contact::conserve_momentum`). Measured: the largest change of
+/// the total nodal momentum in one contact pass, as a fraction of one disk's
+/// momentum, 3.7e-9 (CPU) and 3.8e-9 (GPU), and the drift of the disks'
+/// total momentum over the run, 1.2e-7 and 8e-8. Without the correction they
+/// were 7.6e-3 and 0.11. The disks rebound outwards.
+#[test]
+fn three_fields_at_a_node_momentum() {
+    use mmpm::model::node;
+    use mmpm::step::{stages, Stage};
+    let mut text = String::from(
+        r#"
+[run]
+end_time = 2.5
+output_interval = 0.05
+cfl = 0.4
+
+[grid]
+origin = [0.0, 0.0]
+size = [1.0, 1.0]
+cells = [20, 20]
+
+[[material]]
+name = "disk"
+kind = "elastic"
+E = 1000.0
+nu = 0.3
+rho = 1000.0
+
+[multimaterial]
+fields = "body"
+
+[[contact]]
+law = "frictionless"
+"#,
+    );
+    let speeds = [0.1, 0.12, 0.08];
+    for (k, s) in speeds.iter().enumerate() {
+        let a = std::f64::consts::TAU * k as f64 / 3.0 + 0.3;
+        let (c, v) = ([0.5 + 0.2 * a.cos(), 0.5 + 0.2 * a.sin()], [-s * a.cos(), -s * a.sin()]);
+        text.push_str(&format!(
+            "\n[[body]]\nmaterial = \"disk\"\nshape = {{ disk = {{ center = [{:.6}, {:.6}], radius = 0.15 }} }}\nvelocity = [{:.6}, {:.6}]\n",
+            c[0], c[1], v[0], v[1]
+        ));
+    }
+    let m = model(&parse(&text));
+    let disk_p = m.particles.iter().filter(|p| p.field == 0).map(|p| p.mass as f64).sum::<f64>() * 0.1;
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some(mut s) = solver_on(path, &m) else { continue };
+        let (stride, nf) = (m.config.node_stride(), m.params.n_fields as usize);
+        let p0 = total_momentum(&s.particles().unwrap());
+        let (mut worst, mut three) = (0.0f64, 0usize);
+        for k in 0..m.n_steps {
+            s.set_time(k as f64 * m.dt);
+            for stage in stages(&m.config) {
+                let contact = matches!(stage, Stage::ContactCorrect(_));
+                let before = if contact { s.nodes().unwrap() } else { Vec::new() };
+                s.run_stage(stage).expect("stage");
+                if contact {
+                    let after = s.nodes().unwrap();
+                    let mut d = [0.0f64; 2];
+                    for (nb, na) in before.chunks(stride * nf).zip(after.chunks(stride * nf)) {
+                        if nb == na {
+                            continue;
+                        }
+                        if nb.chunks(stride).filter(|q| q[node::MASS] > 0.0).count() >= 3 {
+                            three += 1;
+                        }
+                        for (qb, qa) in nb.chunks(stride).zip(na.chunks(stride)) {
+                            d[0] += qa[node::PX] as f64 - qb[node::PX] as f64;
+                            d[1] += qa[node::PY] as f64 - qb[node::PY] as f64;
+                        }
+                    }
+                    worst = worst.max(d[0].hypot(d[1]) / disk_p);
+                }
+            }
+        }
+        let p1 = total_momentum(&s.particles().unwrap());
+        let drift = (p1[0] - p0[0]).hypot(p1[1] - p0[1]) / disk_p;
+        println!(
+            "{path:?}: {three} node-passes changed a node with three fields; largest change of the total nodal momentum in one pass {worst:.2e} of a disk's momentum; total momentum drift over the run {drift:.2e}"
+        );
+        assert!(three > 0, "no node held the three fields");
+        assert!(
+            worst < 1e-6 && drift < 1e-5,
+            "{path:?}: momentum error {worst:.2e} per pass, {drift:.2e} over the run"
+        );
+        let ps = s.particles().unwrap();
+        for f in 0..3u32 {
+            let (x, v, _) = centre(&ps, |p| p.field == f);
+            let outward = (x[0] - 0.5) * v[0] + (x[1] - 0.5) * v[1];
+            assert!(outward > 0.0, "{path:?}: disk {f} still moves inwards: centre {x:?}, velocity {v:?}");
+        }
+    }
+}
+
+fn total_momentum(ps: &[Particle]) -> [f64; 2] {
+    ps.iter()
+        .fold([0.0; 2], |a, p| [a[0] + p.mass as f64 * p.v[0] as f64, a[1] + p.mass as f64 * p.v[1] as f64])
+}

@@ -5,7 +5,8 @@
 use super::CpuSolver;
 use crate::model::{node, MAX_FIELDS};
 use crate::physics::contact::{
-    contact_pair, interface_area_scale, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult, INTERFACE_THIN_SCALE,
+    conserve_momentum, contact_pair, interface_area_scale, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult,
+    INTERFACE_THIN_SCALE,
 };
 use crate::physics::regression::Linking;
 use crate::scene::Normals;
@@ -107,6 +108,11 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
             let k = a * nf + main;
             let res = contact_pair(ctx, &side[a], &rest, None, face, &ctx.laws[k], ctx.area_scale[k]);
             record(res, k, &mut change[a], &mut force[a]);
+        }
+        // Not for owngrad, which by its definition (NairnMPM's) leaves each
+        // field to its own normal.
+        if ctx.spec.normals != Normals::OwnGrad {
+            conserve_momentum(&side, deformable, &mut change, &mut force);
         }
     }
     if no_normal {

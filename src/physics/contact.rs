@@ -580,6 +580,30 @@ pub fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_r
 
 /// The fields of `others` except `a`, lumped into one partner, and the one
 /// with the most mass (whose law with `a` applies).
+/// Three or more deformable fields, each corrected against the lumped rest of
+/// the others: those changes (and interface forces) need not sum to zero, so
+/// their sum is taken back from every field in proportion to its mass, the
+/// least change of kinetic energy that conserves momentum. Measured on three
+/// disks meeting at a point: without it the total momentum drifted by 11% of
+/// one disk's (tests/verification_bodies.rs).
+pub fn conserve_momentum(side: &[Side; MAX_FIELDS], fields: &[usize], change: &mut [[f32; 2]; MAX_FIELDS], force: &mut [[f32; 2]; MAX_FIELDS]) {
+    let mt: f32 = fields.iter().map(|&a| side[a].m).sum();
+    let (mut sd, mut sf) = ([0.0f32; 2], [0.0f32; 2]);
+    for &a in fields {
+        for k in 0..2 {
+            sd[k] += change[a][k];
+            sf[k] += force[a][k];
+        }
+    }
+    for &a in fields {
+        let w = side[a].m / mt;
+        for k in 0..2 {
+            change[a][k] -= w * sd[k];
+            force[a][k] -= w * sf[k];
+        }
+    }
+}
+
 pub fn lumped_rest(side: &[Side; MAX_FIELDS], a: usize, others: impl Iterator<Item = usize>) -> (Side, usize) {
     let mut rest = Side::default();
     let mut main = a;
