@@ -138,16 +138,21 @@ pub fn material_colors(model: &Model) -> Vec<[u8; 3]> {
             if m.is_rigid() {
                 return RIGID_COLOR;
             }
-            let c = PALETTE[n % PALETTE.len()];
-            let tint = (n / PALETTE.len()) % 2 == 1;
             n += 1;
-            if tint {
-                c.map(|v| (v as f32 + 0.45 * (255.0 - v as f32)).round() as u8)
-            } else {
-                c
-            }
+            palette_entry(n - 1)
         })
         .collect()
+}
+
+/// The n-th deformable colour: the palette in turn, tinted on every second
+/// round so that neighbours in a long list still differ.
+fn palette_entry(n: usize) -> [u8; 3] {
+    let c = PALETTE[n % PALETTE.len()];
+    if (n / PALETTE.len()) % 2 == 1 {
+        c.map(|v| (v as f32 + 0.45 * (255.0 - v as f32)).round() as u8)
+    } else {
+        c
+    }
 }
 
 /// A colour per velocity field for `color = "body"`: rigid fields grey, the
@@ -161,14 +166,8 @@ pub fn field_colors(model: &Model) -> Vec<[u8; 3]> {
             if f.rigid {
                 return RIGID_COLOR;
             }
-            let c = PALETTE[n % PALETTE.len()];
-            let tint = (n / PALETTE.len()) % 2 == 1;
             n += 1;
-            if tint {
-                c.map(|v| (v as f32 + 0.45 * (255.0 - v as f32)).round() as u8)
-            } else {
-                c
-            }
+            palette_entry(n - 1)
         })
         .collect()
 }
