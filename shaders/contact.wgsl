@@ -467,6 +467,34 @@ fn record(r: Record, res: PairResult) -> Record {
     return o;
 }
 
+// physics::contact::conserve_momentum: the changes against each lumped rest
+// (and the interface forces) need not sum to zero; take their sum back from
+// every deformable field in proportion to its mass, the least change of
+// kinetic energy that conserves momentum.
+fn conserve_momentum(
+    side: ptr<function, array<Side, MAX_FIELDS>>,
+    deformable: ptr<function, array<u32, MAX_FIELDS>>,
+    nd: u32,
+    change: ptr<function, array<vec2<f32>, MAX_FIELDS>>,
+    force: ptr<function, array<vec2<f32>, MAX_FIELDS>>,
+) {
+    var mt = 0.0;
+    var sd = vec2<f32>(0.0, 0.0);
+    var sf = vec2<f32>(0.0, 0.0);
+    for (var k = 0u; k < nd; k++) {
+        let a = (*deformable)[k];
+        mt += (*side)[a].m;
+        sd += (*change)[a];
+        sf += (*force)[a];
+    }
+    for (var k = 0u; k < nd; k++) {
+        let a = (*deformable)[k];
+        let w = (*side)[a].m / mt;
+        (*change)[a] = (*change)[a] - w * sd;
+        (*force)[a] = (*force)[a] - w * sf;
+    }
+}
+
 // Correct one node's fields in place.
 fn correct_node(n: u32) {
     var side: array<Side, MAX_FIELDS>;
@@ -578,27 +606,10 @@ fn correct_node(n: u32) {
                 force[a] = res.force;
             }
         }
-        // The changes against each lumped rest need not sum to zero: take
-        // their sum back from every field in proportion to its mass, the
-        // least change of kinetic energy that conserves momentum
-        // (physics::contact::conserve_momentum). Not for owngrad, which by
-        // its definition (NairnMPM's) leaves each field to its own normal.
+        // Not for owngrad, which by its definition (NairnMPM's) leaves each
+        // field to its own normal.
         if NORMALS != NORMALS_OWNGRAD {
-            var mt = 0.0;
-            var sd = vec2<f32>(0.0, 0.0);
-            var sf = vec2<f32>(0.0, 0.0);
-            for (var k = 0u; k < nd; k++) {
-                let a = deformable[k];
-                mt += side[a].m;
-                sd += change[a];
-                sf += force[a];
-            }
-            for (var k = 0u; k < nd; k++) {
-                let a = deformable[k];
-                let w = side[a].m / mt;
-                change[a] = change[a] - w * sd;
-                force[a] = force[a] - w * sf;
-            }
+            conserve_momentum(&side, &deformable, nd, &change, &force);
         }
     }
     // The tally keeps the post-update pass only, as cpu::CpuSolver::contact_correct

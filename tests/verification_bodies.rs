@@ -254,7 +254,6 @@ fn pack_is_reproducible_from_its_seed() {
 #[test]
 fn three_fields_at_a_node_momentum() {
     use mmpm::model::node;
-    use mmpm::step::{stages, Stage};
     let mut text = String::from(
         r#"
 [run]
@@ -297,31 +296,22 @@ law = "frictionless"
         let (stride, nf) = (m.config.node_stride(), m.params.n_fields as usize);
         let p0 = total_momentum(&s.particles().unwrap());
         let (mut worst, mut three) = (0.0f64, 0usize);
-        for k in 0..m.n_steps {
-            s.set_time(k as f64 * m.dt);
-            for stage in stages(&m.config) {
-                let contact = matches!(stage, Stage::ContactCorrect(_));
-                let before = if contact { s.nodes().unwrap() } else { Vec::new() };
-                s.run_stage(stage).expect("stage");
-                if contact {
-                    let after = s.nodes().unwrap();
-                    let mut d = [0.0f64; 2];
-                    for (nb, na) in before.chunks(stride * nf).zip(after.chunks(stride * nf)) {
-                        if nb == na {
-                            continue;
-                        }
-                        if nb.chunks(stride).filter(|q| q[node::MASS] > 0.0).count() >= 3 {
-                            three += 1;
-                        }
-                        for (qb, qa) in nb.chunks(stride).zip(na.chunks(stride)) {
-                            d[0] += qa[node::PX] as f64 - qb[node::PX] as f64;
-                            d[1] += qa[node::PY] as f64 - qb[node::PY] as f64;
-                        }
-                    }
-                    worst = worst.max(d[0].hypot(d[1]) / disk_p);
+        each_contact_pass(s.as_mut(), &m, |before, after| {
+            let mut d = [0.0f64; 2];
+            for (nb, na) in before.chunks(stride * nf).zip(after.chunks(stride * nf)) {
+                if nb == na {
+                    continue;
+                }
+                if nb.chunks(stride).filter(|q| q[node::MASS] > 0.0).count() >= 3 {
+                    three += 1;
+                }
+                for (qb, qa) in nb.chunks(stride).zip(na.chunks(stride)) {
+                    d[0] += qa[node::PX] as f64 - qb[node::PX] as f64;
+                    d[1] += qa[node::PY] as f64 - qb[node::PY] as f64;
                 }
             }
-        }
+            worst = worst.max(d[0].hypot(d[1]) / disk_p);
+        });
         let p1 = total_momentum(&s.particles().unwrap());
         let drift = (p1[0] - p0[0]).hypot(p1[1] - p0[1]) / disk_p;
         println!(

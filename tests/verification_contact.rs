@@ -311,7 +311,6 @@ fn v3_disks_bounce_apart() {
 #[test]
 fn v8_contact_momentum_by_normal_method() {
     use mmpm::model::node;
-    use mmpm::step::{stages, Stage};
     for path in [Path::Cpu, Path::Gpu] {
         let mut errors = Vec::new();
         for normals in ["maxgrad", "maxvol", "avggrad", "owngrad", "logistic"] {
@@ -343,22 +342,14 @@ fn v8_contact_momentum_by_normal_method() {
                 (d, ulp)
             };
             let mut worst = 0.0f64;
-            for k in 0..m.n_steps {
-                s.set_time(k as f64 * m.dt);
-                for stage in stages(&m.config) {
-                    let contact = matches!(stage, Stage::ContactCorrect(_));
-                    let before = if contact { s.nodes().unwrap() } else { Vec::new() };
-                    s.run_stage(stage).expect("stage");
-                    if contact {
-                        let (d, ulp) = change(&before, &s.nodes().unwrap());
-                        for c in 0..2 {
-                            if ulp[c] > 0.0 {
-                                worst = worst.max(d[c].abs() / ulp[c]);
-                            }
-                        }
+            each_contact_pass(s.as_mut(), &m, |before, after| {
+                let (d, ulp) = change(before, after);
+                for c in 0..2 {
+                    if ulp[c] > 0.0 {
+                        worst = worst.max(d[c].abs() / ulp[c]);
                     }
                 }
-            }
+            });
             eprintln!(
                 "V8 momentum {path:?}, {normals}: largest change of the total nodal momentum in a contact pass = {worst:.3} of its ulp scale (2⁻²⁴ Σ|p| over the nodes it changed)"
             );

@@ -549,18 +549,17 @@ fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
         })
         .collect();
     if fields.len() > MAX_FIELDS {
-        let fix = if scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body) {
-            "give bodies that never touch one field with `field = \"...\"` on their [[body]] tables (sparse field slots per node, for many bodies, are not implemented yet)"
+        let (key, fix) = if scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body) {
+            (
+                "body",
+                "give bodies that never touch one field with `field = \"...\"` on their [[body]] tables (sparse field slots per node, for many bodies, are not implemented yet)",
+            )
         } else {
-            "put materials that never touch into one field with `field = \"...\"`"
+            ("material", "put materials that never touch into one field with `field = \"...\"`")
         };
         return Err(invalid(
             scene,
-            if scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body) {
-                "body"
-            } else {
-                "material"
-            },
+            key,
             format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()),
             fix,
         ));

@@ -578,8 +578,6 @@ pub fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_r
     (!(count < 2 || total_vol < params.vmin_volume)).then_some(n)
 }
 
-/// The fields of `others` except `a`, lumped into one partner, and the one
-/// with the most mass (whose law with `a` applies).
 /// Three or more deformable fields, each corrected against the lumped rest of
 /// the others: those changes (and interface forces) need not sum to zero, so
 /// their sum is taken back from every field in proportion to its mass, the
@@ -604,6 +602,8 @@ pub fn conserve_momentum(side: &[Side; MAX_FIELDS], fields: &[usize], change: &m
     }
 }
 
+/// The fields of `others` except `a`, lumped into one partner, and the one
+/// with the most mass (whose law with `a` applies).
 pub fn lumped_rest(side: &[Side; MAX_FIELDS], a: usize, others: impl Iterator<Item = usize>) -> (Side, usize) {
     let mut rest = Side::default();
     let mut main = a;

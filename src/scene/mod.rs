@@ -1282,6 +1282,28 @@ impl Validator<'_> {
         Ok((sy, hardening))
     }
 
+    /// The index of the `[[material]]` a body or pack names under `key`.
+    fn material_named(&self, name: Option<String>, key: &str, materials: &[MaterialSpec]) -> Result<usize, SceneError> {
+        let mname = self.required(name, key, "add material = \"<name of a [[material]]>\"")?;
+        materials.iter().position(|m| m.name == mname).ok_or_else(|| {
+            let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
+            self.err(key, format!("unknown material '{mname}'"), format!("use one of: {}", names.join(", ")))
+        })
+    }
+
+    /// Particles per cell and direction of a body or pack: 1 to 8, default 2.
+    fn particles_per_cell(&self, ppc: Option<i64>, key: &str) -> Result<u32, SceneError> {
+        let ppc = ppc.unwrap_or(2);
+        if !(1..=8).contains(&ppc) {
+            return Err(self.err(
+                key,
+                format!("must be 1 to 8 per direction, got {ppc}"),
+                "use 2 (4 particles per cell in 2D) for most problems",
+            ));
+        }
+        Ok(ppc as u32)
+    }
+
     /// Each body's velocity field. With `fields = "body"` a deformable body
     /// without a `field` gets its own, named after its material and its place
     /// among that material's bodies ("grain#3"); rigid bodies of one material
@@ -1301,13 +1323,15 @@ impl Validator<'_> {
             ));
         }
         let mut auto = Vec::new();
-        for i in 0..bodies.len() {
-            let m = &materials[bodies[i].material];
+        // Bodies of each material so far: the k of "grain#k".
+        let mut seen = vec![0usize; materials.len()];
+        for (i, b) in bodies.iter_mut().enumerate() {
+            let m = &materials[b.material];
+            seen[b.material] += 1;
             if m.is_rigid() {
-                bodies[i].field = m.name.clone();
-            } else if bodies[i].field.is_empty() {
-                let k = bodies[..i].iter().filter(|o| o.material == bodies[i].material).count() + 1;
-                bodies[i].field = format!("{}#{k}", m.name);
+                b.field = m.name.clone();
+            } else if b.field.is_empty() {
+                b.field = format!("{}#{}", m.name, seen[b.material]);
                 auto.push(i);
             }
         }
@@ -1339,19 +1363,11 @@ impl Validator<'_> {
     /// polar lattice, clear of the bodies already there.
     fn pack(&self, k: usize, p: RawPack, materials: &[MaterialSpec], grid: &GridSpec, bodies: &mut Vec<BodySpec>) -> Result<(), SceneError> {
         let key = |name: &str| format!("pack[{k}].{name}");
-        let mname = self.required(p.material, &key("material"), "add material = \"<name of a [[material]]>\"")?;
-        let material = materials.iter().position(|m| m.name == mname).ok_or_else(|| {
-            let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
-            self.err(
-                key("material"),
-                format!("unknown material '{mname}'"),
-                format!("use one of: {}", names.join(", ")),
-            )
-        })?;
+        let material = self.material_named(p.material, &key("material"), materials)?;
         if materials[material].is_rigid() {
             return Err(self.err(
                 key("material"),
-                format!("'{mname}' is rigid; packed disks are deformable grains"),
+                format!("'{}' is rigid; packed disks are deformable grains", materials[material].name),
                 "pack a deformable material, and draw rigid bodies with [[body]]",
             ));
         }
@@ -1420,14 +1436,7 @@ impl Validator<'_> {
             return Err(self.err(key("seed"), format!("must be ≥ 0, got {seed}"), "give a whole number ≥ 0"));
         }
         let velocity = self.finite_pair(p.velocity.unwrap_or([0.0, 0.0]), &key("velocity"))?;
-        let ppc = p.particles_per_cell.unwrap_or(2);
-        if !(1..=8).contains(&ppc) {
-            return Err(self.err(
-                key("particles_per_cell"),
-                format!("must be 1 to 8 per direction, got {ppc}"),
-                "use 2 (4 particles per cell in 2D)",
-            ));
-        }
+        let ppc = self.particles_per_cell(p.particles_per_cell, &key("particles_per_cell"))?;
         let obstacles: Vec<Shape> = bodies.iter().map(|b| b.shape.clone()).collect();
         let disks = pack::place(&region, radius, amount, seed as u64, &obstacles).map_err(|j| {
             let (name, asked) = match amount {
@@ -1450,7 +1459,7 @@ impl Validator<'_> {
             shape: Shape::Disk { center, radius },
             velocity,
             velocity_sine: None,
-            particles_per_cell: ppc as u32,
+            particles_per_cell: ppc,
             lattice: Lattice::Polar,
             field: String::new(),
         }));
@@ -1459,15 +1468,7 @@ impl Validator<'_> {
 
     fn body(&self, i: usize, b: RawBody, materials: &[MaterialSpec], grid: &GridSpec, mode: Option<FieldMode>) -> Result<BodySpec, SceneError> {
         let key = |k: &str| format!("body[{i}].{k}");
-        let mname = self.required(b.material, &key("material"), "add material = \"<name of a [[material]]>\"")?;
-        let material = materials.iter().position(|m| m.name == mname).ok_or_else(|| {
-            let names: Vec<_> = materials.iter().map(|m| m.name.as_str()).collect();
-            self.err(
-                key("material"),
-                format!("unknown material '{mname}'"),
-                format!("use one of: {}", names.join(", ")),
-            )
-        })?;
+        let material = self.material_named(b.material, &key("material"), materials)?;
         let shape = self.required(b.shape, &key("shape"), "add shape = { rect = { min = [x, y], max = [x, y] } } or another shape")?;
         let shape = Shape::from_raw(shape).map_err(|(k, problem, fix)| self.err(key(&format!("shape.{k}")), problem, fix))?;
         let (lo, hi) = shape.bounds();
@@ -1507,14 +1508,7 @@ impl Validator<'_> {
                 })
             }
         };
-        let ppc = b.particles_per_cell.unwrap_or(2);
-        if !(1..=8).contains(&ppc) {
-            return Err(self.err(
-                key("particles_per_cell"),
-                format!("must be 1 to 8 per direction, got {ppc}"),
-                "use 2 (4 particles per cell in 2D) for most problems",
-            ));
-        }
+        let ppc = self.particles_per_cell(b.particles_per_cell, &key("particles_per_cell"))?;
         // Disks default to rings: a grid lattice's staircase rim rolls like a
         // polygon (docs/verification.md V9: ωR/v 0.26 against 0.47 slipping).
         // A face drawn at an angle gets a lattice along it: two staircase faces
@@ -1561,7 +1555,7 @@ impl Validator<'_> {
             shape,
             velocity,
             velocity_sine,
-            particles_per_cell: ppc as u32,
+            particles_per_cell: ppc,
             lattice,
             field,
         })

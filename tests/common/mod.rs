@@ -165,3 +165,20 @@ pub fn solver_on(path: Path, model: &Model) -> Option<Box<dyn mmpm::Solver>> {
         }
     })
 }
+
+/// Run the model to its end stage by stage, calling `f(before, after)` with
+/// the node buffer around every contact pass.
+pub fn each_contact_pass(s: &mut dyn mmpm::Solver, m: &Model, mut f: impl FnMut(&[f32], &[f32])) {
+    use mmpm::step::{stages, Stage};
+    for k in 0..m.n_steps {
+        s.set_time(k as f64 * m.dt);
+        for stage in stages(&m.config) {
+            let contact = matches!(stage, Stage::ContactCorrect(_));
+            let before = if contact { s.nodes().unwrap() } else { Vec::new() };
+            s.run_stage(stage).expect("stage");
+            if contact {
+                f(&before, &s.nodes().unwrap());
+            }
+        }
+    }
+}
