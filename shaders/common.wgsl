@@ -4,12 +4,12 @@
 // (gpu::kernels::module_source) so the node buffer (binding 4) and its accessors `add_node`
 // (atomics files only), `load_node`, `store_node` come from the node-access file.
 //
-// Every struct below mirrors one `#[repr(C)]` Rust struct in src/model.rs
+// Every struct below mirrors one `#[repr(C)]` Rust struct in src/model/mod.rs
 // (Tables mirrors `TablesGpu` in src/gpu/buffers.rs) field for field; the
 // functions mirror src/physics/shape.rs and src/cpu/grid.rs operation for operation,
 // in f32, so that both paths round alike.
 
-// The constants shared with Rust (WORKGROUP_SIZE, MAX_FIELDS, the node
+// The constants shared with Rust (WORKGROUP_SIZE, MAX_FIELDS, TAG_*, the node
 // quantities Q_*, KIND_*, LAW_*, BC_*, the codes SHAPE_*, NORMALS_* and PASS_*
 // of the pipeline constants below, NO_FAULT, TALLY_*, FTALLY_*, LIST_*) are not
 // declared in any file here: the host generates them from the Rust ones
@@ -20,16 +20,18 @@
 // Tally buffer (u32 words, gpu::buffers::TALLY_WORDS): contact nodes,
 // no-normal nodes, low-mass nodes, the largest penetration as f32 bits (kept
 // with atomicMax on the bits, which orders like the value for f32 >= 0), the
-// rigid reaction force per field as f32 bits (x, y), then the interface
-// fallback nodes. The friction work and the interface energy are f32 sums of
-// their own (`ftally`, binding 8, in the atomics file).
+// rigid reaction force per field group as f32 bits (x, y), then the interface
+// fallback nodes, interface thin nodes, largest area scale, and the nodes
+// whose fields overflowed their slots. The friction work and the interface
+// energy are f32 sums of their own (`ftally`, binding 8, in the atomics file).
 //
-// Node list buffer (binding 7, gpu::buffers::LIST_*, REGION_*): [LIST_COUNTER]
-// the append counter of `contact_nodes`, [LIST_LEN] the length of the last
-// list built, the box of nodes the scatters touched since the last reset
-// (REGION_TOUCHED: i0, i1, j0, j1, half-open, grown by `note_touched`), the box
-// the node kernels sweep (REGION_SWEPT, frozen from it by `region_args`), then
-// the contact list's node indices from LIST_NODES.
+// Node list buffer (binding 7, in the node-access file; gpu::buffers::LIST_*,
+// REGION_*): [LIST_COUNTER] the append counter of `contact_nodes`, [LIST_LEN]
+// the length of the last list built, the box of nodes the scatters touched
+// since the last reset (REGION_TOUCHED: i0, i1, j0, j1, half-open, grown by
+// `note_touched`), the box the node kernels sweep (REGION_SWEPT, frozen from
+// it by `region_args`), then the contact list's node indices from LIST_NODES,
+// the slot tags with SPARSE (`tag_word`), and the particle bins (regression.wgsl).
 
 // Options fixed per pipeline (PipelineCompilationOptions::constants), so a
 // kernel is built for exactly the scene's options.
@@ -37,7 +39,9 @@ override SHAPE: u32 = SHAPE_LINEAR;  // SHAPE_LINEAR or SHAPE_UGIMP
 // Stencil nodes per direction, from SHAPE (never set by the host): a constant
 // loop bound the driver can unroll.
 override STENCIL_N: u32 = select(2u, 3u, SHAPE == SHAPE_UGIMP);
-override N_FIELDS: u32 = 1u;
+override N_SLOTS: u32 = 1u;          // field slots per node (model::Params::n_slots)
+override N_GROUPS: u32 = 1u;         // rows of the law table (model::Params::n_groups)
+override SPARSE: bool = false;       // slots tagged with their fields (model::Params::sparse)
 override NODE_STRIDE: u32 = NODE_STRIDE_SINGLE; // or NODE_STRIDE_CONTACT
 override SCATTER_VOL: bool = false;  // p2g: scatter VOL (model::ContactScatter)
 override SCATTER_GRAD: bool = false; // p2g: scatter GX, GY
@@ -83,7 +87,7 @@ struct Material {
     _pad: f32,
 }
 
-// model::Params (96 bytes, scalars only).
+// model::Params (112 bytes, scalars only).
 struct Params {
     origin_x: f32,
     origin_y: f32,
@@ -95,7 +99,7 @@ struct Params {
     cells_y: u32,
     n_particles: u32,
     n_nodes: u32,
-    n_fields: u32,
+    n_slots: u32,
     node_stride: u32,
     bc_left: u32,
     bc_right: u32,
@@ -109,6 +113,10 @@ struct Params {
     contact_position: f32,
     volume_floor: f32,
     dcheck: u32,
+    n_groups: u32,
+    sparse: u32,
+    _pad0: u32,
+    _pad1: u32,
 }
 
 // model::StepParams (272 bytes).
@@ -117,11 +125,11 @@ struct StepParams {
     dt: f32,
     gravity_x: f32,
     gravity_y: f32,
-    field_velocity: array<vec4<f32>, MAX_FIELDS>,  // (vx, vy, 1 if rigid, 0)
-    field_shift: array<vec4<f32>, MAX_FIELDS>,     // rigid displacement since t = 0 (dx, dy, 0, 0)
+    field_velocity: array<vec4<f32>, MAX_FIELDS>,  // per group: (vx, vy, 1 if rigid, 0)
+    field_shift: array<vec4<f32>, MAX_FIELDS>,     // per rigid group: displacement since t = 0 (dx, dy, 0, 0)
 }
 
-// model::PairLaw (48 bytes): the contact law of one ordered field pair (a, b).
+// model::PairLaw (48 bytes): the contact law of one ordered group pair (a, b).
 // Rust's `_pad: [f32; 3]` is three scalars here: an array<f32, 3> would need a
 // 16-byte stride in a uniform, and a vec3 would move to offset 48.
 struct PairLaw {
@@ -139,7 +147,7 @@ struct PairLaw {
 }
 
 // gpu::buffers::TablesGpu (3584 bytes): material table and the contact law of
-// each ordered field pair, law(a, b) = laws[a N_FIELDS + b].
+// each ordered group pair, law(a, b) = laws[a N_GROUPS + b].
 struct Tables {
     materials: array<Material, MAX_MATERIALS>,
     laws: array<PairLaw, MAX_FIELDS * MAX_FIELDS>,
@@ -152,7 +160,8 @@ struct Tables {
 // @group(0) @binding(4): nodes, in the atomics file.
 @group(0) @binding(5) var<storage, read_write> status: array<atomic<u32>>;
 @group(0) @binding(6) var<storage, read_write> tally: array<atomic<u32>>;
-@group(0) @binding(7) var<storage, read_write> contact_list: array<atomic<u32>>;
+// @group(0) @binding(7): the node list buffer, in the node-access file (plain
+// where the module never adds, so the gathers read the tags without atomics).
 // @group(0) @binding(8): ftally, in the atomics file.
 // @group(0) @binding(9): the rigid surfaces, in geometry.wgsl (contact module only).
 // @group(0) @binding(10): the plastic states, in stress.wgsl.
@@ -179,37 +188,17 @@ fn write_dispatch(at: u32, threads: u32) {
     dispatch_args[at + 2u] = 1u;
 }
 
-// Grow the touched box to hold an n × n stencil from grid index `base`
-// (cpu::grid::Region::add). The box only grows between resets, so a word that
-// already holds the value needs no read-modify-write: one load each, and an
-// atomic only while the box is still growing (few per P2G), not one per thread.
-fn note_touched(base: vec2<u32>, n: u32) {
-    let t = REGION_TOUCHED;
-    if base.x < atomicLoad(&contact_list[t]) {
-        atomicMin(&contact_list[t], base.x);
-    }
-    if base.x + n > atomicLoad(&contact_list[t + 1u]) {
-        atomicMax(&contact_list[t + 1u], base.x + n);
-    }
-    if base.y < atomicLoad(&contact_list[t + 2u]) {
-        atomicMin(&contact_list[t + 2u], base.y);
-    }
-    if base.y + n > atomicLoad(&contact_list[t + 3u]) {
-        atomicMax(&contact_list[t + 3u], base.y + n);
-    }
-}
-
 // A box of nodes (i0, i1, j0, j1), half-open, kept at word `at` of the node
 // list buffer (REGION_TOUCHED or REGION_SWEPT).
 fn load_box(at: u32) -> vec4<u32> {
-    return vec4<u32>(atomicLoad(&contact_list[at]), atomicLoad(&contact_list[at + 1u]), atomicLoad(&contact_list[at + 2u]), atomicLoad(&contact_list[at + 3u]));
+    return vec4<u32>(load_list(at), load_list(at + 1u), load_list(at + 2u), load_list(at + 3u));
 }
 
 fn store_box(at: u32, b: vec4<u32>) {
-    atomicStore(&contact_list[at], b.x);
-    atomicStore(&contact_list[at + 1u], b.y);
-    atomicStore(&contact_list[at + 2u], b.z);
-    atomicStore(&contact_list[at + 3u], b.w);
+    store_list(at, b.x);
+    store_list(at + 1u, b.y);
+    store_list(at + 2u, b.z);
+    store_list(at + 3u, b.w);
 }
 
 fn box_is_empty(b: vec4<u32>) -> bool {
@@ -217,7 +206,7 @@ fn box_is_empty(b: vec4<u32>) -> bool {
 }
 
 // What thread k of a node kernel works on, in units of `per` consecutive
-// values a node (its words, its fields, or 1: the node): k itself over the
+// values a node (its words, its slots, or 1: the node): k itself over the
 // whole grid, or with REGION the k-th of the swept box, row by row.
 struct Swept {
     index: u32,
@@ -243,13 +232,91 @@ fn thread_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return gid.x + gid.y * nwg.x * WORKGROUP_SIZE;
 }
 
-// First quantity of (node, field) in the node-major buffer.
-fn node_offset(node: u32, field: u32) -> u32 {
-    return (node * N_FIELDS + field) * NODE_STRIDE;
+// First quantity of (node, slot) in the node-major buffer.
+fn node_offset(node: u32, slot: u32) -> u32 {
+    return (node * N_SLOTS + slot) * NODE_STRIDE;
 }
 
+// The law of group pair (a, b).
 fn law(a: u32, b: u32) -> PairLaw {
-    return tables.laws[a * N_FIELDS + b];
+    return tables.laws[a * N_GROUPS + b];
+}
+
+// model::particle_group: the group of a particle's field (its material's
+// with SPARSE, where every field holds one material; else its field).
+fn particle_group(p: Particle) -> u32 {
+    if SPARSE {
+        return tables.materials[p.material].field;
+    }
+    return p.field;
+}
+
+// model::slot_tag, tag_group, tag_field (0: an empty slot).
+fn slot_tag(field: u32, group: u32) -> u32 {
+    return ((TAG_FIELD_END - field) << TAG_GROUP_BITS) | group;
+}
+
+fn tag_group(t: u32) -> u32 {
+    return t & ((1u << TAG_GROUP_BITS) - 1u);
+}
+
+fn tag_field(t: u32) -> u32 {
+    return TAG_FIELD_END - (t >> TAG_GROUP_BITS);
+}
+
+// What `field_slot` returns for a field without a slot at the node (overflow).
+const NO_SLOT: u32 = 0xffffffffu;
+
+// Word of node n's tag of slot s (s = N_SLOTS: its overflow flag) in the node
+// list buffer: after the contact list (gpu::buffers::tags_start).
+fn tag_word(n: u32, s: u32) -> u32 {
+    return LIST_NODES + params.n_nodes + n * (N_SLOTS + 1u) + s;
+}
+
+// Words of the tags (none without SPARSE), before the particle bins.
+fn tag_words() -> u32 {
+    return select(0u, params.n_nodes * (N_SLOTS + 1u), SPARSE);
+}
+
+// model::NodeSlots::slot: the slot of `field` (of `group`) at node n, or
+// NO_SLOT where the node overflowed without it.
+fn field_slot(n: u32, field: u32, group: u32) -> u32 {
+    if !SPARSE {
+        return field;
+    }
+    let t = slot_tag(field, group);
+    for (var s = 0u; s < N_SLOTS; s++) {
+        if load_list(tag_word(n, s)) == t {
+            return s;
+        }
+    }
+    return NO_SLOT;
+}
+
+// model::NodeSlots::group: the group of slot s at node n; 0 for an empty
+// slot, which has no mass (`slot_rigid` takes it as deformable).
+fn slot_group(n: u32, s: u32) -> u32 {
+    if !SPARSE {
+        return s;
+    }
+    return tag_group(load_list(tag_word(n, s)));
+}
+
+// model::NodeSlots::field (an empty slot: TAG_FIELD_END).
+fn slot_field(n: u32, s: u32) -> u32 {
+    if !SPARSE {
+        return s;
+    }
+    return tag_field(load_list(tag_word(n, s)));
+}
+
+// Whether slot s of node n holds a rigid group (an empty slot does not).
+fn slot_rigid(n: u32, s: u32) -> bool {
+    if !SPARSE {
+        return step_params.field_velocity[s].z != 0.0;
+    }
+    let t = load_list(tag_word(n, s));
+    return t != 0u && step_params.field_velocity[tag_group(t)].z != 0.0;
 }
 
 // Finite without relying on NaN/Inf comparisons surviving the driver.
@@ -427,14 +494,18 @@ fn position(p: Particle) -> vec2<f32> {
 }
 
 // L = sum of v_i (x) grad N_i over the particle's field, (Lxx, Lxy, Lyx, Lyy)
-// (cpu::stress::velocity_gradient).
-fn velocity_gradient(st: Stencil, field: u32) -> vec4<f32> {
+// (cpu::stress::velocity_gradient); nodes where the field has no slot add nothing.
+fn velocity_gradient(st: Stencil, field: u32, group: u32) -> vec4<f32> {
     var l = vec4<f32>(0.0, 0.0, 0.0, 0.0);
     for (var b = 0u; b < STENCIL_N; b++) {
         for (var a = 0u; a < STENCIL_N; a++) {
             let n = stencil_node(st, a, b);
+            let s = field_slot(n, field, group);
+            if s == NO_SLOT {
+                continue;
+            }
             let wg = stencil_weight(st, a, b);
-            let o = node_offset(n, field);
+            let o = node_offset(n, s);
             let v = node_velocity(load_node(o + Q_MASS), load_node(o + Q_PX), load_node(o + Q_PY), n);
             l.x += v.x * wg.y;
             l.y += v.x * wg.z;
@@ -445,7 +516,7 @@ fn velocity_gradient(st: Stencil, field: u32) -> vec4<f32> {
     return l;
 }
 
-// Word of the (cell, field) sums of particle p in the cell buffer; cells are
+// Word of the (cell, group) sums of particle p in the cell buffer; cells are
 // numbered by their lower-left node (physics::shape::GridFrame::cell).
 fn cell_offset(p: Particle) -> u32 {
     let origin = vec2<f32>(params.origin_x, params.origin_y);
@@ -453,7 +524,7 @@ fn cell_offset(p: Particle) -> u32 {
     let x = position(p);
     let i = u32(i32(floor((x.x - origin.x) * (1.0 / h.x))) + 1);
     let j = u32(i32(floor((x.y - origin.y) * (1.0 / h.y))) + 1);
-    return ((j * params.nodes_x + i) * N_FIELDS + p.field) * CELL_STRIDE;
+    return ((j * params.nodes_x + i) * N_GROUPS + particle_group(p)) * CELL_STRIDE;
 }
 
 // A cell's volume-weighted mean, `own` where the cell has none (cpu::stress::cell_mean).

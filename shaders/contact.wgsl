@@ -3,6 +3,10 @@
 // `contact_pair`, `interface_pair`, `correct_node`. One thread per node; it owns every field of
 // its node, so only the tally needs atomics. NORMALS, DCHECK, PASS,
 // RIGID_GEOMETRY, RIGID_PARTICLE_GAP and REGRESSION are pipeline constants.
+// A node's fields are its slots (the arrays below are indexed by slot, the
+// partner masks have a bit per slot); the per-group tables (laws, rigid
+// velocities, shifts, surfaces, reactions, interface areas) are read by the
+// slot's group.
 //
 // Stream compaction (GPU only): `contact_nodes` lists the nodes where two or
 // more fields are present (the first test of `correct_node`), `contact_args`
@@ -175,7 +179,7 @@ fn node_position(n: u32) -> vec2<f32> {
 }
 
 // physics::contact::rigid_normal: the normal from the deformable fields into
-// rigid field r at node position x, once per node.
+// rigid group r at node position x, once per node.
 fn rigid_normal(r: u32, x: vec2<f32>) -> MaybeUnit {
     let sh = step_params.field_shift[r];
     let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), x);
@@ -199,7 +203,8 @@ fn no_face() -> Face {
 }
 
 // The gap check by displacements (RIGID_PARTICLE_GAP) takes the gap from a's
-// particles at node n (`rigid_particle_gap`); by positions, from its centre of mass.
+// particles at node n (`rigid_particle_gap`); by positions, from its centre of
+// mass. `af` is a's slot, `r` the rigid partner's group.
 fn rigid_face(n: u32, af: u32, r: u32, nn: MaybeUnit, a: Side) -> Face {
     var face = Face(true, nn.ok, nn.v, false, 0.0, true);
     if nn.ok && RIGID_PARTICLE_GAP {
@@ -412,18 +417,19 @@ fn interface_area_scale(key: u32) -> f32 {
     return min(bond / now, INTERFACE_AREA_CAP);
 }
 
-// The pair's area scale where its law is an interface, else 1.
+// The area scale of group pair (a, b) where its law is an interface, else 1.
+// (Interfaces only occur where every group is one field.)
 fn area_scale(a: u32, b: u32) -> f32 {
     if law(a, b).law != LAW_INTERFACE {
         return 1.0;
     }
-    return interface_area_scale(a * N_FIELDS + b);
+    return interface_area_scale(a * N_GROUPS + b);
 }
 
 // In the first pass, add an interface pair's areas to this step's sums.
 fn sum_interface_area(a: u32, b: u32, res: PairResult) {
     if PASS == PASS_POST_EXTRAPOLATION && res.kind == PAIR_INTERFACE {
-        let key = a * N_FIELDS + b;
+        let key = a * N_GROUPS + b;
         add_ftally(FTALLY_AREA_NOW + 2u * key, res.area);
         add_ftally(FTALLY_AREA_NOW + 2u * key + 1u, res.grad_area);
     }
@@ -495,22 +501,25 @@ fn conserve_momentum(
     }
 }
 
-// Correct one node's fields in place.
+// Correct one node's fields (its slots) in place.
 fn correct_node(n: u32) {
     var side: array<Side, MAX_FIELDS>;
     var present: array<bool, MAX_FIELDS>;
+    var is_rigid: array<bool, MAX_FIELDS>;
+    var group: array<u32, MAX_FIELDS>;
     var count = 0u;
     var total_vol = 0.0;
     var rigid = -1;
-    for (var f = 0u; f < N_FIELDS; f++) {
+    for (var f = 0u; f < N_SLOTS; f++) {
         side[f] = read_side(node_offset(n, f));
-        let is_rigid = step_params.field_velocity[f].z != 0.0;
-        let thresh = select(params.mass_floor, params.volume_floor, is_rigid);
+        group[f] = slot_group(n, f);
+        is_rigid[f] = slot_rigid(n, f);
+        let thresh = select(params.mass_floor, params.volume_floor, is_rigid[f]);
         present[f] = side[f].m > thresh;
         if present[f] {
             count += 1u;
             total_vol += side[f].vol;
-            if is_rigid && (rigid < 0 || side[f].vol > side[rigid].vol) {
+            if is_rigid[f] && (rigid < 0 || side[f].vol > side[rigid].vol) {
                 rigid = i32(f);
             }
         }
@@ -520,8 +529,8 @@ fn correct_node(n: u32) {
     }
     var deformable: array<u32, MAX_FIELDS>;
     var nd = 0u;
-    for (var f = 0u; f < N_FIELDS; f++) {
-        if present[f] && step_params.field_velocity[f].z == 0.0 {
+    for (var f = 0u; f < N_SLOTS; f++) {
+        if present[f] && !is_rigid[f] {
             deformable[nd] = f;
             nd += 1u;
         }
@@ -534,21 +543,23 @@ fn correct_node(n: u32) {
     var rec = Record(false, false, false, false, 0.0, 0.0, 0.0, false, 0.0);
     if rigid >= 0 {
         let r = u32(rigid);
-        let vr = step_params.field_velocity[r];
+        let gr = group[r];
+        let vr = step_params.field_velocity[gr];
         var normal = MaybeUnit(vec2<f32>(0.0, 0.0), false);
         if RIGID_GEOMETRY {
-            normal = rigid_normal(r, node_position(n));
+            normal = rigid_normal(gr, node_position(n));
         }
         for (var k = 0u; k < nd; k++) {
             let a = deformable[k];
             var face = no_face();
             if RIGID_GEOMETRY {
-                face = rigid_face(n, a, r, normal, side[a]);
+                face = rigid_face(n, a, gr, normal, side[a]);
             } else if REGRESSION {
                 face = regression_normal(n, a, 1u << r);
             }
-            let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(a, r), area_scale(a, r));
-            sum_interface_area(a, r, res);
+            let ga = group[a];
+            let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(ga, gr), area_scale(ga, gr));
+            sum_interface_area(ga, gr, res);
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;
@@ -566,8 +577,8 @@ fn correct_node(n: u32) {
         if REGRESSION {
             face = regression_normal(n, a, 1u << b);
         }
-        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), face, law(a, b), area_scale(a, b));
-        sum_interface_area(a, b, res);
+        let res = contact_pair(side[a], side[b], false, vec2<f32>(0.0, 0.0), face, law(group[a], group[b]), area_scale(group[a], group[b]));
+        sum_interface_area(group[a], group[b], res);
         rec = record(rec, res);
         if pair_changes(res) {
             d = res.d;
@@ -598,8 +609,10 @@ fn correct_node(n: u32) {
             if REGRESSION {
                 face = regression_normal(n, a, others);
             }
-            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), face, law(a, main_b), area_scale(a, main_b));
-            sum_interface_area(a, main_b, res);
+            let ga = group[a];
+            let gb = group[main_b];
+            let res = contact_pair(side[a], rest, false, vec2<f32>(0.0, 0.0), face, law(ga, gb), area_scale(ga, gb));
+            sum_interface_area(ga, gb, res);
             rec = record(rec, res);
             if pair_changes(res) {
                 change[a] = res.d;
@@ -664,9 +677,9 @@ fn correct_node(n: u32) {
             store_node(o + Q_FX, side[a].f.x + f.x);
             store_node(o + Q_FY, side[a].f.y + f.y);
             if rigid >= 0 {
-                let r = u32(rigid);
-                tally_add_f32(TALLY_REACTION + 2u * r, -f.x);
-                tally_add_f32(TALLY_REACTION + 2u * r + 1u, -f.y);
+                let gr = group[u32(rigid)];
+                tally_add_f32(TALLY_REACTION + 2u * gr, -f.x);
+                tally_add_f32(TALLY_REACTION + 2u * gr + 1u, -f.y);
             }
         } else {
             store_node(o + Q_PX, side[a].p.x + change[a].x);
@@ -696,13 +709,12 @@ fn contact_correct(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_w
 
 // ---------------------------------------------------------------- compaction
 
-// The first test of `correct_node`: two or more fields above their floor
+// The first test of `correct_node`: two or more slots above their floor
 // (mass_floor for deformable fields, volume_floor for rigid ones).
 fn is_contact_node(n: u32) -> bool {
     var count = 0u;
-    for (var f = 0u; f < N_FIELDS; f++) {
-        let is_rigid = step_params.field_velocity[f].z != 0.0;
-        let thresh = select(params.mass_floor, params.volume_floor, is_rigid);
+    for (var f = 0u; f < N_SLOTS; f++) {
+        let thresh = select(params.mass_floor, params.volume_floor, slot_rigid(n, f));
         if load_node(node_offset(n, f) + Q_MASS) > thresh {
             count += 1u;
         }

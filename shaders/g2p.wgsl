@@ -12,8 +12,9 @@ fn gather(pi: u32, with_stress: bool) {
     let lo = vec2<f32>(params.origin_x, params.origin_y);
     let hi = vec2<f32>(lo.x + params.cell_x * f32(params.cells_x), lo.y + params.cell_y * f32(params.cells_y));
     let mat = tables.materials[p.material];
+    let group = particle_group(p);
     if mat.kind == KIND_RIGID {
-        let v = step_params.field_velocity[p.field];
+        let v = step_params.field_velocity[group];
         p.v = vec2<f32>(v.x, v.y);
         p.u.x += dt * v.x;
         p.u.y += dt * v.y;
@@ -28,7 +29,12 @@ fn gather(pi: u32, with_stress: bool) {
             for (var b = 0u; b < STENCIL_N; b++) {
                 for (var ia = 0u; ia < STENCIL_N; ia++) {
                     let n = stencil_node(st, ia, b);
-                    let o = node_offset(n, p.field);
+                    // No slot for the field here (the node overflowed): no contribution.
+                    let slot = field_slot(n, p.field, group);
+                    if slot == NO_SLOT {
+                        continue;
+                    }
+                    let o = node_offset(n, slot);
                     let m = load_node(o + Q_MASS);
                     if m > params.mass_floor {
                         let inv_m = 1.0 / m;

@@ -9,7 +9,7 @@
 
 // One thread, before a node kernel that follows a scatter: freeze the touched
 // box into the swept one and write the dispatches over it, per node word, per
-// (node, field) and per node. With RESET (before `reset_grid`) also empty the
+// (node, slot) and per node. With RESET (before `reset_grid`) also empty the
 // touched box: the next scatters grow it from nothing, and the reset clears the
 // box the previous ones touched.
 @compute @workgroup_size(1)
@@ -25,18 +25,21 @@ fn region_args() {
         rows = b.w - b.z;
         nodes = (b.y - b.x) * rows;
     }
-    let chunks = ((b.y - b.x) * N_FIELDS * NODE_STRIDE + RESET_WORDS - 1u) / RESET_WORDS;
+    let chunks = ((b.y - b.x) * N_SLOTS * NODE_STRIDE + RESET_WORDS - 1u) / RESET_WORDS;
     write_dispatch(DISPATCH_WORDS, rows * chunks);
-    write_dispatch(DISPATCH_FIELDS, nodes * N_FIELDS);
+    write_dispatch(DISPATCH_SLOTS, nodes * N_SLOTS);
     write_dispatch(DISPATCH_NODES, nodes);
 }
 
 // One thread per RESET_WORDS consecutive words of the node buffer (of each row
 // of the swept box with REGION): fewer threads to find their place in the box.
+// With SPARSE, the thread holding a node's first word also empties its tags:
+// the box swept covers every node claimed since the last reset (claims and
+// scatters use the same stencils).
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let k = thread_index(gid, nwg);
-    let len = N_FIELDS * NODE_STRIDE;
+    let len = N_SLOTS * NODE_STRIDE;
     var first = k * RESET_WORDS;
     var end = params.n_nodes * len;
     if REGION {
@@ -56,25 +59,31 @@ fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     }
     for (var i = first; i < min(first + RESET_WORDS, end); i++) {
         store_node(i, 0.0);
+        if SPARSE && i % len == 0u {
+            let n = i / len;
+            for (var s = 0u; s <= N_SLOTS; s++) {
+                store_list(tag_word(n, s), 0u);
+            }
+        }
     }
 }
 
-// One thread per (node, field): p <- p + (f + m g) dt; rigid fields move as
+// One thread per (node, slot): p <- p + (f + m g) dt; rigid fields move as
 // prescribed (their "mass" is volume) and carry no force.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn update_momenta(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let w = node_sweep(thread_index(gid, nwg), N_FIELDS);
+    let w = node_sweep(thread_index(gid, nwg), N_SLOTS);
     if !w.ok {
         return;
     }
     let k = w.index;
-    let f = k % N_FIELDS;
     let o = k * NODE_STRIDE;
     let m = load_node(o + Q_MASS);
     if m == 0.0 {
         return;
     }
-    let fv = step_params.field_velocity[f];
+    // A slot with mass holds a field: its tag is set.
+    let fv = step_params.field_velocity[slot_group(k / N_SLOTS, k % N_SLOTS)];
     if fv.z != 0.0 {
         store_node(o + Q_PX, m * fv.x);
         store_node(o + Q_PY, m * fv.y);
@@ -92,7 +101,7 @@ fn update_momenta(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wo
 }
 
 // One thread per node: zero the held momentum components of every deformable
-// field and give the force that change, so the FLIP update sees the same
+// slot and give the force that change, so the FLIP update sees the same
 // acceleration the grid did.
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn grid_bc(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -106,11 +115,11 @@ fn grid_bc(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
         return;
     }
     let dt = step_params.dt;
-    for (var f = 0u; f < N_FIELDS; f++) {
-        if step_params.field_velocity[f].z != 0.0 {
+    for (var s = 0u; s < N_SLOTS; s++) {
+        if slot_rigid(n, s) {
             continue;
         }
-        let o = node_offset(n, f);
+        let o = node_offset(n, s);
         if h.x {
             store_node(o + Q_FX, load_node(o + Q_FX) - load_node(o + Q_PX) / dt);
             store_node(o + Q_PX, 0.0);

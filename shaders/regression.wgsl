@@ -7,16 +7,17 @@
 // module includes it.
 //
 // The particle bins live in the node list buffer (binding 7) after the
-// contact list: n_nodes heads from BINS_HEAD (1 + the first particle of a
-// node's list, 0: empty; cleared before each `bin_particles`), then one
-// "next" word per particle (1 + the particle after it, 0: the end).
+// contact list and the slot tags (gpu::buffers::bins_head): n_nodes heads (1 +
+// the first particle of a node's list, 0: empty; cleared before each
+// `bin_particles`), then one "next" word per particle (1 + the particle after
+// it, 0: the end).
 
 fn bins_head(k: u32) -> u32 {
-    return LIST_NODES + params.n_nodes + k;
+    return LIST_NODES + params.n_nodes + tag_words() + k;
 }
 
 fn bins_next(p: u32) -> u32 {
-    return LIST_NODES + 2u * params.n_nodes + p;
+    return LIST_NODES + 2u * params.n_nodes + tag_words() + p;
 }
 
 // The grid index of the node nearest to x, or none (ok = false) outside the
@@ -96,7 +97,8 @@ fn walk_next(w: ptr<function, Walk>) -> u32 {
 }
 
 // physics::regression::Linked: a particle the node sees, side 0 when it
-// takes no part in the fit (another field, or its shape function is zero there).
+// takes no part in the fit (another field, no slot at the node, or its shape
+// function is zero there).
 struct Linked {
     rel: vec2<f32>,
     side: f32,
@@ -104,13 +106,16 @@ struct Linked {
     disp_grad: vec4<f32>,
 }
 
-// physics::regression::LinkedQuery::for_each's test of one particle.
-fn linked_particle(p: u32, x_node: vec2<f32>, a: u32, partner: u32) -> Linked {
+// physics::regression::LinkedQuery::for_each's test of one particle at node
+// n: side a if its field's slot there is slot a, the partner's if that slot's
+// bit is in `partner`.
+fn linked_particle(n: u32, p: u32, x_node: vec2<f32>, a: u32, partner: u32) -> Linked {
     let part = particles[p];
+    let s = field_slot(n, part.field, particle_group(part));
     var side = 0.0;
-    if part.field == a {
+    if s == a {
         side = -1.0;
-    } else if (partner & (1u << part.field)) != 0u {
+    } else if s != NO_SLOT && (partner & (1u << s)) != 0u {
         side = 1.0;
     }
     let x = position(part);
@@ -217,7 +222,7 @@ fn regression_sums(n: u32, a: u32, partner: u32, logistic: bool, beta: vec3<f32>
         if p == 0u {
             break;
         }
-        let l = linked_particle(p - 1u, x_node, a, partner);
+        let l = linked_particle(n, p - 1u, x_node, a, partner);
         if l.side != 0.0 {
             s = regression_add(s, vec2<f32>(l.rel.x * inv_h.x, l.rel.y * inv_h.y), l.side, logistic, beta);
         }
@@ -244,7 +249,7 @@ fn regression_separation(n: u32, a: u32, partner: u32, nv: vec2<f32>) -> f32 {
         if p == 0u {
             break;
         }
-        let l = linked_particle(p - 1u, x_node, a, partner);
+        let l = linked_particle(n, p - 1u, x_node, a, partner);
         if l.side == 0.0 {
             continue;
         }
@@ -259,7 +264,7 @@ fn regression_separation(n: u32, a: u32, partner: u32, nv: vec2<f32>) -> f32 {
     return b_near - a_far;
 }
 
-// The regression face of field a against the fields in `partner` (a bit
+// The regression face of slot a against the slots in `partner` (a bit
 // each) at node n; not present where a side has no particle or the fit is
 // singular (the caller falls back to volume gradients).
 fn regression_normal(n: u32, a: u32, partner: u32) -> Face {
@@ -304,8 +309,8 @@ fn regression_normal(n: u32, a: u32, partner: u32) -> Face {
     return Face(true, true, nv, true, regression_separation(n, a, partner, nv), false);
 }
 
-// physics::regression::rigid_particle_gap: the gap at node n between field
-// a's particles in the strip across the node's normal nv and rigid field r's
+// physics::regression::rigid_particle_gap: the gap at node n between slot
+// a's particles in the strip across the node's normal nv and rigid group r's
 // exact surface; ok = false where no particle of a is in the strip.
 struct Gap {
     gap: f32,
@@ -325,7 +330,7 @@ fn rigid_particle_gap(n: u32, a: u32, r: u32, nv: vec2<f32>) -> Gap {
         if p == 0u {
             break;
         }
-        let l = linked_particle(p - 1u, x_node, a, 0u);
+        let l = linked_particle(n, p - 1u, x_node, a, 0u);
         if l.side < 0.0 && abs(l.rel.x * t.x + l.rel.y * t.y) < strip {
             let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), vec2<f32>(x_node.x + l.rel.x, x_node.y + l.rel.y));
             if at.ok {

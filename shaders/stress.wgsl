@@ -21,7 +21,7 @@ fn update_stress(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_wor
     if !st.ok {
         return;
     }
-    var l = velocity_gradient(st, p.field);
+    var l = velocity_gradient(st, p.field, particle_group(p));
     let plastic_particle = PLASTIC && mat.kind == KIND_PLASTIC;
     if plastic_particle {
         let c = cell_offset(p);

@@ -208,6 +208,9 @@ fn drive(
                 if tally.interface_thin_nodes > 0 && out.contact.interface_thin_nodes == 0 {
                     out.warnings.push(interface_thin_warning(step, time, &tally, span));
                 }
+                if tally.slot_overflow_nodes > 0 && out.contact.slot_overflow_nodes == 0 {
+                    out.warnings.push(slot_overflow_warning(model, step, time, &tally, span));
+                }
                 out.contact.add(&tally);
                 let columns = ContactColumns {
                     contact_nodes: tally.contact_nodes as f64 / span,
@@ -217,6 +220,7 @@ fn drive(
                     penetration: tally.max_penetration as f64,
                     interface_energy: tally.interface_energy / span,
                     interface_fallback_nodes: tally.interface_fallback_nodes as f64 / span,
+                    slot_overflow_nodes: tally.slot_overflow_nodes as f64 / span,
                 };
                 let rows = history::measure(model, &particles, &plastic, step, time, &reaction, columns);
                 if let Some(h) = hist.as_mut() {
@@ -320,12 +324,12 @@ fn write_vtk(
         message: e.to_string(),
     };
     // The nodes and their diagnostics, once for both files.
-    let nodes = if nodes_pvd.is_some() {
-        Some(solver.nodes().map_err(|e| io(dir, &e))?)
+    let (nodes, tags) = if nodes_pvd.is_some() {
+        (Some(solver.nodes().map_err(|e| io(dir, &e))?), solver.node_tags().map_err(|e| io(dir, &e))?)
     } else {
-        None
+        (None, Vec::new())
     };
-    let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, time, n, particles));
+    let contacts = nodes.as_deref().map(|n| vtk::contact_nodes(model, time, n, &tags, particles));
     let name = format!("{}/particles_{frame:05}.vtp", vtk::VTK_DIR);
     let path = dir.join(&name);
     write_atomic(&path, &vtk::particles_vtp(model, particles, plastic, contacts.as_deref(), time)).map_err(|e| io(&path, &e))?;
@@ -366,6 +370,17 @@ fn interface_thin_warning(step: u64, time: f64, tally: &ContactTally, span: f64)
     )
 }
 
+/// The warning for nodes that held more fields than their slots.
+fn slot_overflow_warning(model: &Model, step: u64, time: f64, tally: &ContactTally, span: f64) -> String {
+    format!(
+        "by step {step} (t = {time:.4e} s): {:.1} nodes per step (of the last {span} steps) held more than the {} fields they have slots for; \
+         the fields past the last slot (the highest-numbered) were left out at those nodes, so their bodies lose mass and contact there; \
+         raise slots in [multimaterial]",
+        tally.slot_overflow_nodes as f64 / span,
+        model.params.n_slots,
+    )
+}
+
 /// summary.json, whole or not at all.
 fn write_summary(
     dir: &Path,
@@ -386,6 +401,8 @@ fn write_summary(
         "particles": model.particles.len(),
         "nodes": model.n_nodes(),
         "fields": model.fields.len(),
+        "field_slots_per_node": if model.config.sparse { Some(model.params.n_slots) } else { None },
+        "slot_overflow_node_steps": outcome.contact.slot_overflow_nodes,
         "method": model.config.method.name(),
         "shape": model.config.shape.name(),
         "steps": outcome.steps,

@@ -25,8 +25,11 @@ pub trait Solver {
     /// The particles' plastic states (a readback on the GPU), one per particle
     /// in scenes with a plastic material, else none.
     fn plastic(&mut self) -> Result<Vec<PlasticState>, SolverError>;
-    /// Node quantities, node-major (node, field, quantity).
+    /// Node quantities, node-major (node, slot, quantity).
     fn nodes(&mut self) -> Result<Vec<f32>, SolverError>;
+    /// The sparse layout's slot tags (model::NodeSlots), as `nodes` left
+    /// them; empty in the dense layout.
+    fn node_tags(&mut self) -> Result<Vec<u32>, SolverError>;
     /// Contact counts and rigid reaction since the last call (summed over steps).
     fn take_tally(&mut self) -> Result<ContactTally, SolverError>;
     /// Seconds spent in each stage of the step list since the last call (CPU

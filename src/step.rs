@@ -20,6 +20,10 @@ pub enum ContactPass {
 pub enum Stage {
     /// Zero every node quantity.
     ResetGrid,
+    /// Sparse node layout: tag each node's slots with the fields whose
+    /// particles reach it (model::NodeSlots), so every later stage finds a
+    /// field's slot; a node with more fields than slots is marked and counted.
+    ClaimSlots,
     /// Scatter mass, momentum (and volume, volume gradient, contact vector when in
     /// contact mode; and internal force when `forces`).
     P2g { forces: bool },
@@ -54,8 +58,9 @@ pub enum Stage {
 impl Stage {
     /// One stage of each kind (the parameters are arbitrary), for what is per
     /// kind: the kernels (gpu::kernels::ShaderFile::entry_points).
-    pub const EACH: [Stage; 12] = [
+    pub const EACH: [Stage; 13] = [
         Stage::ResetGrid,
+        Stage::ClaimSlots,
         Stage::P2g { forces: false },
         Stage::BinParticles,
         Stage::ContactCorrect(ContactPass::PostExtrapolation),
@@ -74,6 +79,7 @@ impl Stage {
     pub fn name(&self) -> &'static str {
         match self {
             Stage::ResetGrid => "reset_grid",
+            Stage::ClaimSlots => "claim_slots",
             Stage::P2g { .. } => "p2g",
             Stage::BinParticles => "bin_particles",
             Stage::ContactCorrect(_) => "contact_correct",
@@ -97,6 +103,9 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
     let contact = config.contact.is_some();
     let plastic = config.plastic;
     let mut s = vec![ResetGrid];
+    if config.sparse {
+        s.push(ClaimSlots);
+    }
     if plastic && config.forces_in_p2g() {
         s.push(CellStress);
     }
@@ -136,7 +145,11 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
         Method::UslMinus => s.push(StressG2p),
         Method::Usf => s.push(G2p),
         Method::UslPlus | Method::UsavgPlus => {
-            s.extend([G2p, ResetGrid, P2g { forces: false }]);
+            s.extend([G2p, ResetGrid]);
+            if config.sparse {
+                s.push(ClaimSlots);
+            }
+            s.push(P2g { forces: false });
             if config.bins() {
                 s.push(BinParticles);
             }

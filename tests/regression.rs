@@ -37,13 +37,14 @@ const BUDGET: u64 = 4_000_000;
 /// changes f32 results by round-off (~1e-7 per sum) that the dynamics carry and
 /// amplify: little in elastic bodies, much more where a node's contact
 /// decision can flip (stick/slip on a rigid floor: slide_flat, slide_ramp).
-const SPREAD: [(&str, f64); 15] = [
+const SPREAD: [(&str, f64); 16] = [
     ("bar_vibration", 2.0e-7),       // omega
     ("block_on_ramp", 9.9e-3),       // contact_nodes (the gap check takes a node in or out; omega 1.1e-3, vy 1.6e-4)
     ("disks_contact", 2.6e-5),       // penetration
     ("disks_single_field", 2.7e-6),  // omega
     ("ecap", 8.6e-1), // penetration (the billet's flow at the die's corners amplifies round-off to order one in penetration, vx and omega; strain energy 3.2e-2, plastic work 9.6e-4): a weak check here, tests/verification_plastic.rs checks the physics
     ("grains", 1.05), // penetration (granular flow: order one in velocities and ω too over the full run); the default test compares a prefix, PREFIX_SPREAD
+    ("granular", 3.8e-1), // penetration (granular flow again; fy 9.1e-2, omega 1.5e-1); the default test compares a prefix, PREFIX_SPREAD
     ("identity_single", 4.2e-8), // omega
     ("identity_stick", 4.9e-8), // omega
     ("interface_shear", 3.5e-6), // omega
@@ -76,8 +77,9 @@ fn tolerance(scene: &str) -> f64 {
 /// round-off into every contact between grains), with the spread over the
 /// prefix the default test compares (`BUDGET`), measured the same way: there
 /// the check still has teeth.
-const PREFIX_SPREAD: [(&str, f64); 1] = [
-    ("grains", 4.2e-4), // low_mass_nodes, over steps 0..=812 of 8122 (omega 1.1e-7 with 1 thread)
+const PREFIX_SPREAD: [(&str, f64); 2] = [
+    ("grains", 4.2e-4),   // low_mass_nodes, over steps 0..=812 of 8122 (omega 1.1e-7 with 1 thread)
+    ("granular", 3.2e-5), // low_mass_nodes, over steps 0..=104 of 2076 (omega 5.5e-11 with 4 threads)
 ];
 
 /// The tolerance for a comparison over steps 0..=`steps`.
@@ -322,6 +324,7 @@ regression_tests!(
     disks_single_field,
     ecap,
     grains,
+    granular,
     identity_single,
     identity_stick,
     interface_shear,

@@ -371,7 +371,51 @@ law = "frictionless"
             0.05 + 0.06 * k as f64
         ));
     }
-    check(&many, Some("body"), &["18 velocity fields, more than the 16", "field = \"...\""]);
+    // Which the sparse layout (the default with fields = "body") holds.
+    let m = Model::build(&Scene::parse(&many, "good.toml").unwrap()).unwrap();
+    assert_eq!((m.fields.len(), m.groups.len(), m.params.n_slots), (18, 2, 4));
+    assert!(m.config.sparse);
+    check(
+        &many.replace("fields = \"body\"", "fields = \"body\"\nslots = \"all\""),
+        Some("multimaterial.slots"),
+        &["18 velocity fields, more than the 16 the dense node layout holds", "field = \"...\""],
+    );
+}
+
+/// `[multimaterial] slots`: a count of 2–16 or "all", and what the sparse
+/// layout does not do yet.
+#[test]
+fn slot_errors() {
+    let base = std::fs::read_to_string(common::scene_path("grains.toml")).unwrap();
+    let with = |line: &str| base.replace("[multimaterial]\nfields = \"body\"", &format!("[multimaterial]\nfields = \"body\"\n{line}"));
+    for bad in ["slots = 1", "slots = 17", "slots = \"some\"", "slots = -3"] {
+        check(&with(bad), Some("multimaterial.slots"), &["is not a slot count", "\"all\""]);
+    }
+    let m = Model::build(&Scene::parse(&with("slots = 3"), "good.toml").unwrap()).unwrap();
+    assert!(m.config.sparse && m.params.n_slots == 3);
+    // As many slots as fields: the dense layout, which is then no larger.
+    let m = Model::build(&Scene::parse(&with("slots = 13"), "good.toml").unwrap()).unwrap();
+    assert!(!m.config.sparse && m.params.n_slots == 13);
+    // A field of bodies of two materials has no one group.
+    let two = with("slots = 2")
+        .replace(
+            "[[material]]\nname = \"platen\"",
+            "[[material]]\nname = \"sand\"\nkind = \"elastic\"\nE = 1.0e5\nnu = 0.3\nrho = 1000.0\n\n[[material]]\nname = \"platen\"",
+        )
+        .replace(
+            "[[body]]\nmaterial = \"platen\"",
+            "[[body]]\nmaterial = \"sand\"\nfield = \"mix\"\nshape = { disk = { center = [0.01, 0.055], radius = 0.002 } }\n\n[[body]]\nmaterial = \"grain\"\nfield = \"mix\"\nshape = { disk = { center = [0.03, 0.055], radius = 0.002 } }\n\n[[body]]\nmaterial = \"platen\"",
+        );
+    check(&two, Some("body[1].field"), &["field 'mix' holds bodies of materials", "slots = \"all\""]);
+    // Plastic grains and interfaces keep sums per pair of fields or per
+    // (cell, field), which the sparse layout does not.
+    let plastic = with("slots = 4").replace("kind = \"elastic\"\nE = 1.0e5", "kind = \"plastic\"\nyield_stress = 1.0e4\nE = 1.0e5");
+    check(&plastic, Some("multimaterial.slots"), &["is plastic", "not implemented yet", "slots = \"all\""]);
+    let interface = with("slots = 4").replace(
+        "law = \"coulomb\"\nfriction = 0.3",
+        "law = \"interface\"\ndt = 1.0e6\ndn_tension = 1.0e6\ndn_compression = 1.0e6",
+    );
+    check(&interface, Some("contact"), &["imperfect interface", "not implemented yet", "slots = \"all\""]);
 }
 
 /// `[[pack]]`: disks placed at random in a region.

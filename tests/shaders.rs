@@ -134,7 +134,9 @@ fn configs() -> Vec<StepConfig> {
             let single = StepConfig {
                 method,
                 shape,
-                n_fields: 1,
+                n_slots: 1,
+                n_groups: 1,
+                sparse: false,
                 contact: None,
                 has_rigid: false,
                 rigid_geometry: false,
@@ -165,11 +167,14 @@ fn configs() -> Vec<StepConfig> {
                             rigid_bias: 1.0,
                             contact_position: position,
                             fields: FieldMode::Material,
+                            slots: None,
                         });
-                        out.push(StepConfig {
+                        let dense = StepConfig {
                             method,
                             shape,
-                            n_fields,
+                            n_slots: n_fields,
+                            n_groups: n_fields,
+                            sparse: false,
                             contact,
                             has_rigid,
                             rigid_geometry,
@@ -177,7 +182,21 @@ fn configs() -> Vec<StepConfig> {
                             rigid_particle_gap: rigid_geometry,
                             scatter: mmpm::model::ContactScatter::ALL,
                             plastic: method == Method::UsavgPlus && n_fields == 3,
-                        });
+                        };
+                        out.push(dense);
+                        // The sparse layout: 4 tagged slots a node, fields of 3 groups.
+                        if n_fields == 3 {
+                            out.push(StepConfig {
+                                n_slots: 4,
+                                sparse: true,
+                                contact: contact.map(|c| MultimaterialSpec {
+                                    fields: FieldMode::Body,
+                                    slots: Some(4),
+                                    ..c
+                                }),
+                                ..dense
+                            });
+                        }
                     }
                 }
             }
@@ -239,8 +258,18 @@ fn every_pipeline_constant_combination_validates() {
     }
     // Both atomics modes (one plain module where a file never adds) of: 3 grid kernels (whole grid and swept box), region_args, p2g (shape × contact × forces ×
     // position), grid_forces, contact (normals × dcheck × pass × fields ×
-    // compacted or not), contact_nodes, contact_args, stress, g2p.
+    // compacted or not), contact_nodes, contact_args, stress, g2p; each in
+    // the dense layout and (3 fields) the sparse one, with claim_slots.
     assert!(seen.len() > 100, "only {} kernel variants checked", seen.len());
+    // The sparse layout's kernels, slot claims included.
+    assert!(
+        seen.iter().any(|k| k.starts_with("p2g.wgsl:claim_slots:") && k.contains(":SPARSE=1")),
+        "no claim_slots kernel checked"
+    );
+    assert!(
+        seen.iter().filter(|k| k.contains(":SPARSE=1")).count() > 50,
+        "too few sparse kernel variants checked"
+    );
 }
 
 /// The modules of the CAS mode (CAS or plain node buffer) are what the GL
@@ -251,8 +280,9 @@ fn gl_modules_translate_to_glsl_es() {
         let nodes = NodeAccess::of(file, AtomicsMode::Cas);
         let module = parse(file, nodes);
         let info = validate(file, nodes, &module, Capabilities::empty()).unwrap();
-        let constants = naga::back::PipelineConstants::default();
-        for entry in file.entry_points() {
+        // The defaults (dense), and the sparse layout's slot lookups.
+        let sparse: naga::back::PipelineConstants = [("SPARSE", 1.0), ("N_SLOTS", 4.0), ("N_GROUPS", 3.0)].map(|(k, v)| (k.to_string(), v)).into();
+        for (entry, constants) in file.entry_points().into_iter().flat_map(|e| [(e, Default::default()), (e, sparse.clone())]) {
             let (module, info) =
                 naga::back::pipeline_constants::process_overrides(&module, &info, Some((naga::ShaderStage::Compute, entry)), &constants).unwrap();
             let options = naga::back::glsl::Options {
@@ -330,8 +360,9 @@ fn wgsl_structs_mirror_the_rust_layouts() {
         &module,
         "Params",
         size_of::<Params>(),
-        fields!(Params: origin_x, origin_y, cell_x, cell_y, nodes_x, nodes_y, cells_x, cells_y, n_particles, n_nodes, n_fields, node_stride,
-            bc_left, bc_right, bc_bottom, bc_top, thickness, flip, mass_floor, vmin_volume, rigid_bias, contact_position, volume_floor, dcheck),
+        fields!(Params: origin_x, origin_y, cell_x, cell_y, nodes_x, nodes_y, cells_x, cells_y, n_particles, n_nodes, n_slots, node_stride,
+            bc_left, bc_right, bc_bottom, bc_top, thickness, flip, mass_floor, vmin_volume, rigid_bias, contact_position, volume_floor, dcheck,
+            n_groups, sparse, _pad0, _pad1),
     );
     check_layout(
         &module,
@@ -455,5 +486,5 @@ fn the_prelude_reads_back_as_the_rust_values() {
 // The last tally words the kernels write lie inside the buffers the host makes.
 const _: () = {
     use mmpm::gpu::buffers as b;
-    assert!(b::TALLY_INTERFACE_FALLBACK < b::TALLY_WORDS && b::FTALLY_INTERFACE_ENERGY < b::FTALLY_WORDS);
+    assert!(b::TALLY_SLOT_OVERFLOW < b::TALLY_WORDS && b::FTALLY_INTERFACE_ENERGY < b::FTALLY_WORDS);
 };

@@ -95,8 +95,14 @@ fn same_material_disks_bounce_only_with_body_fields() {
 /// A column of ten disks (R = 10 mm, 5 cells, E = 0.25 MPa) of one material
 /// on a rigid floor between the grid's slip walls (which keep the frictionless
 /// stack from toppling), gravity ramped in over 0.1 s, every other setting at
-/// its default but `fields = "body"`: eleven fields.
+/// its default but `fields = "body"`: eleven fields, in four tagged slots a
+/// node (the default).
 fn disk_column() -> mmpm::Model {
+    disk_column_with("")
+}
+
+/// `disk_column` with more `[multimaterial]` keys.
+fn disk_column_with(multimaterial: &str) -> mmpm::Model {
     let mut text = String::from(
         r#"
 [run]
@@ -128,11 +134,10 @@ shape = { rect = { min = [0.0, 0.0], max = [0.02, 0.01] } }
 
 [multimaterial]
 fields = "body"
-
-[[contact]]
-law = "frictionless"
 "#,
     );
+    text.push_str(multimaterial);
+    text.push_str("\n[[contact]]\nlaw = \"frictionless\"\n");
     for k in 0..10 {
         text.push_str(&format!(
             "\n[[body]]\nmaterial = \"grain\"\nshape = {{ disk = {{ center = [0.01, {:.3}], radius = 0.01 }} }}\n",
@@ -169,6 +174,7 @@ fn momentum_closure(out: &mmpm::sim::RunOutcome, t1: f64) -> f64 {
 fn disk_column_rests_on_the_floor() {
     let m = disk_column();
     assert_eq!(m.fields.len(), 11);
+    assert!(m.config.sparse && m.params.n_slots == 4);
     let h = 0.002;
     let (out, ps) = run_on_full(Path::Cpu, &m).unwrap();
     let grain = out.material_rows(0);
@@ -293,7 +299,7 @@ law = "frictionless"
     let disk_p = m.particles.iter().filter(|p| p.field == 0).map(|p| p.mass as f64).sum::<f64>() * 0.1;
     for path in [Path::Cpu, Path::Gpu] {
         let Some(mut s) = solver_on(path, &m) else { continue };
-        let (stride, nf) = (m.config.node_stride(), m.params.n_fields as usize);
+        let (stride, nf) = (m.config.node_stride(), m.params.n_slots as usize);
         let p0 = total_momentum(&s.particles().unwrap());
         let (mut worst, mut three) = (0.0f64, 0usize);
         each_contact_pass(s.as_mut(), &m, |before, after| {
@@ -334,4 +340,174 @@ law = "frictionless"
 fn total_momentum(ps: &[Particle]) -> [f64; 2] {
     ps.iter()
         .fold([0.0; 2], |a, p| [a[0] + p.mass as f64 * p.v[0] as f64, a[1] + p.mass as f64 * p.v[1] as f64])
+}
+
+/// The column in the sparse layout (four tagged slots a node, the default
+/// with `fields = "body"`) and in the dense one (`slots = "all"`, every one
+/// of the eleven fields at every node): a node's slots hold its fields in
+/// the dense layout's order, so while no node overflows the CPU path's runs
+/// are the same to the last bit, in 35% of the grid memory.
+#[test]
+fn sparse_slots_match_the_dense_layout() {
+    let (sparse, dense) = (disk_column(), disk_column_with("slots = \"all\"\n"));
+    assert!(sparse.config.sparse && !dense.config.sparse);
+    assert_eq!((sparse.params.n_slots, dense.params.n_slots), (4, 11));
+    let per_node = |m: &mmpm::Model| m.params.n_slots as usize * m.bytes_per_node_slot();
+    println!(
+        "grid memory per node: sparse {} B (4 slots of {} B), dense {} B (11 fields of {} B)",
+        per_node(&sparse),
+        sparse.bytes_per_node_slot(),
+        per_node(&dense),
+        dense.bytes_per_node_slot()
+    );
+    assert_eq!(per_node(&sparse), 4 * (40 + 4));
+    assert_eq!(per_node(&dense), 11 * 40);
+    let steps = 1500;
+    let (a, pa) = run_on_steps_full(Path::Cpu, &sparse, steps).unwrap();
+    let (b, pb) = run_on_steps_full(Path::Cpu, &dense, steps).unwrap();
+    assert_eq!(a.contact.slot_overflow_nodes, 0, "a node of the column overflowed four slots");
+    assert!(a.contact.contact_nodes > 0);
+    assert_eq!(a.contact.contact_nodes, b.contact.contact_nodes);
+    same_particles(Path::Cpu, &pa, &pb, "sparse slots against the dense layout");
+}
+
+/// 400 grains (R 2.5–3.5 mm, 1.25–1.75 cells; E = 20 kPa) of one material,
+/// packed at random in a box of slip walls, fall onto its floor and pile up,
+/// frictionless: 401 velocity fields in 8 tagged slots a node. Measured on
+/// both paths: the slots never overflow; with 3 slots they do, and the run
+/// says so (history, summary, a warning). Frictionless contact among the
+/// grains conserves the total nodal momentum in every contact pass to the
+/// bound below; the CPU and GPU paths agree on the pile's centre of mass to
+/// 1% of a cell through `POUR_AGREE` (measured: 2–4e-4 cells at 0.06 s, 1–4e-3 at 0.07 s;
+/// 5–6e-2 at the end, 0.12 s, where the GPU differed from its own rerun by
+/// 5e-2: chaos, not a difference of the paths).
+fn pour(slots: u32) -> mmpm::Model {
+    model(&parse(&format!(
+        r#"
+[run]
+end_time = 0.12
+output_interval = 0.01
+gravity = [0.0, -9.80665]
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.16, 0.2]
+cell = 0.002
+bc = {{ left = "slip", right = "slip", bottom = "slip" }}
+
+[[material]]
+name = "grain"
+kind = "elastic"
+E = 2.0e4
+nu = 0.3
+rho = 1000.0
+
+[[pack]]
+material = "grain"
+region = {{ rect = {{ min = [0.0, 0.0], max = [0.16, 0.19] }} }}
+radius = [0.0025, 0.0035]
+count = 400
+seed = 7
+
+[multimaterial]
+fields = "body"
+slots = {slots}
+
+[[contact]]
+law = "frictionless"
+"#
+    )))
+}
+
+/// The pour's time through which the CPU and GPU centres of mass must agree
+/// to 1% of a cell (s).
+const POUR_AGREE: f64 = 0.06;
+
+#[test]
+fn four_hundred_grains_pour() {
+    let m = pour(8);
+    assert_eq!(m.fields.len(), 400);
+    let h = 0.002;
+    let mut cpu_rows: Vec<(u64, f64, [f64; 2])> = Vec::new();
+    // The GPU runs to `POUR_AGREE` only (lavapipe takes about 0.2 s a step here).
+    let agree_steps = (POUR_AGREE / m.dt).round() as u64;
+    for path in [Path::Cpu, Path::Gpu] {
+        let run = match path {
+            Path::Cpu => run_on_full(path, &m),
+            Path::Gpu => run_on_steps_full(path, &m, agree_steps),
+        };
+        let Some((out, ps)) = run else { continue };
+        let rows: Vec<(u64, f64, [f64; 2])> = out.material_rows(0).iter().map(|r| (r.step, r.time, r.x)).collect();
+        if path == Path::Cpu {
+            cpu_rows = rows.clone();
+        } else {
+            // Granular flow is chaotic: round-off (the GPU's atomic sums come
+            // in no fixed order) grows about tenfold every 10 ms once the
+            // grains collide, so the bound holds while the pile forms.
+            let mut compared = 0;
+            for (step, t, b) in &rows {
+                let Some((_, _, a)) = cpu_rows.iter().find(|r| r.0 == *step) else { continue };
+                compared += 1;
+                let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+                println!("t = {t:.3} s: centre of mass GPU − CPU {:.2e} cells", d / h);
+                assert!(d < 0.01 * h, "t = {t}: CPU and GPU centres of mass {:.3} cells apart", d / h);
+            }
+            assert!(compared >= 8, "{compared} outputs compared");
+        }
+        let (x, v, _) = centre(&ps, |_| true);
+        println!(
+            "{path:?}: {} particles, {} steps; centre of mass ({:.5}, {:.5}) m moving at ({:+.4}, {:+.4}) m/s; {} contact node-steps, {} overflowed",
+            ps.len(),
+            out.steps,
+            x[0],
+            x[1],
+            v[0],
+            v[1],
+            out.contact.contact_nodes,
+            out.contact.slot_overflow_nodes
+        );
+        assert_eq!(out.contact.slot_overflow_nodes, 0, "{path:?}: eight slots overflowed");
+        assert!(out.warnings.is_empty(), "{path:?}: {:?}", out.warnings);
+    }
+    // Three slots are too few where the pile is dense: counted and reported.
+    let few = pour(3);
+    let (out, _) = run_on_steps_full(Path::Cpu, &few, 400).unwrap();
+    println!(
+        "3 slots: {} overflowed node-steps in {} steps; warning: {:?}",
+        out.contact.slot_overflow_nodes, out.steps, out.warnings
+    );
+    assert!(out.contact.slot_overflow_nodes > 0);
+    assert!(out.warnings.iter().any(|w| w.contains("raise slots")), "{:?}", out.warnings);
+    assert!(out.history.iter().any(|r| r.contact.slot_overflow_nodes > 0.0));
+}
+
+/// The pour's first 150 steps stage by stage: each frictionless contact pass
+/// changes the total nodal momentum of the 400 fields by at most 1e-6 of the
+/// pile's momentum then (the grains' exchanges cancel to rounding).
+#[test]
+fn four_hundred_grains_contact_conserves_momentum() {
+    use mmpm::model::node;
+    let mut m = pour(8);
+    m.n_steps = 150;
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some(mut s) = solver_on(path, &m) else { continue };
+        let stride = m.config.node_stride();
+        let (mut worst, mut passes) = (0.0f64, 0usize);
+        each_contact_pass(s.as_mut(), &m, |before, after| {
+            let (mut d, mut p) = ([0.0f64; 2], [0.0f64; 2]);
+            for (qb, qa) in before.chunks(stride).zip(after.chunks(stride)) {
+                for k in 0..2 {
+                    d[k] += qa[node::PX + k] as f64 - qb[node::PX + k] as f64;
+                    p[k] += qb[node::PX + k] as f64;
+                }
+            }
+            if before != after {
+                passes += 1;
+                worst = worst.max(d[0].hypot(d[1]) / p[0].hypot(p[1]).max(1e-30));
+            }
+        });
+        println!("{path:?}: {passes} contact passes changed the grid; largest change of the total nodal momentum {worst:.2e} of the pile's");
+        assert!(passes > 0);
+        assert!(worst < 1e-6, "{path:?}: a contact pass changed the total momentum by {worst:.2e}");
+    }
 }

@@ -322,7 +322,7 @@ fn v8_contact_momentum_by_normal_method() {
                 ],
             );
             let Some(mut s) = solver_on(path, &m) else { break };
-            let (stride, nf) = (m.config.node_stride(), m.params.n_fields as usize);
+            let (stride, nf) = (m.config.node_stride(), m.params.n_slots as usize);
             // A pass's change of the total momentum (f64 sums of the f32
             // values, per component) and its ulp scale: 2⁻²⁴ Σ|p| over the
             // fields of the nodes the pass changed.

@@ -210,6 +210,8 @@ pub struct BenchArgs {
 pub enum CaseArg {
     Single,
     Contact,
+    /// The contact case's block cut into 1,000 bodies, each its own field.
+    Bodies,
     Both,
 }
 
@@ -218,6 +220,7 @@ impl CaseArg {
         match self {
             CaseArg::Single => vec![Case::Single],
             CaseArg::Contact => vec![Case::Contact],
+            CaseArg::Bodies => vec![Case::Bodies],
             CaseArg::Both => vec![Case::Single, Case::Contact],
         }
     }

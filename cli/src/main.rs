@@ -189,7 +189,18 @@ fn check(path: &Path) -> Result<()> {
         .iter()
         .map(|f| if f.rigid { format!("{} (rigid)", f.name) } else { f.name.clone() })
         .collect();
-    println!("fields     {} ({})", m.fields.len(), fields.join(", "));
+    // Many bodies: the first and the last few, and the node layout.
+    let named = if fields.len() > 12 {
+        format!("{}, … {}", fields[..8].join(", "), fields[fields.len() - 2..].join(", "))
+    } else {
+        fields.join(", ")
+    };
+    let layout = if m.config.sparse {
+        format!("; {} tagged slots a node", m.params.n_slots)
+    } else {
+        String::new()
+    };
+    println!("fields     {} ({named}){layout}", m.fields.len());
     println!(
         "method     {}, {} shape functions, flip {}",
         m.config.method.name(),
@@ -205,10 +216,11 @@ fn check(path: &Path) -> Result<()> {
     );
     println!("steps      {} to t = {} s, output every {} s", m.n_steps, s.run.end_time, m.output_interval);
     println!(
-        "memory     {:.2} MiB on the device ({} B per particle, {} B per node and field)",
+        "memory     {:.2} MiB on the device ({} B per particle, {} B per node and {})",
         m.device_bytes() as f64 / (1 << 20) as f64,
         m.bytes_per_particle(),
-        m.bytes_per_node_field()
+        m.bytes_per_node_slot(),
+        if m.config.sparse { "slot, its tag included" } else { "field" }
     );
     if let Some((seconds, rate, timed)) = estimate_wall_time(&m) {
         println!(

@@ -3,7 +3,7 @@
 //! WGSL twin is shaders/contact.wgsl with the same functions in the same order.
 
 use super::CpuSolver;
-use crate::model::{node, MAX_FIELDS};
+use crate::model::{node, NodeSlots, MAX_FIELDS};
 use crate::physics::contact::{
     conserve_momentum, contact_pair, interface_area_scale, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult,
     INTERFACE_THIN_SCALE,
@@ -17,14 +17,17 @@ use rayon::prelude::*;
 /// of fields, empty where no pair is an interface) sums the interface areas
 /// A_c and the gradient areas.
 fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally, areas: &mut [f32]) {
-    let nf = ctx.nf;
-    let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, |f| ctx.step.field_velocity[f][2] != 0.0) else {
+    let (nf, ng) = (ctx.nf, ctx.ng);
+    // Slots are fields; the tables are by the fields' groups.
+    let group = |s: usize| ctx.slots.group(node, s).unwrap_or(0);
+    let is_rigid = |s: usize| ctx.slots.group(node, s).is_some_and(|g| ctx.step.field_velocity[g][2] != 0.0);
+    let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, is_rigid) else {
         return;
     };
     // On the stack: this runs for every multi-field node of every pass.
     let mut buf = [0usize; MAX_FIELDS];
     let mut nd = 0;
-    for f in (0..nf).filter(|&f| present[f] && ctx.step.field_velocity[f][2] == 0.0) {
+    for f in (0..nf).filter(|&f| present[f] && !is_rigid(f)) {
         buf[nd] = f;
         nd += 1;
     }
@@ -73,12 +76,12 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         PairResult::LowMass => low_mass = true,
         PairResult::Separate => {}
     };
-    let faces = NodeFaces::new(ctx.params, ctx.step, ctx.geometry, linking, node, rigid);
+    let faces = NodeFaces::new(ctx.params, ctx.step, ctx.geometry, linking, node, rigid.map(group));
     if let Some(r) = rigid {
-        let vr = ctx.step.field_velocity[r];
+        let vr = ctx.step.field_velocity[group(r)];
         for &a in deformable {
             let face = faces.face(a, &side[a], 1 << r);
-            let k = a * nf + r;
+            let k = group(a) * ng + group(r);
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[k], ctx.area_scale[k]);
             record(res, k, &mut change[a], &mut force[a]);
         }
@@ -88,7 +91,7 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         let (a, b) = (deformable[0], deformable[1]);
         let (mut d, mut fa) = ([0.0f32; 2], [0.0f32; 2]);
         let face = faces.face(a, &side[a], 1 << b);
-        let k = a * nf + b;
+        let k = group(a) * ng + group(b);
         record(
             contact_pair(ctx, &side[a], &side[b], None, face, &ctx.laws[k], ctx.area_scale[k]),
             k,
@@ -105,7 +108,7 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
             let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
             let others = deformable.iter().filter(|&&b| b != a).fold(0u32, |m, &b| m | 1 << b);
             let face = faces.face(a, &side[a], others);
-            let k = a * nf + main;
+            let k = group(a) * ng + group(main);
             let res = contact_pair(ctx, &side[a], &rest, None, face, &ctx.laws[k], ctx.area_scale[k]);
             record(res, k, &mut change[a], &mut force[a]);
         }
@@ -149,8 +152,8 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
             q[node::FX] += f[0];
             q[node::FY] += f[1];
             if let Some(r) = rigid {
-                tally.reaction[r][0] -= f[0] as f64;
-                tally.reaction[r][1] -= f[1] as f64;
+                tally.reaction[group(r)][0] -= f[0] as f64;
+                tally.reaction[group(r)][1] -= f[1] as f64;
             }
         } else {
             q[node::PX] += change[a][0];
@@ -179,19 +182,21 @@ impl CpuSolver {
             params: &params,
             spec,
             laws: &self.model.laws,
-            nf: params.n_fields as usize,
+            nf: params.n_slots as usize,
+            ng: params.n_groups as usize,
+            slots: NodeSlots::new(&params, &self.tags),
             stride: params.node_stride as usize,
             pass,
             step: &self.step_params,
             geometry: ContactCtx::geometry_of(&self.model),
             area_scale: &self.interface_scale,
         };
-        let linking = Linking::of(&self.model.config, &self.particles, &self.bins);
+        let linking = Linking::of(&self.model.config, &self.particles, &self.bins, &self.model.materials, ctx.slots);
         let node_len = ctx.nf * ctx.stride;
         // One tally per row of the active region, summed in row order: the
         // tally does not depend on threads.
         let sum_areas = pass == ContactPass::PostExtrapolation && !self.interface_bond.is_empty();
-        let n_keys = if sum_areas { 2 * ctx.nf * ctx.nf } else { 0 };
+        let n_keys = if sum_areas { 2 * ctx.ng * ctx.ng } else { 0 };
         let parts: Vec<(ContactTally, Vec<f32>)> = self
             .active
             .rows(&mut self.nodes, params.nodes_x as usize, node_len)

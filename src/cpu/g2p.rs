@@ -2,9 +2,9 @@
 //! positions) and `stress_g2p` (USL−: the stress update and G2P from one
 //! gather, before the particles move).
 
-use super::grid::{NodeBoxRef, RATES};
+use super::grid::{stencil_slots, NodeBoxRef, RATES};
 use super::CpuSolver;
-use crate::model::{Particle, KIND_RIGID};
+use crate::model::{particle_group, NodeSlots, Particle, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, stress};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::{Vec4, Vec4Swizzles};
@@ -12,22 +12,28 @@ use rayon::prelude::*;
 
 impl CpuSolver {
     pub fn g2p(&mut self) {
-        with_stencil_size!(self.model.config.shape, N => self.gather::<N, false>())
+        let sparse = self.model.config.sparse;
+        with_stencil_size!(self.model.config.shape, N => if sparse { self.gather::<N, false, true>() } else { self.gather::<N, false, false>() })
     }
 
     pub fn stress_g2p(&mut self) {
-        with_stencil_size!(self.model.config.shape, N => self.gather::<N, true>())
+        let sparse = self.model.config.sparse;
+        with_stencil_size!(self.model.config.shape, N => if sparse { self.gather::<N, true, true>() } else { self.gather::<N, true, false>() })
     }
 
     /// G2P, preceded by the stress update over the whole step from the same
     /// node reads when `STRESS` (the nodes hold the updated momenta with the
     /// boundary conditions applied, so p/m is the velocity `update_stress` reads).
-    /// Both read the packed node rates (`node_rates`).
-    fn gather<const N: usize, const STRESS: bool>(&mut self) {
+    /// Both read the packed node rates (`node_rates`), by tagged slot when
+    /// `SPARSE`.
+    // The stencil loops index several arrays (weights, gradients, slots) by node.
+    #[allow(clippy::needless_range_loop)]
+    fn gather<const N: usize, const STRESS: bool, const SPARSE: bool>(&mut self) {
         self.node_rates();
         let params = self.model.params;
         let frame = GridFrame::new(&params);
-        let nf = params.n_fields as usize;
+        let nf = params.n_slots as usize;
+        let slots = NodeSlots::new(&params, &self.tags);
         let dt = self.step_params.dt;
         let flip = params.flip;
         let fv = self.step_params.field_velocity;
@@ -42,8 +48,9 @@ impl CpuSolver {
             .enumerate()
             .map(|(pi, p)| {
                 let mat = &materials[p.material as usize];
+                let group = particle_group(&params, materials, p);
                 if mat.kind == KIND_RIGID {
-                    let v = fv[p.field as usize];
+                    let v = fv[group];
                     p.v = [v[0], v[1]];
                     p.u[0] += dt * v[0];
                     p.u[1] += dt * v[1];
@@ -52,11 +59,25 @@ impl CpuSolver {
                     // (vn_x, vn_y, a_x, a_y): the node velocities and
                     // accelerations weighted by S, in four lanes.
                     let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
-                    let stencil_nodes = NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field);
+                    let (stencil_nodes, at) = if SPARSE {
+                        (
+                            NodeBoxRef::<N, RATES>::slots(rates, st.base, frame.nx, nf),
+                            stencil_slots::<N>(&slots, st.base, frame.nx, p.field, group),
+                        )
+                    } else {
+                        (NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field), [[None; N]; N])
+                    };
                     for b in 0..N {
                         let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                         for i in 0..N {
-                            let r = Vec4::from_array(*stencil_nodes.get(i, b));
+                            let r = if SPARSE {
+                                let Some(slot) = at[b][i] else {
+                                    continue;
+                                };
+                                Vec4::from_array(*stencil_nodes.get_slot(i, b, slot))
+                            } else {
+                                Vec4::from_array(*stencil_nodes.get(i, b))
+                            };
                             va += r * (st.w[0][i] * wy);
                             if STRESS {
                                 // ∇v: (vx gx, vx gy, vy gx, vy gy).

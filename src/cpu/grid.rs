@@ -2,8 +2,10 @@
 //! boundary conditions that the stress update reads through.
 
 use super::CpuSolver;
-use crate::model::{node, Params, BC_FIXED, BC_FREE, BC_SLIP};
+use crate::model::{node, particle_group, slot_tag, NodeSlots, Params, BC_FIXED, BC_FREE, BC_SLIP};
+use crate::physics::shape::{with_stencil_size, GridFrame};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
 /// Which velocity components a node's boundary conditions hold at zero:
 /// (x held, y held). Walls sit on the first and last real node rows; the ghost
@@ -141,10 +143,17 @@ struct BoxLayout<const N: usize, const S: usize> {
 impl<const N: usize, const S: usize> BoxLayout<N, S> {
     #[inline(always)]
     fn new(len: usize, base: [i32; 2], nx: usize, nf: usize, field: usize) -> Self {
+        Self::spanning(len, base, nx, nf, field, field)
+    }
+
+    /// The span from slot `first_slot` of the first node to slot `last_slot`
+    /// of the last, checked once.
+    #[inline(always)]
+    fn spanning(len: usize, base: [i32; 2], nx: usize, nf: usize, first_slot: usize, last_slot: usize) -> Self {
         let first = base[1] as usize * nx + base[0] as usize;
         let last = first + (N - 1) * nx + (N - 1);
-        let (start, end) = ((first * nf + field) * S, (last * nf + field) * S + S);
-        assert!(field < nf && end <= len, "stencil outside the node buffer");
+        let (start, end) = ((first * nf + first_slot) * S, (last * nf + last_slot) * S + S);
+        assert!(first_slot <= last_slot && last_slot < nf && end <= len, "stencil outside the node buffer");
         BoxLayout {
             start,
             node: nf * S,
@@ -158,6 +167,14 @@ impl<const N: usize, const S: usize> BoxLayout<N, S> {
     fn offset(&self, a: usize, b: usize) -> usize {
         assert!(a < N && b < N);
         b * self.row + a * self.node
+    }
+
+    /// Offset of node (a, b)'s slot `slot` (< the node's slots) in a layout
+    /// spanning every slot from 0.
+    #[inline(always)]
+    fn slot_offset(&self, a: usize, b: usize, slot: usize) -> usize {
+        assert!(slot * S < self.node);
+        self.offset(a, b) + slot * S
     }
 }
 
@@ -187,6 +204,26 @@ impl<'a, const N: usize, const S: usize> NodeBox<'a, N, S> {
         // `self` borrows exclusively.
         unsafe { &mut *(self.ptr.add(self.layout.offset(a, b)) as *mut [f32; S]) }
     }
+
+    /// Every slot of the stencil's nodes (the sparse layout, where a field's
+    /// slot differs from node to node).
+    #[inline(always)]
+    pub fn slots(buf: &'a mut [f32], base: [i32; 2], nx: usize, nf: usize) -> Self {
+        let layout = BoxLayout::spanning(buf.len(), base, nx, nf, 0, nf - 1);
+        NodeBox {
+            // SAFETY: as in `new`.
+            ptr: unsafe { buf.as_mut_ptr().add(layout.start) },
+            layout,
+            _buf: std::marker::PhantomData,
+        }
+    }
+
+    /// Slot `slot` of node (a, b), of a box made by `slots`.
+    #[inline(always)]
+    pub fn get_slot_mut(&mut self, a: usize, b: usize, slot: usize) -> &mut [f32; S] {
+        // SAFETY: as get_mut; slot_offset keeps inside the node's slots.
+        unsafe { &mut *(self.ptr.add(self.layout.slot_offset(a, b, slot)) as *mut [f32; S]) }
+    }
 }
 
 /// [`NodeBox`] for reading.
@@ -213,11 +250,93 @@ impl<'a, const N: usize, const S: usize> NodeBoxRef<'a, N, S> {
         // SAFETY: as NodeBox::get_mut.
         unsafe { &*(self.ptr.add(self.layout.offset(a, b)) as *const [f32; S]) }
     }
+
+    /// As [`NodeBox::slots`], for reading.
+    #[inline(always)]
+    pub fn slots(buf: &'a [f32], base: [i32; 2], nx: usize, nf: usize) -> Self {
+        let layout = BoxLayout::spanning(buf.len(), base, nx, nf, 0, nf - 1);
+        NodeBoxRef {
+            // SAFETY: as in `new`.
+            ptr: unsafe { buf.as_ptr().add(layout.start) },
+            layout,
+            _buf: std::marker::PhantomData,
+        }
+    }
+
+    #[inline(always)]
+    pub fn get_slot(&self, a: usize, b: usize, slot: usize) -> &[f32; S] {
+        // SAFETY: as NodeBox::get_slot_mut.
+        unsafe { &*(self.ptr.add(self.layout.slot_offset(a, b, slot)) as *const [f32; S]) }
+    }
+}
+
+/// The slot of a particle's field at each node of its `N` × `N` stencil from
+/// `base`, by [b][a] (`None`: the node overflowed without it).
+#[inline(always)]
+pub(crate) fn stencil_slots<const N: usize>(slots: &NodeSlots, base: [i32; 2], nx: usize, field: u32, group: usize) -> [[Option<usize>; N]; N] {
+    let first = base[1] as usize * nx + base[0] as usize;
+    std::array::from_fn(|b| std::array::from_fn(|a| slots.slot(first + b * nx + a, field, group)))
 }
 
 impl CpuSolver {
     pub(crate) fn node_len(&self) -> usize {
-        self.model.params.n_fields as usize * self.model.params.node_stride as usize
+        self.model.params.n_slots as usize * self.model.params.node_stride as usize
+    }
+
+    /// `claim_slots`: every particle puts its field's tag into the slots of
+    /// the nodes its stencil reaches by an atomic-max cascade (model::slot_tag),
+    /// which leaves each node's lowest fields in ascending order whatever the
+    /// order the particles come in; a field that finds every slot taken by
+    /// lower ones marks the node as overflowed, counted once.
+    pub fn claim_slots(&mut self) {
+        with_stencil_size!(self.model.config.shape, N => self.claim_slots_n::<N>())
+    }
+
+    fn claim_slots_n<const N: usize>(&mut self) {
+        let params = self.model.params;
+        let frame = GridFrame::new(&params);
+        let k = params.n_slots as usize;
+        let words = NodeSlots::words(k);
+        let materials = &self.model.materials;
+        // SAFETY: AtomicU32 has u32's layout, and `self.tags` is borrowed
+        // exclusively for the pass.
+        let tags: &[AtomicU32] = unsafe { &*(self.tags.as_mut_slice() as *mut [u32] as *const [AtomicU32]) };
+        let overflowed = AtomicU64::new(0);
+        self.particles.par_iter().for_each(|p| {
+            let Some(st) = frame.stencil::<N>(p) else {
+                return;
+            };
+            let tag = slot_tag(p.field, particle_group(&params, materials, p));
+            let first = st.base[1] as usize * frame.nx + st.base[0] as usize;
+            for b in 0..N {
+                for a in 0..N {
+                    let row = &tags[(first + b * frame.nx + a) * words..][..words];
+                    let mut t = tag;
+                    for slot in &row[..k] {
+                        // Most particles find their field there already: a
+                        // load, not a read-modify-write (a compare-exchange loop).
+                        let seen = slot.load(Ordering::Relaxed);
+                        if seen == t {
+                            t = 0;
+                            break;
+                        }
+                        if seen > t {
+                            continue;
+                        }
+                        let old = slot.fetch_max(t, Ordering::Relaxed);
+                        if old == t || old == 0 {
+                            t = 0;
+                            break;
+                        }
+                        t = t.min(old);
+                    }
+                    if t != 0 && row[k].fetch_max(1, Ordering::Relaxed) == 0 {
+                        overflowed.fetch_add(1, Ordering::Relaxed);
+                    }
+                }
+            }
+        });
+        self.tally.slot_overflow_nodes += overflowed.into_inner();
     }
 
     /// The velocity and acceleration (p/m, f/m) of every node and field of the
@@ -232,7 +351,7 @@ impl CpuSolver {
     pub(crate) fn node_rates(&mut self) {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         let stride = self.model.params.node_stride as usize;
-        let nf = self.model.params.n_fields as usize;
+        let nf = self.model.params.n_slots as usize;
         let floor = self.model.params.mass_floor;
         let active = self.active;
         let nodes = &self.nodes;
@@ -251,6 +370,15 @@ impl CpuSolver {
     pub fn reset_grid(&mut self) {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         self.active.rows(&mut self.nodes, nx, len).for_each(|(_, row)| row.fill(0.0));
+        if !self.tags.is_empty() {
+            let words = NodeSlots::words(self.model.params.n_slots as usize);
+            let a = self.active;
+            if !a.is_empty() {
+                for j in a.j0..a.j1 {
+                    self.tags[(j * nx + a.i0) * words..(j * nx + a.i1) * words].fill(0);
+                }
+            }
+        }
         self.active = Region::EMPTY;
         self.cells.fill(0.0);
     }
@@ -260,21 +388,23 @@ impl CpuSolver {
         let dt = self.step_params.dt;
         let g = [self.step_params.gravity_x, self.step_params.gravity_y];
         let fv = self.step_params.field_velocity;
-        let nf = self.model.params.n_fields as usize;
+        let nf = self.model.params.n_slots as usize;
         let nx = self.model.params.nodes_x as usize;
+        let slots = NodeSlots::new(&self.model.params, &self.tags);
         self.active
             .rows(&mut self.nodes, nx, stride * nf)
-            .flat_map_iter(|(_, row)| row.chunks_mut(stride * nf))
-            .for_each(|fields| {
-                for (f, q) in fields.chunks_mut(stride).enumerate() {
+            .flat_map_iter(|(first, row)| row.chunks_mut(stride * nf).enumerate().map(move |(k, n)| (first + k, n)))
+            .for_each(|(n, fields)| {
+                for (s, q) in fields.chunks_mut(stride).enumerate() {
                     let m = q[node::MASS];
                     if m == 0.0 {
                         continue;
                     }
-                    if fv[f][2] != 0.0 {
+                    let group = slots.group(n, s).unwrap_or(0);
+                    if fv[group][2] != 0.0 {
                         // Rigid fields move as prescribed; their "mass" is volume.
-                        q[node::PX] = m * fv[f][0];
-                        q[node::PY] = m * fv[f][1];
+                        q[node::PX] = m * fv[group][0];
+                        q[node::PY] = m * fv[group][1];
                         q[node::FX] = 0.0;
                         q[node::FY] = 0.0;
                         continue;
@@ -290,19 +420,21 @@ impl CpuSolver {
     pub fn grid_bc(&mut self) {
         let params = self.model.params;
         let stride = params.node_stride as usize;
-        let nf = params.n_fields as usize;
+        let nf = params.n_slots as usize;
         let dt = self.step_params.dt;
         let fv = self.step_params.field_velocity;
         let nx = params.nodes_x as usize;
         let active = self.active;
+        let slots = NodeSlots::new(&params, &self.tags);
         active.rows(&mut self.nodes, nx, stride * nf).for_each(|(first, row)| {
             for (k, fields) in row.chunks_mut(stride * nf).enumerate() {
                 let (hx, hy) = bc_mask(&params, first + k);
                 if !(hx || hy) {
                     continue;
                 }
-                for (f, q) in fields.chunks_mut(stride).enumerate() {
-                    if fv[f][2] != 0.0 {
+                for (s, q) in fields.chunks_mut(stride).enumerate() {
+                    // An empty slot holds zeros, which the update leaves so.
+                    if slots.group(first + k, s).is_some_and(|g| fv[g][2] != 0.0) {
                         continue;
                     }
                     // Zero the held momentum and give the force that change, so the

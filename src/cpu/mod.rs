@@ -19,11 +19,14 @@ pub struct CpuSolver {
     pub(crate) particles: Vec<Particle>,
     /// One per particle in scenes with a plastic material, else empty.
     pub(crate) plastic: Vec<PlasticState>,
-    /// The mean-dilatation sums, `model::cell::STRIDE` per (node, field), in
+    /// The mean-dilatation sums, `model::cell::STRIDE` per (node, group), in
     /// scenes with a plastic material; else empty.
     pub(crate) cells: Vec<f32>,
-    /// (node × field × quantity), node-major: all fields of a node are adjacent.
+    /// (node × slot × quantity), node-major: all slots of a node are adjacent.
     pub(crate) nodes: Vec<f32>,
+    /// The sparse layout's slot tags and overflow word per node
+    /// (model::NodeSlots); empty in the dense layout.
+    pub(crate) tags: Vec<u32>,
     /// One grid-sized buffer per thread: copy t > 0 takes thread t's
     /// scatters (the first thread adds into `nodes`), copy 0 the gathers'
     /// packed node rates (`node_rates`); and the box each copy's last scatter
@@ -38,7 +41,7 @@ pub struct CpuSolver {
     pub(crate) bins: ParticleBins,
     /// First particle found outside the grid, non-finite or inverted.
     pub(crate) fault: Option<u32>,
-    /// Per pair of fields (a·nf + b): the interface area its nodes saw in this
+    /// Per pair of groups (a·ng + b): the interface area its nodes saw in this
     /// step's first contact pass (A_c and gradient area, interleaved), the
     /// area at bonding, and the scale from them
     /// (physics::contact::interface_area_scale). `interface_bond` is
@@ -54,15 +57,21 @@ pub struct CpuSolver {
 
 impl CpuSolver {
     pub fn new(model: &Model) -> CpuSolver {
-        let len = model.n_nodes() * model.fields.len() * model.config.node_stride();
+        let slots = model.config.n_slots as usize;
+        let len = model.n_nodes() * slots * model.config.node_stride();
         let threads = rayon::current_num_threads().max(1);
-        let keys = model.fields.len() * model.fields.len();
+        let keys = model.groups.len() * model.groups.len();
         CpuSolver {
             model: model.without_particles(),
             particles: model.particles.clone(),
             plastic: model.initial_plastic(),
             cells: vec![0.0; model.cell_words()],
             nodes: vec![0.0; len],
+            tags: if model.config.sparse {
+                vec![0; model.n_nodes() * crate::model::NodeSlots::words(slots)]
+            } else {
+                Vec::new()
+            },
             scratch: (0..threads).map(|_| vec![0.0; len]).collect(),
             dirty: vec![grid::Region::EMPTY; threads],
             active: grid::Region::EMPTY,
@@ -97,6 +106,7 @@ impl Solver for CpuSolver {
     fn run_stage(&mut self, stage: Stage) -> Result<(), SolverError> {
         match stage {
             Stage::ResetGrid => self.reset_grid(),
+            Stage::ClaimSlots => self.claim_slots(),
             Stage::P2g { forces } => self.p2g(forces),
             Stage::BinParticles => self.bins.build(&self.model.params, &self.particles),
             Stage::ContactCorrect(pass) => self.contact_correct(pass),
@@ -142,6 +152,10 @@ impl Solver for CpuSolver {
 
     fn nodes(&mut self) -> Result<Vec<f32>, SolverError> {
         Ok(self.nodes.clone())
+    }
+
+    fn node_tags(&mut self) -> Result<Vec<u32>, SolverError> {
+        Ok(self.tags.clone())
     }
 
     fn take_tally(&mut self) -> Result<ContactTally, SolverError> {

@@ -1,10 +1,10 @@
 //! Particle → grid scatters: `p2g` (mass, momentum, contact quantities, and the
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
-use super::grid::{NodeBox, Region};
+use super::grid::{stencil_slots, NodeBox, Region};
 use super::stress::{cell_offset, force_stress, velocity_gradient};
 use super::CpuSolver;
-use crate::model::{cell, node, Particle, KIND_PLASTIC, KIND_RIGID};
+use crate::model::{cell, node, particle_group, NodeSlots, Particle, KIND_PLASTIC, KIND_RIGID};
 use crate::physics::materials::jacobian;
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::Vec4;
@@ -62,28 +62,37 @@ impl CpuSolver {
 
     pub fn p2g(&mut self, forces: bool) {
         let contact = self.model.config.node_stride() == node::STRIDE_CONTACT;
-        with_stencil_size!(self.model.config.shape, N => match (forces, contact) {
-            (true, false) => self.p2g_n::<N, true, { node::STRIDE_SINGLE }>(),
-            (false, false) => self.p2g_n::<N, false, { node::STRIDE_SINGLE }>(),
-            (true, true) => self.p2g_n::<N, true, { node::STRIDE_CONTACT }>(),
-            (false, true) => self.p2g_n::<N, false, { node::STRIDE_CONTACT }>(),
+        // The sparse layout has contact quantities (it needs several fields).
+        let sparse = self.model.config.sparse;
+        with_stencil_size!(self.model.config.shape, N => match (forces, contact, sparse) {
+            (true, false, _) => self.p2g_n::<N, true, { node::STRIDE_SINGLE }, false>(),
+            (false, false, _) => self.p2g_n::<N, false, { node::STRIDE_SINGLE }, false>(),
+            (true, true, false) => self.p2g_n::<N, true, { node::STRIDE_CONTACT }, false>(),
+            (false, true, false) => self.p2g_n::<N, false, { node::STRIDE_CONTACT }, false>(),
+            (true, true, true) => self.p2g_n::<N, true, { node::STRIDE_CONTACT }, true>(),
+            (false, true, true) => self.p2g_n::<N, false, { node::STRIDE_CONTACT }, true>(),
         })
     }
 
     /// `N` × `N` stencils, internal forces when `FORCES`, `S` quantities per
-    /// node and field: each a constant, so the node loop is straight-line code.
-    fn p2g_n<const N: usize, const FORCES: bool, const S: usize>(&mut self) {
+    /// node and slot, tagged slots when `SPARSE`: each a constant, so the node
+    /// loop is straight-line code.
+    // The stencil loops index several arrays (weights, gradients, slots) by node.
+    #[allow(clippy::needless_range_loop)]
+    fn p2g_n<const N: usize, const FORCES: bool, const S: usize, const SPARSE: bool>(&mut self) {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
-        let nf = params.n_fields as usize;
+        let nf = params.n_slots as usize;
         debug_assert_eq!(S, params.node_stride as usize);
         let contact = self.model.config.contact;
         let position_vector = contact.is_some_and(|c| c.contact_position.is_some());
         let sc = self.model.config.scatter;
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
-        // The scatter borrows the solver; the cell sums are only read.
+        // The scatter borrows the solver; the cell sums and tags are only read.
         let cells = std::mem::take(&mut self.cells);
+        let tags = std::mem::take(&mut self.tags);
+        let slots = NodeSlots::new(&params, &tags);
         let plastic = FORCES && self.model.config.plastic;
         self.scatter(|p, buf, region| {
             let Some(st) = frame.stencil::<N>(p) else {
@@ -92,15 +101,16 @@ impl CpuSolver {
             region.add(st.base, N);
             let rigid = materials[p.material as usize].kind == KIND_RIGID;
             let vol = jacobian(p.disp_grad) * p.vol0;
+            let group = particle_group(&params, &materials, p);
             // A rigid particle carries its volume as mass and moves at the field's velocity.
             let (m, v) = if rigid {
-                let fv = rigid_v[p.field as usize];
+                let fv = rigid_v[group];
                 (p.vol0, [fv[0], fv[1]])
             } else {
                 (p.mass, p.v)
             };
             let c = if position_vector { p.position() } else { p.u };
-            let s = force_stress(plastic, &materials, &frame, &cells, p, nf);
+            let s = force_stress(plastic, &materials, &frame, &cells, p, params.n_groups as usize, group);
             // Each node gets S·(m, m v) + ∂S/∂x·fx + ∂S/∂y·fy over (MASS, PX, PY,
             // FX) in four lanes, and FY apart.
             let forces = FORCES && !rigid;
@@ -112,12 +122,27 @@ impl CpuSolver {
             let mv = Vec4::new(m, m * v[0], m * v[1], 0.0);
             let (fy_x, fy_y) = if forces { (-vol * s[2], -vol * s[1]) } else { (0.0, 0.0) };
             let field = p.field as usize;
-            let mut nodes = NodeBox::<N, S>::new(buf, st.base, frame.nx, nf, field);
+            let (mut nodes, at) = if SPARSE {
+                (
+                    NodeBox::<N, S>::slots(buf, st.base, frame.nx, nf),
+                    stencil_slots::<N>(&slots, st.base, frame.nx, p.field, group),
+                )
+            } else {
+                (NodeBox::<N, S>::new(buf, st.base, frame.nx, nf, field), [[None; N]; N])
+            };
             for b in 0..N {
                 let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                 for a in 0..N {
                     let (w, gx, gy) = (st.w[0][a] * wy, st.dw[0][a] * wy, st.w[0][a] * dwy);
-                    let q = nodes.get_mut(a, b);
+                    let q = if SPARSE {
+                        // An overflowed node without this field: left out, and counted.
+                        let Some(slot) = at[b][a] else {
+                            continue;
+                        };
+                        nodes.get_slot_mut(a, b, slot)
+                    } else {
+                        nodes.get_mut(a, b)
+                    };
                     let q4 = Vec4::from_slice(&q[..4]) + mv * w + fx * gx + fy * gy;
                     q4.write_to_slice(&mut q[..4]);
                     if FORCES {
@@ -140,6 +165,7 @@ impl CpuSolver {
             }
         });
         self.cells = cells;
+        self.tags = tags;
     }
 
     pub fn grid_forces(&mut self) {
@@ -149,10 +175,12 @@ impl CpuSolver {
     fn grid_forces_n<const N: usize>(&mut self) {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
-        let nf = params.n_fields as usize;
+        let nf = params.n_slots as usize;
         let stride = params.node_stride as usize;
         let materials = self.model.materials.clone();
         let cells = std::mem::take(&mut self.cells);
+        let tags = std::mem::take(&mut self.tags);
+        let slots = NodeSlots::new(&params, &tags);
         let plastic = self.model.config.plastic;
         // The scatter zeroes its buffers and adds into the grid: keep the grid.
         self.scatter(|p, buf, region| {
@@ -164,14 +192,19 @@ impl CpuSolver {
             };
             region.add(st.base, N);
             let vol = jacobian(p.disp_grad) * p.vol0;
-            let s = force_stress(plastic, &materials, &frame, &cells, p, nf);
+            let group = particle_group(&params, &materials, p);
+            let s = force_stress(plastic, &materials, &frame, &cells, p, params.n_groups as usize, group);
             st.for_each(&params, |n, _w, gx, gy| {
-                let o = (n * nf + p.field as usize) * stride;
+                let Some(slot) = slots.slot(n, p.field, group) else {
+                    return;
+                };
+                let o = (n * nf + slot) * stride;
                 buf[o + node::FX] -= vol * (s[0] * gx + s[2] * gy);
                 buf[o + node::FY] -= vol * (s[2] * gx + s[1] * gy);
             });
         });
         self.cells = cells;
+        self.tags = tags;
     }
 
     /// `cell_dilatation`: each plastic particle adds its volume and volume ×
@@ -184,9 +217,10 @@ impl CpuSolver {
     fn cell_dilatation_n<const N: usize>(&mut self) {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
-        let nf = params.n_fields as usize;
+        let ng = params.n_groups as usize;
         let materials = &self.model.materials;
         let nodes = &self.nodes;
+        let slots = NodeSlots::new(&params, &self.tags);
         let adds: Vec<Option<(usize, f32, f32)>> = self
             .particles
             .par_iter()
@@ -195,9 +229,10 @@ impl CpuSolver {
                     return None;
                 }
                 let st = frame.stencil::<N>(p)?;
-                let l = velocity_gradient(&params, nodes, &st, p.field as usize);
+                let group = particle_group(&params, materials, p);
+                let l = velocity_gradient(&params, nodes, &slots, &st, p.field, group);
                 let vol = jacobian(p.disp_grad) * p.vol0;
-                Some((cell_offset(&frame, p, nf), vol, vol * (l[0] + l[3])))
+                Some((cell_offset(&frame, p, ng, group), vol, vol * (l[0] + l[3])))
             })
             .collect();
         for (o, vol, d) in adds.into_iter().flatten() {
@@ -211,13 +246,13 @@ impl CpuSolver {
     pub fn cell_stress(&mut self) {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
-        let nf = params.n_fields as usize;
+        let ng = params.n_groups as usize;
         for p in &self.particles {
             if self.model.materials[p.material as usize].kind != KIND_PLASTIC || frame.stencil::<2>(p).is_none() {
                 continue;
             }
             let vol = jacobian(p.disp_grad) * p.vol0;
-            let o = cell_offset(&frame, p, nf);
+            let o = cell_offset(&frame, p, ng, particle_group(&params, &self.model.materials, p));
             self.cells[o + cell::STRESS_VOL] += vol;
             self.cells[o + cell::STRESS] += vol * 0.5 * (p.stress[0] + p.stress[1]);
         }

@@ -3,19 +3,22 @@
 
 use super::grid::node_velocity;
 use super::CpuSolver;
-use crate::model::{cell, MaterialGpu, Params, Particle, PlasticState, KIND_PLASTIC, KIND_RIGID};
+use crate::model::{cell, particle_group, MaterialGpu, NodeSlots, Params, Particle, PlasticState, KIND_PLASTIC, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, mean_dilatation, mean_dilatation_stress, stress, update_plastic};
 use crate::physics::shape::{with_stencil_size, GridFrame, StencilN};
 use rayon::prelude::*;
 
-/// L = Σ v_i ⊗ ∇N_i of the particle's field, row major.
+/// L = Σ v_i ⊗ ∇N_i of the particle's field (of `group`), row major.
 #[inline(always)]
-pub(crate) fn velocity_gradient<const N: usize>(params: &Params, nodes: &[f32], st: &StencilN<N>, field: usize) -> [f32; 4] {
-    let nf = params.n_fields as usize;
+pub(crate) fn velocity_gradient<const N: usize>(params: &Params, nodes: &[f32], slots: &NodeSlots, st: &StencilN<N>, field: u32, group: usize) -> [f32; 4] {
+    let nf = params.n_slots as usize;
     let stride = params.node_stride as usize;
     let mut l = [0.0f32; 4];
     st.for_each_ij(params, |n, i, j, _w, gx, gy| {
-        let v = node_velocity(params, &nodes[(n * nf + field) * stride..][..stride], i, j);
+        let Some(slot) = slots.slot(n, field, group) else {
+            return;
+        };
+        let v = node_velocity(params, &nodes[(n * nf + slot) * stride..][..stride], i, j);
         l[0] += v[0] * gx;
         l[1] += v[0] * gy;
         l[2] += v[1] * gx;
@@ -24,11 +27,12 @@ pub(crate) fn velocity_gradient<const N: usize>(params: &Params, nodes: &[f32], 
     l
 }
 
-/// Offset of the (cell, field) sums of particle `p` in the cell buffer.
+/// Offset of the (cell, group) sums of particle `p` (of `group`, one of
+/// `ng`) in the cell buffer.
 #[inline(always)]
-pub(crate) fn cell_offset(frame: &GridFrame, p: &Particle, nf: usize) -> usize {
+pub(crate) fn cell_offset(frame: &GridFrame, p: &Particle, ng: usize, group: usize) -> usize {
     let [i, j] = frame.cell(p);
-    ((j * frame.nx + i) * nf + p.field as usize) * cell::STRIDE
+    ((j * frame.nx + i) * ng + group) * cell::STRIDE
 }
 
 /// The stress a particle spreads as internal force: its own, or for a plastic
@@ -36,9 +40,9 @@ pub(crate) fn cell_offset(frame: &GridFrame, p: &Particle, nf: usize) -> usize {
 /// in-plane mean is its cell's (`mean_dilatation_stress`, the `cell_stress`
 /// sums). The WGSL twin is `force_stress` in p2g.wgsl.
 #[inline(always)]
-pub(crate) fn force_stress(plastic: bool, materials: &[MaterialGpu], frame: &GridFrame, cells: &[f32], p: &Particle, nf: usize) -> [f32; 4] {
+pub(crate) fn force_stress(plastic: bool, materials: &[MaterialGpu], frame: &GridFrame, cells: &[f32], p: &Particle, ng: usize, group: usize) -> [f32; 4] {
     if plastic && materials[p.material as usize].kind == KIND_PLASTIC {
-        let c = &cells[cell_offset(frame, p, nf)..][..cell::STRIDE];
+        let c = &cells[cell_offset(frame, p, ng, group)..][..cell::STRIDE];
         mean_dilatation_stress(p.stress, cell_mean(c[cell::STRESS], c[cell::STRESS_VOL], 0.5 * (p.stress[0] + p.stress[1])))
     } else {
         p.stress
@@ -63,11 +67,12 @@ impl CpuSolver {
     fn update_stress_n<const N: usize>(&mut self, fraction: f32) {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
-        let nf = params.n_fields as usize;
+        let ng = params.n_groups as usize;
         let dt = self.step_params.dt * fraction;
         let nodes = &self.nodes;
         let cells = &self.cells;
         let materials = &self.model.materials;
+        let slots = NodeSlots::new(&params, &self.tags);
         let update = |p: &mut Particle, plastic: Option<&mut PlasticState>| {
             let mat = &materials[p.material as usize];
             if mat.kind == KIND_RIGID {
@@ -76,10 +81,11 @@ impl CpuSolver {
             let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
-            let l = velocity_gradient(&params, nodes, &st, p.field as usize);
+            let group = particle_group(&params, materials, p);
+            let l = velocity_gradient(&params, nodes, &slots, &st, p.field, group);
             match plastic {
                 Some(state) if mat.kind == KIND_PLASTIC => {
-                    let c = &cells[cell_offset(&frame, p, nf)..][..cell::STRIDE];
+                    let c = &cells[cell_offset(&frame, p, ng, group)..][..cell::STRIDE];
                     let l = mean_dilatation(l, cell_mean(c[cell::DIL], c[cell::DIL_VOL], l[0] + l[3]));
                     p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
                     let (s, sigma) = update_plastic(mat, *state, l, dt, p.disp_grad);

@@ -3,22 +3,24 @@
 //! Bindings (group 0), shared by every kernel (shaders/common.wgsl):
 //! 0 `Params` (uniform), 1 `StepParams` (uniform), 2 `Tables` (uniform),
 //! 3 particles, 4 nodes, 5 status, 6 tally, 7 node list (the touched and swept
-//! boxes of nodes, and the contact node list), 8 f32 tally (storage). Group 1,
-//! bound only by `contact_args` and `region_args`: 0 the indirect dispatch
-//! arguments of the compacted contact pass and of the node kernels over the
-//! swept box (a buffer cannot be storage and INDIRECT in one dispatch, so it
-//! stays out of group 0). Six storage buffers
-//! per kernel, seven for `contact_args` and `region_args`: within the 8 that GL adapters offer
-//! (wgpu's default limit), above the bare GL ES 3.1 minimum of 4.
+//! boxes of nodes, the contact node list, the sparse slot tags, the particle
+//! bins), 8 f32 tally, 9 rigid surfaces (read only), 10 plastic states, 11
+//! cell sums (storage). Group 1, bound only by `contact_args` and
+//! `region_args`: 0 the indirect dispatch arguments of the compacted contact
+//! pass and of the node kernels over the swept box (a buffer cannot be storage
+//! and INDIRECT in one dispatch, so it stays out of group 0). Nine storage
+//! buffers per kernel, ten for `contact_args` and `region_args`
+//! (gpu::context::STORAGE_BUFFERS_NEEDED): the slot tags share the node list
+//! buffer rather than take an eleventh.
 
 use super::GpuError;
-use crate::model::{MaterialGpu, Model, PairLaw, Params, Particle, PlasticState, StepParams, MAX_FIELDS, MAX_MATERIALS};
+use crate::model::{MaterialGpu, Model, NodeSlots, PairLaw, Params, Particle, PlasticState, StepConfig, StepParams, MAX_FIELDS, MAX_MATERIALS};
 use crate::model::{RigidGeometry, RigidSurface, MAX_RIGID_SURFACES};
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
-/// Material table and field-pair contact laws. Mirrors `struct Tables` in
-/// shaders/common.wgsl: `law(a, b) = laws[a n_fields + b]`; a `PairLaw` is 48
+/// Material table and group-pair contact laws. Mirrors `struct Tables` in
+/// shaders/common.wgsl: `law(a, b) = laws[a n_groups + b]`; a `PairLaw` is 48
 /// bytes, a multiple of the 16 that uniform array strides need (3.25 KiB in
 /// all, within GL's 16 KiB uniform block minimum).
 #[repr(C)]
@@ -68,11 +70,12 @@ impl GeometryGpu {
 }
 
 /// Words in the tally buffer: contact nodes, no-normal nodes, low-mass nodes,
-/// the largest penetration as f32 bits, the reaction (x, y) per field as f32
-/// bits, then the interface fallback nodes, the interface nodes past
-/// `INTERFACE_THIN_SCALE` and the largest interface area scale as f32 bits.
+/// the largest penetration as f32 bits, the reaction (x, y) per field group as
+/// f32 bits, then the interface fallback nodes, the interface nodes past
+/// `INTERFACE_THIN_SCALE`, the largest interface area scale as f32 bits and
+/// the nodes whose fields overflowed their slots (`claim_slots`).
 /// (`TALLY_*` in the WGSL prelude, gpu::prelude.)
-pub const TALLY_WORDS: usize = 7 + 2 * MAX_FIELDS;
+pub const TALLY_WORDS: usize = 8 + 2 * MAX_FIELDS;
 pub const TALLY_CONTACT: usize = 0;
 pub const TALLY_NO_NORMAL: usize = 1;
 pub const TALLY_LOW_MASS: usize = 2;
@@ -81,9 +84,10 @@ pub const TALLY_REACTION: usize = 4;
 pub const TALLY_INTERFACE_FALLBACK: usize = TALLY_REACTION + 2 * MAX_FIELDS;
 pub const TALLY_INTERFACE_THIN: usize = TALLY_INTERFACE_FALLBACK + 1;
 pub const TALLY_INTERFACE_MAX_SCALE: usize = TALLY_INTERFACE_FALLBACK + 2;
+pub const TALLY_SLOT_OVERFLOW: usize = TALLY_INTERFACE_FALLBACK + 3;
 /// The f32 tally buffer: [0] the friction work, [1] the interface energy (the
 /// first `FTALLY_TALLY_WORDS`, read and emptied with the tally); then per pair
-/// of fields (a·nf + b) this step's interface areas (A_c and gradient area,
+/// of groups (a·ng + b) this step's interface areas (A_c and gradient area,
 /// from FTALLY_AREA_NOW, emptied before each first contact pass) and the
 /// areas at bonding (from FTALLY_AREA_BOND, kept). (`FTALLY_*` in the WGSL prelude.)
 pub const FTALLY_TALLY_WORDS: usize = 4;
@@ -95,7 +99,8 @@ pub const FTALLY_WORDS: usize = FTALLY_AREA_BOND + MAX_FIELDS * MAX_FIELDS;
 /// Node list buffer (binding 7): [LIST_COUNTER] the append counter of the
 /// contact list, [LIST_LEN] the length of the last list, the two boxes of nodes
 /// from REGION_TOUCHED and REGION_SWEPT, then the contact list's node indices
-/// from LIST_NODES (contact mode only).
+/// from LIST_NODES (contact mode only), the slot tags from [`tags_start`]
+/// (sparse layout only) and the particle bins from [`bins_head`].
 pub const LIST_COUNTER: usize = 0;
 pub const LIST_LEN: usize = 1;
 /// The box of nodes the scatters touched since the last reset: i0, i1, j0, j1
@@ -106,21 +111,35 @@ pub const REGION_TOUCHED: usize = 2;
 /// REGION_TOUCHED, in the same layout.
 pub const REGION_SWEPT: usize = 6;
 pub const LIST_NODES: usize = 10;
-/// With regression normals, the particle bins follow the contact list
+/// In the sparse layout, the slot tags follow the contact list (sparse
+/// implies contact): `model::NodeSlots::words(n_slots)` a node from this word
+/// (`tag_word` in shaders/common.wgsl).
+pub fn tags_start(n_nodes: usize) -> usize {
+    LIST_NODES + n_nodes
+}
+/// Words of the slot tags: none in the dense layout.
+pub fn tag_words(config: &StepConfig, n_nodes: usize) -> usize {
+    if config.sparse {
+        n_nodes * NodeSlots::words(config.n_slots as usize)
+    } else {
+        0
+    }
+}
+/// With regression normals, the particle bins follow the tags
 /// (shaders/regression.wgsl): `n_nodes` heads from this word, then one word
 /// per particle.
-pub fn bins_head(n_nodes: usize) -> usize {
-    LIST_NODES + n_nodes
+pub fn bins_head(n_nodes: usize, tag_words: usize) -> usize {
+    tags_start(n_nodes) + tag_words
 }
 /// A box holding no node (i0 > i1, j0 > j1): what atomicMin/Max grow from.
 pub const EMPTY_BOX: [u32; 4] = [u32::MAX, 0, u32::MAX, 0];
 /// Indirect dispatch arguments (x, y, z, pad) in the `dispatch_args` buffer,
 /// as word offsets: the compacted `contact_correct` (written by
 /// `contact_args`), then the node kernels over the swept box, one thread per
-/// node word, per (node, field) and per node (written by `region_args`).
+/// node word, per (node, slot) and per node (written by `region_args`).
 pub const DISPATCH_CONTACT: usize = 0;
 pub const DISPATCH_WORDS: usize = 4;
-pub const DISPATCH_FIELDS: usize = 8;
+pub const DISPATCH_SLOTS: usize = 8;
 pub const DISPATCH_NODES: usize = 12;
 pub const DISPATCH_ARGS_WORDS: usize = 16;
 /// The indirect dispatch arguments before any list or box is frozen: no workgroups.
@@ -137,8 +156,9 @@ pub struct GpuBuffers {
     pub nodes: wgpu::Buffer,
     pub status: wgpu::Buffer,
     pub tally: wgpu::Buffer,
-    /// The node list buffer: the touched and swept boxes, and the contact node
-    /// list (contact mode; the header alone otherwise).
+    /// The node list buffer: the touched and swept boxes, the contact node
+    /// list (contact mode; the header alone otherwise), the slot tags (sparse
+    /// layout) and the particle bins (`StepConfig::bins`).
     pub contact_list: wgpu::Buffer,
     pub ftally: wgpu::Buffer,
     pub geometry: wgpu::Buffer,
@@ -158,6 +178,8 @@ pub struct GpuBuffers {
     pub n_particles: usize,
     /// f32 words in the node buffer.
     pub node_words: usize,
+    /// u32 words of slot tags in the node list buffer, from `tags_start`.
+    pub tag_words: usize,
 }
 
 fn uniform_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
@@ -233,18 +255,23 @@ impl GpuBuffers {
         args_layout: &wgpu::BindGroupLayout,
         model: &Model,
     ) -> Result<GpuBuffers, GpuError> {
-        if model.materials.len() > MAX_MATERIALS || model.fields.len() > MAX_FIELDS {
+        let (groups, slots) = (model.config.n_groups as usize, model.config.n_slots as usize);
+        if model.materials.len() > MAX_MATERIALS || groups > MAX_FIELDS || slots > MAX_FIELDS {
             return Err(GpuError::Unsupported(format!(
-                "{} materials and {} fields: the kernels' tables hold {MAX_MATERIALS} and {MAX_FIELDS}",
+                "{} materials, {groups} field groups and {slots} field slots a node: the kernels' tables hold {MAX_MATERIALS}, {MAX_FIELDS} and {MAX_FIELDS}",
                 model.materials.len(),
-                model.fields.len()
             )));
         }
-        let node_words = model.n_nodes() * model.fields.len() * model.config.node_stride();
-        let list_words = match model.config.contact {
-            Some(_) if model.config.bins() => bins_head(model.n_nodes()) + model.n_nodes() + model.particles.len(),
-            Some(_) => LIST_NODES + model.n_nodes(),
-            None => LIST_NODES,
+        let n_nodes = model.n_nodes();
+        let node_words = n_nodes * slots * model.config.node_stride();
+        let tag_words = tag_words(&model.config, n_nodes);
+        let c = &model.config;
+        let list_words = if c.contact.is_some() && c.bins() {
+            bins_head(n_nodes, tag_words) + n_nodes + model.particles.len()
+        } else if c.contact.is_some() || c.sparse {
+            tags_start(n_nodes) + tag_words
+        } else {
+            LIST_NODES
         };
         let sizes = [
             ("particle", model.particles.len() * std::mem::size_of::<Particle>()),
@@ -351,6 +378,7 @@ impl GpuBuffers {
             args_bind_group,
             n_particles: model.particles.len(),
             node_words,
+            tag_words,
         })
     }
 

@@ -77,7 +77,8 @@ impl ShaderFile {
     pub fn of_stage(stage: Stage) -> ShaderFile {
         match stage {
             Stage::ResetGrid | Stage::UpdateMomenta | Stage::GridBc => ShaderFile::Grid,
-            Stage::P2g { .. } | Stage::GridForces | Stage::CellDilatation | Stage::CellStress => ShaderFile::P2g,
+            // claim_slots (cpu::grid) needs the atomic node list buffer of the scatters.
+            Stage::ClaimSlots | Stage::P2g { .. } | Stage::GridForces | Stage::CellDilatation | Stage::CellStress => ShaderFile::P2g,
             Stage::ContactCorrect(_) | Stage::BinParticles => ShaderFile::Contact,
             Stage::UpdateStress { .. } => ShaderFile::Stress,
             Stage::G2p | Stage::StressG2p => ShaderFile::G2p,
@@ -164,8 +165,8 @@ pub fn module_source(file: ShaderFile, nodes: NodeAccess) -> String {
 pub enum Threads {
     Particles,
     Nodes,
-    /// (node, field) pairs.
-    NodeFields,
+    /// (node, slot) pairs.
+    NodeSlots,
     /// The words of the node buffer, `RESET_WORDS` consecutive ones a thread.
     NodeWords,
     /// The nodes of the contact list: an indirect dispatch whose size the GPU
@@ -213,11 +214,24 @@ pub fn shape_code(shape: ShapeFunction) -> u32 {
     }
 }
 
+/// The pipeline constants of the node layout, which every kernel that reads
+/// nodes, slot tags or particle bins is built with (model::Params::n_slots,
+/// n_groups, sparse, node_stride).
+pub fn layout_constants(config: &StepConfig) -> Vec<(&'static str, f64)> {
+    vec![
+        ("N_SLOTS", config.n_slots as f64),
+        ("N_GROUPS", config.n_groups as f64),
+        ("SPARSE", b(config.sparse)),
+        ("NODE_STRIDE", config.node_stride() as f64),
+    ]
+}
+
 /// The kernel of one stage for a step configuration; `None` for a stage that
-/// does nothing in it (contact correction without contact).
+/// does nothing in it (contact correction without contact, slot claims in
+/// the dense layout).
 pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
     let shape = shape_code(config.shape) as f64;
-    let grid = vec![("N_FIELDS", config.n_fields as f64), ("NODE_STRIDE", config.node_stride() as f64)];
+    let grid = layout_constants(config);
     let with = |extra: &[(&'static str, f64)]| {
         let mut c = grid.clone();
         c.extend_from_slice(extra);
@@ -225,7 +239,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
     };
     let (constants, threads) = match stage {
         Stage::ResetGrid => (grid.clone(), Threads::NodeWords),
-        Stage::UpdateMomenta => (grid.clone(), Threads::NodeFields),
+        Stage::UpdateMomenta => (grid.clone(), Threads::NodeSlots),
         Stage::GridBc => (grid.clone(), Threads::Nodes),
         Stage::P2g { forces } => {
             let position = config.contact.is_some_and(|c| c.contact_position.is_some());
@@ -240,6 +254,8 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             ];
             (with(&scatter), Threads::Particles)
         }
+        Stage::ClaimSlots if !config.sparse => return None,
+        Stage::ClaimSlots => (with(&[("SHAPE", shape)]), Threads::Particles),
         Stage::GridForces => (with(&[("SHAPE", shape), ("PLASTIC", b(config.plastic))]), Threads::Particles),
         Stage::CellDilatation | Stage::CellStress => (with(&[("SHAPE", shape)]), Threads::Particles),
         Stage::BinParticles => (grid.clone(), Threads::Particles),
@@ -288,11 +304,11 @@ pub fn full_grid(mut spec: KernelSpec) -> KernelSpec {
 
 /// The two kernels that build the contact list of a compacted contact pass:
 /// `contact_nodes` (one thread per node, appends the nodes with two or more
-/// fields present) and `contact_args` (one thread: the indirect dispatch
+/// fields (slots) present) and `contact_args` (one thread: the indirect dispatch
 /// arguments, rows of at most `max_groups` workgroups). `None` without contact.
 pub fn compaction_kernels(config: &StepConfig, max_groups: u32) -> Option<[KernelSpec; 2]> {
     config.contact?;
-    let grid = vec![("N_FIELDS", config.n_fields as f64), ("NODE_STRIDE", config.node_stride() as f64)];
+    let grid = layout_constants(config);
     Some([
         KernelSpec {
             file: ShaderFile::Contact,
@@ -311,7 +327,7 @@ pub fn compaction_kernels(config: &StepConfig, max_groups: u32) -> Option<[Kerne
     ])
 }
 
-/// A node kernel (one thread per node, (node, field) or node word) over the
+/// A node kernel (one thread per node, (node, slot) or node word) over the
 /// box of nodes the scatters touched instead of the whole grid (the REGION
 /// pipeline constant): dispatched indirectly with the arguments `region_args`
 /// wrote, at the word of `dispatch_args` that `region_slot` gives. Other
@@ -327,10 +343,10 @@ pub fn over_region(mut spec: KernelSpec) -> KernelSpec {
 /// dispatch over the swept box of a node kernel that runs `threads`; `None`
 /// for kernels that are not per node.
 pub fn region_slot(threads: Threads) -> Option<usize> {
-    use super::buffers::{DISPATCH_FIELDS, DISPATCH_NODES, DISPATCH_WORDS};
+    use super::buffers::{DISPATCH_NODES, DISPATCH_SLOTS, DISPATCH_WORDS};
     match threads {
         Threads::NodeWords => Some(DISPATCH_WORDS),
-        Threads::NodeFields => Some(DISPATCH_FIELDS),
+        Threads::NodeSlots => Some(DISPATCH_SLOTS),
         Threads::Nodes => Some(DISPATCH_NODES),
         _ => None,
     }
@@ -345,12 +361,7 @@ pub fn region_kernels(config: &StepConfig, max_groups: u32) -> [KernelSpec; 2] {
     let spec = |reset: bool| KernelSpec {
         file: ShaderFile::Grid,
         entry: REGION_ARGS,
-        constants: vec![
-            ("N_FIELDS", config.n_fields as f64),
-            ("NODE_STRIDE", config.node_stride() as f64),
-            ("MAX_GROUPS", max_groups as f64),
-            ("RESET", b(reset)),
-        ],
+        constants: [layout_constants(config), vec![("MAX_GROUPS", max_groups as f64), ("RESET", b(reset))]].concat(),
         threads: Threads::One,
         dispatch_args: true,
     };

@@ -27,6 +27,12 @@
 //! previous reset; everything outside it stays zero, so [`Solver::nodes`]
 //! reads the whole grid as before. Without indirect dispatch they run over the
 //! whole grid.
+//!
+//! In the sparse node layout (`StepConfig::sparse`) a node holds `n_slots`
+//! slots tagged with their fields (model::NodeSlots): `claim_slots` tags them
+//! after each reset, every particle–node access goes through `field_slot`, and
+//! the tags live in the node list buffer (gpu::buffers::tags_start), so the
+//! kernels bind no more storage buffers than in the dense layout.
 
 pub mod buffers;
 pub mod context;
@@ -44,7 +50,7 @@ use crate::step::{stages, ContactPass, Stage};
 use buffers::{
     read_buffer, read_buffers, GpuBuffers, DISPATCH_CONTACT, FTALLY_AREA_NOW, FTALLY_FRICTION_WORK, FTALLY_INTERFACE_ENERGY, FTALLY_TALLY_WORDS, LIST_LEN,
     LIST_NODES, NO_FAULT, STATUS_WORDS, TALLY_CONTACT, TALLY_INTERFACE_FALLBACK, TALLY_INTERFACE_MAX_SCALE, TALLY_INTERFACE_THIN, TALLY_LOW_MASS,
-    TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_WORDS,
+    TALLY_MAX_PENETRATION, TALLY_NO_NORMAL, TALLY_REACTION, TALLY_SLOT_OVERFLOW, TALLY_WORDS,
 };
 use kernels::{compaction_kernels, dispatch_size, full_grid, over_region, region_slot, stage_kernel, KernelSpec, Threads};
 use std::sync::Arc;
@@ -268,7 +274,7 @@ impl GpuSolver {
         match t {
             Threads::Particles => p.n_particles,
             Threads::Nodes => p.n_nodes,
-            Threads::NodeFields => p.n_nodes * p.n_fields,
+            Threads::NodeSlots => p.n_nodes * p.n_slots,
             Threads::NodeWords => (self.buffers.node_words as u32).div_ceil(kernels::RESET_WORDS),
             // The direct dispatch of a contact pass over the whole grid.
             Threads::ContactList => p.n_nodes,
@@ -382,7 +388,8 @@ impl GpuSolver {
             if p.stage == Stage::BinParticles {
                 // Empty every node's list; bin_particles refills them.
                 let n = self.model.n_nodes() as u64;
-                encoder.clear_buffer(&self.buffers.contact_list, 4 * buffers::bins_head(n as usize) as u64, Some(4 * n));
+                let head = buffers::bins_head(n as usize, self.buffers.tag_words);
+                encoder.clear_buffer(&self.buffers.contact_list, 4 * head as u64, Some(4 * n));
             }
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some(p.stage.name()),
@@ -568,6 +575,20 @@ impl Solver for GpuSolver {
         Ok(bytemuck::pod_collect_to_vec(&bytes))
     }
 
+    fn node_tags(&mut self) -> Result<Vec<u32>, SolverError> {
+        if self.buffers.tag_words == 0 {
+            return Ok(Vec::new());
+        }
+        self.check()?;
+        // The tags lie in the node list buffer (gpu::buffers::tags_start).
+        let start = buffers::tags_start(self.model.n_nodes());
+        let end = start + self.buffers.tag_words;
+        let bytes = read_buffer(&self.ctx.device, &self.ctx.queue, &self.buffers.contact_list, (end * 4) as u64)?;
+        self.check()?;
+        let words: Vec<u32> = bytemuck::pod_collect_to_vec(&bytes);
+        Ok(words[start..end].to_vec())
+    }
+
     fn take_tally(&mut self) -> Result<ContactTally, SolverError> {
         self.check()?;
         let out = read_buffers(
@@ -594,6 +615,7 @@ impl Solver for GpuSolver {
             interface_fallback_nodes: words[TALLY_INTERFACE_FALLBACK] as u64,
             interface_thin_nodes: words[TALLY_INTERFACE_THIN] as u64,
             interface_max_scale: f32::from_bits(words[TALLY_INTERFACE_MAX_SCALE]),
+            slot_overflow_nodes: words[TALLY_SLOT_OVERFLOW] as u64,
             ..Default::default()
         };
         for f in 0..MAX_FIELDS {

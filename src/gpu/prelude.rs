@@ -45,6 +45,9 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("RESET_WORDS", U32(RESET_WORDS)),
         ("MAX_MATERIALS", index(model::MAX_MATERIALS)),
         ("MAX_FIELDS", index(model::MAX_FIELDS)),
+        // Sparse slot tags (model::slot_tag).
+        ("TAG_GROUP_BITS", U32(model::TAG_GROUP_BITS)),
+        ("TAG_FIELD_END", U32(model::TAG_FIELD_END)),
         ("MAX_RIGID_SURFACES", index(model::MAX_RIGID_SURFACES)),
         ("SURFACE_POLYGON", U32(model::SURFACE_POLYGON)),
         ("SURFACE_DISK", U32(model::SURFACE_DISK)),
@@ -112,6 +115,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("TALLY_INTERFACE_FALLBACK", index(buf::TALLY_INTERFACE_FALLBACK)),
         ("TALLY_INTERFACE_THIN", index(buf::TALLY_INTERFACE_THIN)),
         ("TALLY_INTERFACE_MAX_SCALE", index(buf::TALLY_INTERFACE_MAX_SCALE)),
+        ("TALLY_SLOT_OVERFLOW", index(buf::TALLY_SLOT_OVERFLOW)),
         ("FTALLY_FRICTION_WORK", index(buf::FTALLY_FRICTION_WORK)),
         ("FTALLY_INTERFACE_ENERGY", index(buf::FTALLY_INTERFACE_ENERGY)),
         ("FTALLY_AREA_NOW", index(buf::FTALLY_AREA_NOW)),
@@ -125,7 +129,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("BOX_EMPTY_HI", U32(buf::EMPTY_BOX[1])),
         ("DISPATCH_CONTACT", index(buf::DISPATCH_CONTACT)),
         ("DISPATCH_WORDS", index(buf::DISPATCH_WORDS)),
-        ("DISPATCH_FIELDS", index(buf::DISPATCH_FIELDS)),
+        ("DISPATCH_SLOTS", index(buf::DISPATCH_SLOTS)),
         ("DISPATCH_NODES", index(buf::DISPATCH_NODES)),
     ]
 }

@@ -125,7 +125,7 @@ impl std::fmt::Display for MemoryEstimate {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         write!(
             f,
-            "particles: about {} × {} B = {}, 3 copies on the CPU path; grid: {} nodes × {} field{} × {} values × 4 B = {}, {} copies on the CPU path (the grid and one scratch copy per thread, {} threads); history {}; CPU path {}, GPU path {} on the device and {} on the host",
+            "particles: about {} × {} B = {}, 3 copies on the CPU path; grid: {} nodes × {} field slot{} × {} values × 4 B = {}, {} copies on the CPU path (the grid and one scratch copy per thread, {} threads); history {}; CPU path {}, GPU path {} on the device and {} on the host",
             self.particles,
             self.bytes_per_particle,
             bytes(self.particle_bytes),
@@ -279,14 +279,21 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     let bytes_per_particle = bytes_per_particle(scene);
     let particle_bytes = particles.saturating_mul(bytes_per_particle);
     let nodes = (g.cells[0] as u64 + 3) * (g.cells[1] as u64 + 3);
-    // Fields as the model numbers them (more than MAX_FIELDS are refused
-    // before anything is built).
-    let fields = scene.field_names().len().max(1) as u64;
-    let contact = scene.multimaterial.is_some() && fields > 1;
+    // Field slots per node as the model lays them out (more than MAX_FIELDS
+    // dense fields are refused before anything is built); a sparse slot has a
+    // 4 B tag too.
+    let all_fields = scene.field_names().len().max(1) as u64;
+    let contact = scene.multimaterial.is_some() && all_fields > 1;
+    let sparse_slots = scene.multimaterial.and_then(|m| m.slots).map(u64::from).filter(|&k| all_fields > k);
+    let fields = sparse_slots.unwrap_or(all_fields);
+    let tag_words = if sparse_slots.is_some() { 1 } else { 0 };
     let node_stride = if contact { node::STRIDE_CONTACT } else { node::STRIDE_SINGLE } as u64;
     // With a plastic material, the mean-dilatation cell sums (model::cell) too.
     let cell_words = if scene.has_plastic() { super::cell::STRIDE as u64 } else { 0 };
-    let grid_bytes = nodes.saturating_mul(fields).saturating_mul(node_stride + cell_words).saturating_mul(4);
+    // The sparse layout's overflow word per node besides the slots' tags.
+    let grid_bytes = nodes
+        .saturating_mul(fields.saturating_mul(node_stride + cell_words + tag_words).saturating_add(tag_words))
+        .saturating_mul(4);
     let threads = cpu_threads();
     // Output rows: every material at the first, each interval's and the last step.
     let outputs = ((scene.run.end_time / scene.run.output_interval).floor() + 2.0).min(1e18) as u64;

@@ -10,9 +10,22 @@ mod memory;
 pub use geometry::*;
 pub use memory::*;
 
-/// Most materials and fields the kernels' fixed-size tables hold.
+/// Most materials and field groups the kernels' fixed-size tables hold (in
+/// the dense node layout every field is its own group).
 pub const MAX_MATERIALS: usize = 16;
 pub const MAX_FIELDS: usize = 16;
+const _: () = assert!(MAX_FIELDS == crate::scene::MAX_SLOTS as usize);
+
+/// A sparse node slot's tag: (TAG_FIELD_END − field) << TAG_GROUP_BITS |
+/// group, 0 for an empty slot. Lower fields have higher tags, so
+/// `claim_slots`' atomic-max insertion leaves a node's lowest fields in
+/// ascending order, whatever order the particles arrive in: the slots lie as
+/// the dense layout's fields do, and an overfull node drops the same fields
+/// on every path.
+pub const TAG_GROUP_BITS: u32 = 4;
+pub const TAG_FIELD_END: u32 = (1 << (32 - TAG_GROUP_BITS)) - 1;
+/// Most fields the sparse layout tells apart.
+pub const MAX_SPARSE_FIELDS: usize = TAG_FIELD_END as usize - 1;
 
 /// One material point. Mirrors `struct Particle` in shaders/common.wgsl.
 #[repr(C)]
@@ -136,7 +149,9 @@ pub struct Params {
     pub cells_y: u32,
     pub n_particles: u32,
     pub n_nodes: u32,
-    pub n_fields: u32,
+    /// Field slots per node: every field in the dense layout, a few tagged
+    /// ones in the sparse layout (`sparse`).
+    pub n_slots: u32,
     pub node_stride: u32,
     pub bc_left: u32,
     pub bc_right: u32,
@@ -153,6 +168,12 @@ pub struct Params {
     pub volume_floor: f32,
     /// 1 when the gap check (`dcheck`) is on.
     pub dcheck: u32,
+    /// Rows of the per-group tables (laws, rigid velocities).
+    pub n_groups: u32,
+    /// 1 when node slots are tagged with their fields (`TAG_GROUP_BITS`).
+    pub sparse: u32,
+    pub _pad0: u32,
+    pub _pad1: u32,
 }
 
 pub const BC_FREE: u32 = 0;
@@ -167,20 +188,108 @@ pub struct StepParams {
     pub dt: f32,
     pub gravity_x: f32,
     pub gravity_y: f32,
-    /// Per field: (vx, vy, 1 if rigid else 0, 0).
+    /// Per field group: (vx, vy, 1 if rigid else 0, 0).
     pub field_velocity: [[f32; 4]; MAX_FIELDS],
-    /// Per rigid field: its displacement since time 0 (dx, dy, 0, 0), which
+    /// Per rigid group: its displacement since time 0 (dx, dy, 0, 0), which
     /// moves its exact surfaces (physics::geometry).
     pub field_shift: [[f32; 4]; MAX_FIELDS],
 }
 
-/// One velocity field: the materials that move as one body on the grid.
+/// `Model::particle_group` from the tables alone (for solver loops).
+#[inline(always)]
+pub fn particle_group(params: &Params, materials: &[MaterialGpu], p: &Particle) -> usize {
+    if params.sparse != 0 {
+        materials[p.material as usize].field as usize
+    } else {
+        p.field as usize
+    }
+}
+
+/// The tag a sparse slot holding `field` of `group` carries.
+#[inline(always)]
+pub fn slot_tag(field: u32, group: usize) -> u32 {
+    ((TAG_FIELD_END - field) << TAG_GROUP_BITS) | group as u32
+}
+
+/// The group of a tagged slot.
+#[inline(always)]
+pub fn tag_group(tag: u32) -> usize {
+    (tag & ((1 << TAG_GROUP_BITS) - 1)) as usize
+}
+
+/// The field of a tagged slot (`None`: empty).
+#[inline(always)]
+pub fn tag_field(tag: u32) -> Option<u32> {
+    (tag != 0).then(|| TAG_FIELD_END - (tag >> TAG_GROUP_BITS))
+}
+
+/// Where a node's fields lie in the node buffer: slot = field (dense, `tags`
+/// empty), or `k` tagged slots a node followed by its overflow word
+/// (`Params::sparse`). The WGSL twins are `field_slot`, `slot_group` and
+/// `slot_field` in common.wgsl.
+#[derive(Clone, Copy)]
+pub struct NodeSlots<'a> {
+    pub tags: &'a [u32],
+    pub k: usize,
+}
+
+impl<'a> NodeSlots<'a> {
+    pub fn new(params: &Params, tags: &'a [u32]) -> Self {
+        NodeSlots {
+            tags: if params.sparse != 0 { tags } else { &[] },
+            k: params.n_slots as usize,
+        }
+    }
+    /// Words of `tags` per node: the slots' tags and the overflow word.
+    pub fn words(k: usize) -> usize {
+        k + 1
+    }
+    /// The slot that holds `field` (of `group`) at `node`; `None` where the
+    /// node overflowed without it.
+    #[inline(always)]
+    pub fn slot(&self, node: usize, field: u32, group: usize) -> Option<usize> {
+        if self.tags.is_empty() {
+            return Some(field as usize);
+        }
+        let t = slot_tag(field, group);
+        self.tags[node * (self.k + 1)..][..self.k].iter().position(|&x| x == t)
+    }
+    /// The group of the field in `slot` (`None`: empty).
+    #[inline(always)]
+    pub fn group(&self, node: usize, slot: usize) -> Option<usize> {
+        if self.tags.is_empty() {
+            return Some(slot);
+        }
+        let t = self.tags[node * (self.k + 1) + slot];
+        (t != 0).then(|| tag_group(t))
+    }
+    /// The field in `slot` (`None`: empty).
+    #[inline(always)]
+    pub fn field(&self, node: usize, slot: usize) -> Option<u32> {
+        if self.tags.is_empty() {
+            return Some(slot as u32);
+        }
+        tag_field(self.tags[node * (self.k + 1) + slot])
+    }
+    /// Whether `node` had more fields than slots this step.
+    pub fn overflowed(&self, node: usize) -> bool {
+        !self.tags.is_empty() && self.tags[node * (self.k + 1) + self.k] != 0
+    }
+}
+
+/// One velocity field: the materials that move as one body on the grid. A
+/// field group has the same description: the fields that share the rows of
+/// the law table and (rigid) one prescribed velocity. In the dense layout each
+/// field is its own group; in the sparse layout with `fields = "body"`, each
+/// material's bodies are one group.
 #[derive(Debug, Clone)]
 pub struct Field {
     pub name: String,
     pub rigid: bool,
     /// The rigid material of a rigid field (its velocity in time).
     pub rigid_material: Option<usize>,
+    /// Its group (a group's own index).
+    pub group: u32,
 }
 
 /// Which stages the step needs, decided once from the scene so that kernels and
@@ -189,7 +298,12 @@ pub struct Field {
 pub struct StepConfig {
     pub method: Method,
     pub shape: ShapeFunction,
-    pub n_fields: u32,
+    /// Field slots per node (`Params::n_slots`).
+    pub n_slots: u32,
+    /// Rows of the per-group tables.
+    pub n_groups: u32,
+    /// Node slots tagged with their fields (`Params::sparse`).
+    pub sparse: bool,
     /// Multimaterial mode with contact between fields.
     pub contact: Option<MultimaterialSpec>,
     pub has_rigid: bool,
@@ -245,7 +359,9 @@ impl ContactScatter {
     };
 
     fn for_scene(mm: &MultimaterialSpec, laws: &[PairLaw], nf: usize, rigid_fields: usize) -> ContactScatter {
-        let pairs = || (0..nf).flat_map(move |a| (0..nf).filter(move |&b| b != a).map(move |b| a * nf + b));
+        // Every ordered pair of groups; a group's own pair is `single` unless
+        // its bodies meet each other.
+        let pairs = || 0..nf * nf;
         let interface = pairs().any(|k| laws[k].law == LAW_INTERFACE);
         // A law that moves with the centre of mass needs no normal.
         let computed_normals = pairs().any(|k| laws[k].law != LAW_SINGLE && laws[k].specified == 0);
@@ -271,7 +387,7 @@ fn regression_pairs(mm: &MultimaterialSpec, laws: &[PairLaw], fields: &[Field]) 
     (0..nf).any(|a| {
         (0..nf).any(|b| {
             let l = &laws[a * nf + b];
-            a != b && l.law != LAW_SINGLE && l.specified == 0 && (particles || !(fields[a].rigid || fields[b].rigid))
+            l.law != LAW_SINGLE && l.specified == 0 && (particles || !(fields[a].rigid || fields[b].rigid))
         })
     })
 }
@@ -287,7 +403,7 @@ impl Model {
     /// plastic material, none otherwise.
     pub fn cell_words(&self) -> usize {
         if self.has_plastic() {
-            self.n_nodes() * self.fields.len() * cell::STRIDE
+            self.n_nodes() * self.config.n_groups as usize * cell::STRIDE
         } else {
             0
         }
@@ -336,7 +452,9 @@ pub struct Model {
     pub particles: Vec<Particle>,
     pub materials: Vec<MaterialGpu>,
     pub fields: Vec<Field>,
-    /// Contact law for each ordered field pair, `n_fields × n_fields`.
+    /// The field groups: the rows of the law table and the rigid velocities.
+    pub groups: Vec<Field>,
+    /// Contact law for each ordered group pair, `n_groups × n_groups`.
     pub laws: Vec<PairLaw>,
     /// The rigid bodies' exact surfaces (empty without rigid bodies).
     pub geometry: RigidGeometry,
@@ -363,13 +481,25 @@ impl Model {
         }
         let FieldLayout {
             fields,
-            material_field,
+            groups,
+            material_group,
             body_field,
+            body_group,
+            slots,
         } = velocity_fields(scene)?;
         let nf = fields.len();
-        let materials = material_table(scene, &material_field);
-        let laws = law_table(scene, &fields, &body_field)?;
-        let geometry = rigid_geometry(scene, &body_field)?;
+        let ng = groups.len();
+        let materials = material_table(scene, &material_group);
+        let laws = law_table(scene, &groups, &body_group)?;
+        if slots.is_some() && groups.len() < nf && laws.iter().any(|l| l.law == LAW_INTERFACE) {
+            return Err(invalid(
+                scene,
+                "contact",
+                "an imperfect interface with a few slots per node: its area is summed per pair of fields, which the sparse layout does not keep (not implemented yet)".into(),
+                "set slots = \"all\" in [multimaterial] (at most 16 fields), or use another law",
+            ));
+        }
+        let geometry = rigid_geometry(scene, &body_group)?;
         crate::scene::check_step_count(scene)?;
         // Nothing large is allocated before the estimate is within the budget.
         let estimate = memory_estimate(scene);
@@ -380,14 +510,16 @@ impl Model {
         let config = StepConfig {
             method: scene.run.method,
             shape: scene.run.shape,
-            n_fields: nf as u32,
+            n_slots: slots.unwrap_or(nf) as u32,
+            n_groups: ng as u32,
+            sparse: slots.is_some(),
             contact,
             has_rigid: fields.iter().any(|f| f.rigid),
             rigid_geometry: contact.is_some() && !geometry.surfaces.is_empty(),
-            regression: contact.is_some_and(|c| c.normals == crate::scene::Normals::Logistic && regression_pairs(&c, &laws, &fields)),
+            regression: contact.is_some_and(|c| c.normals == crate::scene::Normals::Logistic && regression_pairs(&c, &laws, &groups)),
             rigid_particle_gap: contact.is_some_and(|c| c.dcheck && c.contact_position.is_none()) && !geometry.surfaces.is_empty(),
             scatter: contact.map_or(ContactScatter::default(), |mm| {
-                ContactScatter::for_scene(&mm, &laws, nf, fields.iter().filter(|f| f.rigid).count())
+                ContactScatter::for_scene(&mm, &laws, ng, groups.iter().filter(|f| f.rigid).count())
             }),
             plastic: scene.has_plastic(),
         };
@@ -398,6 +530,7 @@ impl Model {
             particles,
             materials,
             fields,
+            groups,
             laws,
             geometry,
             params,
@@ -416,6 +549,7 @@ impl Model {
             particles: Vec::new(),
             materials: self.materials.clone(),
             fields: self.fields.clone(),
+            groups: self.groups.clone(),
             laws: self.laws.clone(),
             geometry: self.geometry.clone(),
             params: self.params,
@@ -459,7 +593,7 @@ impl Model {
             gravity_y: g[1] as f32,
             ..Default::default()
         };
-        for (fi, f) in self.fields.iter().enumerate() {
+        for (fi, f) in self.groups.iter().enumerate() {
             if let Some(mi) = f.rigid_material {
                 if let MaterialKind::Rigid { velocity } = &self.scene.materials[mi].kind {
                     let v = velocity.at(t);
@@ -481,8 +615,21 @@ impl Model {
     pub fn bytes_per_node_field(&self) -> usize {
         self.config.node_stride() * 4 + if self.has_plastic() { cell::STRIDE * 4 } else { 0 }
     }
+    /// Per node slot: its quantities, and its tag in the sparse layout.
+    pub fn bytes_per_node_slot(&self) -> usize {
+        self.bytes_per_node_field() + if self.config.sparse { 4 } else { 0 }
+    }
     pub fn device_bytes(&self) -> usize {
-        self.particles.len() * self.bytes_per_particle() + self.n_nodes() * self.fields.len() * self.bytes_per_node_field()
+        let overflow_word = if self.config.sparse { 4 } else { 0 };
+        self.particles.len() * self.bytes_per_particle() + self.n_nodes() * (self.config.n_slots as usize * self.bytes_per_node_slot() + overflow_word)
+    }
+
+    /// The group of a particle's field: its material's in the sparse layout
+    /// (where every field holds one material), its field in the dense one.
+    /// The WGSL twin is `particle_group` in common.wgsl.
+    #[inline(always)]
+    pub fn particle_group(&self, p: &Particle) -> usize {
+        particle_group(&self.params, &self.materials, p)
     }
 }
 
@@ -519,9 +666,12 @@ fn rigid_geometry(scene: &Scene, body_field: &[u32]) -> Result<RigidGeometry, Sc
     Ok(g)
 }
 
-/// The velocity fields (`Scene::field_names`), each material's field (its
-/// first body's) and each body's field. Classic MPM (no `[multimaterial]`) has
-/// one field for everything.
+/// The velocity fields (`Scene::field_names`), their groups, each
+/// material's group (its first body's field in the dense layout) and each
+/// body's field and group. Classic MPM (no `[multimaterial]`) has one field
+/// for everything. The sparse layout is used when the scene asks for fewer
+/// slots per node than it has fields; its groups are the fields with
+/// `fields = "material"`, the materials with `fields = "body"`.
 fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
     let names = scene.field_names();
     let body_field: Vec<u32> = if scene.multimaterial.is_none() {
@@ -536,45 +686,137 @@ fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
     let material_field: Vec<u32> = (0..scene.materials.len())
         .map(|mi| scene.bodies.iter().position(|b| b.material == mi).map_or(0, |b| body_field[b]))
         .collect();
-    let fields: Vec<Field> = names
-        .iter()
-        .enumerate()
-        .map(|(fi, n)| {
-            let rigid_material = (0..scene.materials.len()).find(|&mi| scene.materials[mi].is_rigid() && material_field[mi] as usize == fi);
-            Field {
-                name: n.to_string(),
-                rigid: rigid_material.is_some(),
-                rigid_material,
-            }
-        })
-        .collect();
-    if fields.len() > MAX_FIELDS {
-        let (key, fix) = if scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body) {
+    let rigid_material_of = |fi: usize| (0..scene.materials.len()).find(|&mi| scene.materials[mi].is_rigid() && material_field[mi] as usize == fi);
+    let slots = scene.multimaterial.and_then(|m| m.slots).map(|k| k as usize).filter(|&k| names.len() > k);
+    let body_mode = scene.multimaterial.is_some_and(|m| m.fields == crate::scene::FieldMode::Body);
+    if slots.is_none() && names.len() > MAX_FIELDS {
+        let (key, fix) = if body_mode {
             (
-                "body",
-                "give bodies that never touch one field with `field = \"...\"` on their [[body]] tables (sparse field slots per node, for many bodies, are not implemented yet)",
+                "multimaterial.slots",
+                "remove slots = \"all\" (the default with fields = \"body\" stores a few tagged fields per node), or give bodies that never touch one field with `field = \"...\"`",
             )
         } else {
-            ("material", "put materials that never touch into one field with `field = \"...\"`")
+            (
+                "material",
+                "put materials that never touch into one field with `field = \"...\"`, or set slots = 4 in [multimaterial]",
+            )
         };
         return Err(invalid(
             scene,
             key,
-            format!("{} velocity fields, more than the {MAX_FIELDS} mmpm supports", fields.len()),
+            format!("{} velocity fields, more than the {MAX_FIELDS} the dense node layout holds", names.len()),
             fix,
         ));
     }
+    if names.len() > MAX_SPARSE_FIELDS {
+        return Err(invalid(
+            scene,
+            "body",
+            format!(
+                "{} velocity fields, more than the {MAX_SPARSE_FIELDS} a node slot's tag tells apart",
+                names.len()
+            ),
+            "give bodies that never touch one field with `field = \"...\"`",
+        ));
+    }
+    // Sparse with a field per body: a group per material, so every field
+    // must hold one material's bodies.
+    let by_material = slots.is_some() && body_mode;
+    let mut field_material: Vec<Option<usize>> = vec![None; names.len()];
+    for (bi, b) in scene.bodies.iter().enumerate() {
+        let f = body_field[bi] as usize;
+        match field_material[f] {
+            Some(m) if by_material && m != b.material => {
+                return Err(invalid(
+                    scene,
+                    &format!("body[{bi}].field"),
+                    format!(
+                        "field '{}' holds bodies of materials '{}' and '{}'; with a few slots per node a field holds one material's bodies",
+                        names[f], scene.materials[m].name, scene.materials[b.material].name
+                    ),
+                    "give the bodies of each material their own fields, or set slots = \"all\" in [multimaterial]",
+                ));
+            }
+            Some(_) => {}
+            None => field_material[f] = Some(b.material),
+        }
+    }
+    let (groups, field_group, material_group): (Vec<Field>, Vec<u32>, Vec<u32>) = if by_material {
+        let used: Vec<usize> = (0..scene.materials.len()).filter(|&mi| scene.bodies.iter().any(|b| b.material == mi)).collect();
+        let group_of = |mi: usize| used.iter().position(|&u| u == mi).unwrap_or(0) as u32;
+        let groups = used
+            .iter()
+            .enumerate()
+            .map(|(gi, &mi)| Field {
+                name: scene.materials[mi].name.clone(),
+                rigid: scene.materials[mi].is_rigid(),
+                rigid_material: scene.materials[mi].is_rigid().then_some(mi),
+                group: gi as u32,
+            })
+            .collect();
+        let field_group = field_material.iter().map(|m| group_of(m.unwrap_or(0))).collect();
+        (groups, field_group, (0..scene.materials.len()).map(group_of).collect())
+    } else {
+        let groups = names
+            .iter()
+            .enumerate()
+            .map(|(fi, n)| {
+                let rigid_material = rigid_material_of(fi);
+                Field {
+                    name: n.to_string(),
+                    rigid: rigid_material.is_some(),
+                    rigid_material,
+                    group: fi as u32,
+                }
+            })
+            .collect();
+        (groups, (0..names.len() as u32).collect(), material_field.clone())
+    };
+    let fields: Vec<Field> = names
+        .iter()
+        .enumerate()
+        .map(|(fi, n)| {
+            let rigid_material = rigid_material_of(fi);
+            Field {
+                name: n.to_string(),
+                rigid: rigid_material.is_some(),
+                rigid_material,
+                group: field_group[fi],
+            }
+        })
+        .collect();
+    if let Some(mi) =
+        (0..scene.materials.len()).find(|&mi| by_material && scene.has_plastic() && matches!(scene.materials[mi].kind, MaterialKind::Plastic { .. }))
+    {
+        return Err(invalid(
+            scene,
+            "multimaterial.slots",
+            format!(
+                "material '{}' is plastic: its mean-dilatation cell sums are not kept per body in the sparse layout (not implemented yet)",
+                scene.materials[mi].name
+            ),
+            "set slots = \"all\" in [multimaterial] (at most 16 fields), or use an elastic material",
+        ));
+    }
+    let body_group = body_field.iter().map(|&f| field_group[f as usize]).collect();
     Ok(FieldLayout {
         fields,
-        material_field,
+        groups,
+        material_group,
         body_field,
+        body_group,
+        slots,
     })
 }
 
 struct FieldLayout {
     fields: Vec<Field>,
-    material_field: Vec<u32>,
+    groups: Vec<Field>,
+    material_group: Vec<u32>,
     body_field: Vec<u32>,
+    body_group: Vec<u32>,
+    /// Slots per node in the sparse layout; `None`: dense.
+    slots: Option<usize>,
 }
 
 /// Material constants as the kernels read them.
@@ -660,6 +902,12 @@ fn pair_law(l: ContactLaw) -> PairLaw {
 /// the default row; every pair of a multimaterial scene must have one.
 fn law_table(scene: &Scene, fields: &[Field], body_field: &[u32]) -> Result<Vec<PairLaw>, SceneError> {
     let nf = fields.len();
+    // A group of several fields (bodies of one material) meets itself.
+    let mut held = vec![std::collections::BTreeSet::new(); nf];
+    for (bi, &g) in body_field.iter().enumerate() {
+        held[g as usize].insert(scene.bodies[bi].field.as_str());
+    }
+    let meets_itself: Vec<bool> = held.iter().map(|h| h.len() > 1).collect();
     let unset = PairLaw {
         law: u32::MAX,
         ..Default::default()
@@ -693,7 +941,7 @@ fn law_table(scene: &Scene, fields: &[Field], body_field: &[u32]) -> Result<Vec<
                 ba.normal = [-n[0] as f32, -n[1] as f32];
             }
             for fa in fields_of(a) {
-                for fb in fields_of(b).into_iter().filter(|&fb| fb != fa) {
+                for fb in fields_of(b).into_iter().filter(|&fb| fb != fa || meets_itself[fa]) {
                     laws[fa * nf + fb] = ab;
                     laws[fb * nf + fa] = ba;
                 }
@@ -702,7 +950,7 @@ fn law_table(scene: &Scene, fields: &[Field], body_field: &[u32]) -> Result<Vec<
     }
     if let Some(mm) = scene.multimaterial {
         for a in 0..nf {
-            for b in (0..nf).filter(|&b| b != a) {
+            for b in (0..nf).filter(|&b| b != a || meets_itself[a]) {
                 if laws[a * nf + b].law == u32::MAX {
                     return Err(invalid(
                         scene,
@@ -725,7 +973,7 @@ fn law_table(scene: &Scene, fields: &[Field], body_field: &[u32]) -> Result<Vec<
             }
         }
     }
-    for a in 0..nf {
+    for a in (0..nf).filter(|&a| !meets_itself[a]) {
         laws[a * nf + a] = pair_law(ContactLaw::Single);
     }
     Ok(laws)
@@ -753,7 +1001,7 @@ fn grid_params(scene: &Scene, config: &StepConfig, n_particles: usize) -> Params
         cells_y: g.cells[1],
         n_particles: n_particles as u32,
         n_nodes: (g.cells[0] + 3) * (g.cells[1] + 3),
-        n_fields: config.n_fields,
+        n_slots: config.n_slots,
         node_stride: config.node_stride() as u32,
         bc_left: bc(g.bc[0]),
         bc_right: bc(g.bc[1]),
@@ -767,6 +1015,10 @@ fn grid_params(scene: &Scene, config: &StepConfig, n_particles: usize) -> Params
         contact_position: mm.and_then(|m| m.contact_position).unwrap_or(0.0) as f32,
         volume_floor: (1e-10 * cell_volume) as f32,
         dcheck: mm.map_or(0, |m| m.dcheck as u32),
+        n_groups: config.n_groups,
+        sparse: config.sparse as u32,
+        _pad0: 0,
+        _pad1: 0,
     }
 }
 
@@ -945,6 +1197,10 @@ fn fill_particles(scene: &Scene, body_field: &[u32], limit: usize) -> Result<Vec
     let g = &scene.grid;
     let estimate: f64 = scene.bodies.iter().map(|b| estimate_body_particles(b, g)).sum();
     let mut out = Vec::with_capacity(((estimate * 1.02) as usize + 64).min(limit));
+    // The overlap test against earlier bodies looks only at those whose box
+    // holds the point: many bodies (a packing) stay O(points), not O(points × bodies).
+    let boxes: Vec<([f64; 2], [f64; 2])> = scene.bodies.iter().map(|b| b.shape.bounds()).collect();
+    let in_box = |(lo, hi): ([f64; 2], [f64; 2]), p: [f64; 2]| p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1];
     for (bi, b) in scene.bodies.iter().enumerate() {
         let n = b.particles_per_cell as f64;
         let room = limit.saturating_sub(out.len());
@@ -966,7 +1222,7 @@ fn fill_particles(scene: &Scene, body_field: &[u32], limit: usize) -> Result<Vec
         let start = out.len();
         {
             for p in points {
-                if let Some(other) = scene.bodies[..bi].iter().position(|o| o.shape.contains(p)) {
+                if let Some(other) = (0..bi).find(|&o| in_box(boxes[o], p) && scene.bodies[o].shape.contains(p)) {
                     return Err(SceneError::Invalid {
                         file: scene.file.clone(),
                         key: format!("body[{bi}].shape"),

@@ -49,11 +49,14 @@ pub struct ContactColumns {
     /// Nodes per step whose interface was too stiff for the time step and was
     /// taken as perfect (the stability fallback).
     pub interface_fallback_nodes: f64,
+    /// Nodes per step that held more fields than their slots (sparse
+    /// layout): the fields past the last slot were left out there.
+    pub slot_overflow_nodes: f64,
 }
 
-pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration,interface_energy,interface_fallback_nodes,plastic_work";
+pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration,interface_energy,interface_fallback_nodes,plastic_work,slot_overflow_nodes";
 
-/// Measure every material. `reaction` is the force on each field; `plastic`
+/// Measure every material. `reaction` is the force on each field group; `plastic`
 /// the plastic states (one per particle, or none without plastic materials).
 pub fn measure(
     model: &Model,
@@ -104,8 +107,13 @@ pub fn measure(
                 l += wp * (r[0] * dv[1] - r[1] * dv[0]);
                 i += wp * (r[0] * r[0] + r[1] * r[1]);
             }
-            let field = model.particles.iter().find(|p| p.material as usize == mi).map_or(0, |p| p.field as usize);
-            let f = if rigid { reaction.get(field).copied().unwrap_or([0.0; 2]) } else { [0.0; 2] };
+            // The reaction is by group; a rigid material's bodies are one group.
+            let group = model
+                .particles
+                .iter()
+                .find(|p| p.material as usize == mi)
+                .map_or(0, |p| model.particle_group(p));
+            let f = if rigid { reaction.get(group).copied().unwrap_or([0.0; 2]) } else { [0.0; 2] };
             HistoryRow {
                 step,
                 time,
@@ -147,7 +155,7 @@ pub fn rows_csv(model: &Model, rows: &[HistoryRow]) -> String {
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e},{:.9e},{:.3},{:.9e}",
+            "{},{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.3},{:.3},{:.3},{:.9e},{:.6e},{:.9e},{:.3},{:.9e},{:.3}",
             r.step,
             r.time,
             csv_field(&model.scene.materials[r.material].name),
@@ -171,7 +179,8 @@ pub fn rows_csv(model: &Model, rows: &[HistoryRow]) -> String {
             r.contact.penetration,
             r.contact.interface_energy,
             r.contact.interface_fallback_nodes,
-            r.plastic_work
+            r.plastic_work,
+            r.contact.slot_overflow_nodes
         );
     }
     s

@@ -155,6 +155,9 @@ fn palette_entry(n: usize) -> [u8; 3] {
     }
 }
 
+/// Bodies the `color = "body"` legend names one by one.
+const MAX_LEGEND_BODIES: usize = 16;
+
 /// A colour per velocity field for `color = "body"`: rigid fields grey, the
 /// others through the material palette in turn.
 pub fn field_colors(model: &Model) -> Vec<[u8; 3]> {
@@ -244,6 +247,23 @@ fn legend_items(model: &Model, style: &SnapshotStyle) -> Vec<Item> {
             .map(|(m, &c)| Item {
                 swatch: Some(c),
                 text: m.name.clone(),
+            })
+            .collect(),
+        // Each body named while the legend stays short; past that, by group.
+        SnapshotColor::Body if model.fields.len() > MAX_LEGEND_BODIES => model
+            .groups
+            .iter()
+            .enumerate()
+            .map(|(gi, g)| {
+                let n = model.fields.iter().filter(|f| f.group as usize == gi).count();
+                Item {
+                    swatch: g.rigid.then_some(RIGID_COLOR),
+                    text: if n > 1 {
+                        format!("{}: {n} bodies, a colour each", g.name)
+                    } else {
+                        g.name.clone()
+                    },
+                }
             })
             .collect(),
         SnapshotColor::Body => model

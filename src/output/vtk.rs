@@ -5,7 +5,7 @@
 //! glyph filter; 2D vectors and tensors are written with z components (plane
 //! strain: zero shear out of plane) because ParaView expects 3 and 6 components.
 
-use crate::model::{node, Model, Particle, PlasticState, KIND_PLASTIC};
+use crate::model::{node, Model, NodeSlots, Particle, PlasticState, KIND_PLASTIC, MAX_FIELDS};
 use crate::physics::regression::{Linking, ParticleBins};
 use crate::physics::{node_contact, shape, NodeContact};
 use std::fmt::Write as _;
@@ -49,9 +49,12 @@ impl PolyData {
         }
     }
     fn int(&mut self, name: &str, v: impl IntoIterator<Item = i32>) {
+        self.int_n(name, 1, v)
+    }
+    fn int_n(&mut self, name: &str, comps: usize, v: impl IntoIterator<Item = i32>) {
         let bytes: Vec<u8> = v.into_iter().flat_map(i32::to_le_bytes).collect();
-        debug_assert_eq!(bytes.len(), self.n * 4);
-        self.arrays.push((name.into(), Kind::Int32, 1, bytes));
+        debug_assert_eq!(bytes.len(), self.n * comps * 4);
+        self.arrays.push((name.into(), Kind::Int32, comps, bytes));
     }
     fn float(&mut self, name: &str, comps: usize, v: impl IntoIterator<Item = f32>) {
         let bytes: Vec<u8> = v.into_iter().flat_map(f32::to_le_bytes).collect();
@@ -131,18 +134,20 @@ pub fn green_strain(h: [f32; 4]) -> [f32; 6] {
 /// (node index, diagnostics), for both files of one output time. Regression
 /// normals are fitted to `particles` as they are now, one step after the
 /// grid's state (the particles have moved since).
-pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], particles: &[Particle]) -> Vec<(usize, NodeContact)> {
-    let len = model.params.n_fields as usize * model.params.node_stride as usize;
+/// `tags`: the sparse layout's slot tags (empty in the dense layout).
+pub fn contact_nodes(model: &Model, time: f64, nodes: &[f32], tags: &[u32], particles: &[Particle]) -> Vec<(usize, NodeContact)> {
+    let len = model.params.n_slots as usize * model.params.node_stride as usize;
     let step = model.step_params(time);
     let mut bins = ParticleBins::default();
     if model.config.bins() {
         bins.build(&model.params, particles);
     }
-    let linking = Linking::of(&model.config, particles, &bins);
+    let slots = NodeSlots::new(&model.params, tags);
+    let linking = Linking::of(&model.config, particles, &bins, &model.materials, slots);
     nodes
         .chunks_exact(len)
         .enumerate()
-        .filter_map(|(i, q)| node_contact(model, &step, linking.as_ref(), i, q).map(|c| (i, c)))
+        .filter_map(|(i, q)| node_contact(model, &step, linking.as_ref(), &slots, i, q).map(|c| (i, c)))
         .collect()
 }
 
@@ -214,9 +219,9 @@ fn contact_view<const N: usize>(
         if let Some(st) = frame.stencil::<N>(p) {
             st.for_each(params, |i, s, _, _| {
                 if let Some(c) = at[i] {
-                    if c.present[p.field as usize] {
+                    if let Some(slot) = (0..MAX_FIELDS).find(|&k| c.field[k] == Some(p.field)).filter(|&k| c.present[k]) {
                         k += 1;
-                        if let Some(m) = c.normal[p.field as usize] {
+                        if let Some(m) = c.normal[slot] {
                             n = [n[0] + s * m[0], n[1] + s * m[1]];
                         }
                     }
@@ -234,13 +239,16 @@ fn contact_view<const N: usize>(
 }
 
 /// The contact nodes' file: the nodes where two or more fields meet, with the
-/// number of fields, each field's nodal mass (rigid fields: 0, they carry no
-/// mass), and for the first deformable field its normal and, when the scene
-/// checks gaps, its gap to the partner (negative: overlap).
+/// number of fields, each slot's field (`slot_field`, −1 empty: the dense
+/// layout's slots are the fields) and nodal mass (rigid fields: 0, they carry
+/// no mass), and for the first deformable field its id (`normal_field`), its
+/// normal and, when the scene checks gaps, its gap to the partner (negative:
+/// overlap).
 pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, NodeContact)], time: f64) -> Vec<u8> {
     let p = &model.params;
     let nx = p.nodes_x as usize;
-    let (nf, stride) = (p.n_fields as usize, p.node_stride as usize);
+    let (nf, stride) = (p.n_slots as usize, p.node_stride as usize);
+    let rigid = |c: &NodeContact, s: usize| c.field[s].is_some_and(|f| model.fields[f as usize].rigid);
     let mut pd = PolyData::new(
         list.iter()
             .map(|(i, _)| {
@@ -250,12 +258,17 @@ pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, NodeConta
             .collect(),
     );
     pd.int("fields", list.iter().map(|(_, c)| c.present.iter().filter(|&&b| b).count() as i32));
+    pd.int_n(
+        "slot_field",
+        nf,
+        list.iter().flat_map(|(_, c)| (0..nf).map(move |s| c.field[s].map_or(-1, |f| f as i32))),
+    );
     pd.float(
         "field_mass",
         nf,
         list.iter().flat_map(|&(i, c)| {
             (0..nf).map(move |f| {
-                if c.present[f] && !model.fields[f].rigid {
+                if c.present[f] && !rigid(&c, f) {
                     nodes[(i * nf + f) * stride + node::MASS]
                 } else {
                     0.0
@@ -263,8 +276,11 @@ pub fn contact_nodes_vtp(model: &Model, nodes: &[f32], list: &[(usize, NodeConta
             })
         }),
     );
-    let first = |c: &NodeContact| (0..nf).find(|&f| c.present[f] && !model.fields[f].rigid);
-    pd.int("normal_field", list.iter().map(|(_, c)| first(c).map_or(-1, |f| f as i32)));
+    let first = |c: &NodeContact| (0..nf).find(|&f| c.present[f] && !rigid(c, f));
+    pd.int(
+        "normal_field",
+        list.iter().map(|(_, c)| first(c).and_then(|s| c.field[s]).map_or(-1, |f| f as i32)),
+    );
     pd.float(
         "normal",
         3,

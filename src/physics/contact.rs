@@ -5,7 +5,7 @@
 
 use super::geometry::rigid_surface;
 use super::regression::{regression_normal, rigid_particle_gap, LinkedQuery, Linking};
-use crate::model::{node, Model, PairLaw, Params, RigidGeometry, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
+use crate::model::{node, Model, NodeSlots, PairLaw, Params, RigidGeometry, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
 use crate::step::ContactPass;
 
@@ -48,8 +48,11 @@ pub struct ContactTally {
     pub interface_thin_nodes: u64,
     /// Largest interface area scale applied (1 where the nodes see the area at bonding).
     pub interface_max_scale: f32,
-    /// Force on each rigid field from the deformable ones (pass 2 only).
+    /// Force on each rigid group from the deformable ones (pass 2 only).
     pub reaction: [[f64; 2]; MAX_FIELDS],
+    /// Nodes that held more fields than their slots (sparse layout; the
+    /// fields past the last slot are left out there), summed over steps.
+    pub slot_overflow_nodes: u64,
 }
 
 impl ContactTally {
@@ -63,6 +66,7 @@ impl ContactTally {
         self.interface_fallback_nodes += o.interface_fallback_nodes;
         self.interface_thin_nodes += o.interface_thin_nodes;
         self.interface_max_scale = self.interface_max_scale.max(o.interface_max_scale);
+        self.slot_overflow_nodes += o.slot_overflow_nodes;
         for f in 0..MAX_FIELDS {
             self.reaction[f][0] += o.reaction[f][0];
             self.reaction[f][1] += o.reaction[f][1];
@@ -75,14 +79,19 @@ impl ContactTally {
 pub struct ContactCtx<'a> {
     pub params: &'a Params,
     pub spec: MultimaterialSpec,
+    /// By group pair: law(a, b) = laws[a·ng + b].
     pub laws: &'a [PairLaw],
+    /// Slots per node, and groups.
     pub nf: usize,
+    pub ng: usize,
+    /// Which field (and group) each slot holds.
+    pub slots: NodeSlots<'a>,
     pub stride: usize,
     pub pass: ContactPass,
     pub step: &'a StepParams,
     /// The rigid bodies' exact surfaces, when rigid normals come from them.
     pub geometry: Option<&'a RigidGeometry>,
-    /// Per pair of fields (a·nf + b), the factor that brings the interface
+    /// Per pair of groups (a·ng + b), the factor that brings the interface
     /// area its nodes see back to the area at bonding (`interface_area_scale`);
     /// applied in the post-update pass.
     pub area_scale: &'a [f32],
@@ -184,12 +193,12 @@ pub struct NodeFaces<'a> {
     pub step: &'a StepParams,
     pub linking: Option<&'a Linking<'a>>,
     pub node: usize,
-    /// The rigid field, its exact surfaces and the node's normal from them.
+    /// The rigid field's group, its exact surfaces and the node's normal from them.
     pub rigid: Option<(usize, &'a RigidGeometry, Option<[f32; 2]>)>,
 }
 
 impl<'a> NodeFaces<'a> {
-    /// `rigid`: the rigid field present at the node, if any.
+    /// `rigid`: the group of the rigid field present at the node, if any.
     pub fn new(
         params: &'a Params,
         step: &'a StepParams,
@@ -208,10 +217,10 @@ impl<'a> NodeFaces<'a> {
         }
     }
 
-    /// Field a's face against its partner: the rigid field's exact surface,
-    /// else (regression normals) the fit against the fields in `partner` (a
-    /// bit each: the rigid field, or the other deformable ones); `None`
-    /// leaves the normal to the normal method.
+    /// The face of the field in slot a against its partner: the rigid
+    /// field's exact surface, else (regression normals) the fit against the
+    /// fields in the slots of `partner` (a bit each: the rigid field, or the
+    /// other deformable ones); `None` leaves the normal to the normal method.
     pub fn face(&self, a: usize, side_a: &Side, partner: u32) -> Option<Face> {
         let query = |partner: u32| self.linking.map(|l| l.query(self.params, self.node, a, partner));
         match self.rigid {
@@ -616,11 +625,14 @@ pub fn lumped_rest(side: &[Side; MAX_FIELDS], a: usize, others: impl Iterator<It
     (rest, main)
 }
 
-/// What the contact code sees at one node, for outputs (VTK): which fields are
-/// present, and each deformable field's surface normal and gap against its
-/// partner, computed by the same rules as `correct_node` from the node state.
+/// What the contact code sees at one node, for outputs (VTK): which slots'
+/// fields are present, and each deformable field's surface normal and gap
+/// against its partner, computed by the same rules as `correct_node` from the
+/// node state; by slot, as the node holds them.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct NodeContact {
+    /// The field each slot holds (`None`: empty).
+    pub field: [Option<u32>; MAX_FIELDS],
     pub present: [bool; MAX_FIELDS],
     /// Normal out of each deformable field into its partner (None: rigid, absent
     /// or no normal).
@@ -631,21 +643,27 @@ pub struct NodeContact {
 
 /// `None` unless the node holds two or more fields above the emptiness floors
 /// and the Vmin volume, i.e. unless `contact_correct` would look at it.
-pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>, node: usize, fields: &[f32]) -> Option<NodeContact> {
+pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>, slots: &NodeSlots, node: usize, fields: &[f32]) -> Option<NodeContact> {
     let spec = model.config.contact?;
     let params = &model.params;
     let geometry = ContactCtx::geometry_of(model);
-    let (nf, stride) = (params.n_fields as usize, params.node_stride as usize);
-    let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, |f| model.fields[f].rigid)?;
-    let mut out = NodeContact { present, ..Default::default() };
-    let faces = NodeFaces::new(params, step, geometry, linking, node, rigid);
-    for a in (0..nf).filter(|&f| present[f] && !model.fields[f].rigid) {
+    let (nf, ng, stride) = (params.n_slots as usize, params.n_groups as usize, params.node_stride as usize);
+    let group = |s: usize| slots.group(node, s).unwrap_or(0);
+    let is_rigid = |s: usize| slots.group(node, s).is_some_and(|g| model.groups[g].rigid);
+    let NodeFields { side, present, rigid } = read_node(params, nf, stride, fields, is_rigid)?;
+    let mut out = NodeContact {
+        present,
+        field: std::array::from_fn(|s| if s < nf { slots.field(node, s) } else { None }),
+        ..Default::default()
+    };
+    let faces = NodeFaces::new(params, step, geometry, linking, node, rigid.map(group));
+    for a in (0..nf).filter(|&f| present[f] && !is_rigid(f)) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
             // No rigid field present, so the present ones are the deformable ones.
             None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
         };
-        let law = &model.laws[a * nf + main];
+        let law = &model.laws[group(a) * ng + group(main)];
         let others = match rigid {
             Some(r) => 1 << r,
             None => (0..nf).filter(|&b| b != a && present[b]).fold(0u32, |m, b| m | 1 << b),

@@ -18,7 +18,7 @@
 
 use super::contact::{unit, Face};
 use super::geometry::rigid_surface;
-use crate::model::{Params, Particle, RigidGeometry, StepConfig};
+use crate::model::{particle_group, MaterialGpu, NodeSlots, Params, Particle, RigidGeometry, StepConfig};
 use crate::scene::ShapeFunction;
 
 /// Most Gauss–Newton steps of one fit.
@@ -79,6 +79,9 @@ impl ParticleBins {
 pub struct Linking<'a> {
     pub particles: &'a [Particle],
     pub bins: &'a ParticleBins,
+    /// Which slot each particle's field has at a node.
+    pub materials: &'a [MaterialGpu],
+    pub slots: NodeSlots<'a>,
     pub ugimp: bool,
     /// Regression normals for deformable partners (`StepConfig::regression`).
     pub regression: bool,
@@ -88,10 +91,18 @@ pub struct Linking<'a> {
 
 impl<'a> Linking<'a> {
     /// The linking of a model whose step bins the particles (`None` otherwise).
-    pub fn of(config: &StepConfig, particles: &'a [Particle], bins: &'a ParticleBins) -> Option<Linking<'a>> {
+    pub fn of(
+        config: &StepConfig,
+        particles: &'a [Particle],
+        bins: &'a ParticleBins,
+        materials: &'a [MaterialGpu],
+        slots: NodeSlots<'a>,
+    ) -> Option<Linking<'a>> {
         config.bins().then_some(Linking {
             particles,
             bins,
+            materials,
+            slots,
             ugimp: config.shape == ShapeFunction::Ugimp,
             regression: config.regression,
             rigid_gap: config.rigid_particle_gap,
@@ -100,16 +111,18 @@ impl<'a> Linking<'a> {
 }
 
 impl Linking<'_> {
-    /// The particles of field a and of the fields in `partner` (a bit each)
-    /// that node `node` sees.
+    /// The particles of the field in slot a and of the fields in the slots
+    /// of `partner` (a bit each) that node `node` sees.
     pub fn query<'q>(&'q self, params: &'q Params, node: usize, a: usize, partner: u32) -> LinkedQuery<'q> {
         LinkedQuery {
             params,
             particles: self.particles,
             bins: self.bins,
+            materials: self.materials,
+            slots: self.slots,
             ugimp: self.ugimp,
             node,
-            a: a as u32,
+            a,
             partner,
         }
     }
@@ -126,16 +139,19 @@ pub struct Linked {
     pub disp_grad: [f32; 4],
 }
 
-/// Which particles take part in node `node`'s fit: those of field `a` and of
-/// the fields in `partner` (a bit per field), whose shape function at the
-/// node is not zero (within a cell, plus the uGIMP half-width when `ugimp`).
+/// Which particles take part in node `node`'s fit: those of the field in
+/// slot `a` and of the fields in the slots of `partner` (a bit per slot),
+/// whose shape function at the node is not zero (within a cell, plus the
+/// uGIMP half-width when `ugimp`).
 pub struct LinkedQuery<'a> {
     pub params: &'a Params,
     pub particles: &'a [Particle],
     pub bins: &'a ParticleBins,
+    pub materials: &'a [MaterialGpu],
+    pub slots: NodeSlots<'a>,
     pub ugimp: bool,
     pub node: usize,
-    pub a: u32,
+    pub a: usize,
     pub partner: u32,
 }
 
@@ -153,12 +169,11 @@ impl LinkedQuery<'_> {
                 while q != 0 {
                     let part = &self.particles[q as usize - 1];
                     q = self.bins.next[q as usize - 1];
-                    let side = if part.field == self.a {
-                        -1.0
-                    } else if self.partner & (1 << part.field) != 0 {
-                        1.0
-                    } else {
-                        continue;
+                    // A field that overflowed the node's slots has none there.
+                    let side = match self.slots.slot(self.node, part.field, particle_group(p, self.materials, part)) {
+                        Some(s) if s == self.a => -1.0,
+                        Some(s) if self.partner & (1 << s) != 0 => 1.0,
+                        _ => continue,
                     };
                     let x = part.position();
                     let rel = [x[0] - x_node[0], x[1] - x_node[1]];

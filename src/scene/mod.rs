@@ -379,6 +379,13 @@ pub enum RigidNormals {
     Particles,
 }
 
+/// Velocity-field slots per node with `fields = "body"` unless a scene says:
+/// grains in a 2D packing meet at most three or four to a node.
+pub const DEFAULT_SLOTS: u32 = 4;
+/// The most slots a node may have: the kernels' per-node arrays
+/// (model::MAX_FIELDS, which is asserted equal).
+pub const MAX_SLOTS: u32 = 16;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MultimaterialSpec {
     pub vmin: f64,
@@ -392,6 +399,10 @@ pub struct MultimaterialSpec {
     pub contact_position: Option<f64>,
     /// What gets a velocity field of its own.
     pub fields: FieldMode,
+    /// Velocity-field slots per node: `None` stores every field at every node
+    /// (dense), `Some(k)` at most k fields a node, each slot tagged with its
+    /// field (sparse, for many bodies).
+    pub slots: Option<u32>,
 }
 
 /// `[multimaterial] fields`: a velocity field per material (NairnMPM's
@@ -1659,6 +1670,25 @@ impl Validator<'_> {
                 ))
             }
         };
+        let slots = match m.slots {
+            None if fields == FieldMode::Body => Some(DEFAULT_SLOTS),
+            None => None,
+            Some(NormalsValue::Name(n)) if n == "all" => None,
+            Some(NormalsValue::Number(k)) if (2..=MAX_SLOTS as i64).contains(&k) => Some(k as u32),
+            Some(v) => {
+                let got = match v {
+                    NormalsValue::Name(n) => format!("'{n}'"),
+                    NormalsValue::Number(k) => k.to_string(),
+                };
+                return Err(self.err(
+                    "multimaterial.slots",
+                    format!("{got} is not a slot count"),
+                    format!(
+                        "give the most fields one node holds, 2 to {MAX_SLOTS} ({DEFAULT_SLOTS} is the default with fields = \"body\"), or \"all\" to store every field at every node"
+                    ),
+                ));
+            }
+        };
         Ok(MultimaterialSpec {
             vmin,
             dcheck,
@@ -1667,6 +1697,7 @@ impl Validator<'_> {
             rigid_bias,
             contact_position,
             fields,
+            slots,
         })
     }
 

@@ -289,6 +289,8 @@ pub struct RawMultimaterial {
     pub contact_position: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fields: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub slots: Option<NormalsValue>,
 }
 
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]

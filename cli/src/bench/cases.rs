@@ -7,6 +7,10 @@
 //!   floor body three cells thick, gravity tilted 30°, multimaterial mode with
 //!   Coulomb friction μ = 0.3 and the floor's normal specified, USL−, uGIMP,
 //!   2 × 2 particles per cell, CFL 0.25. Two fields.
+//! - `bodies`: the contact case with its block cut into 40 × 25 = 1,000
+//!   tiles, each its own body and velocity field (`fields = "body"`, 8 tagged
+//!   slots a node), Coulomb μ = 0.3 between the tiles with regression normals
+//!   (the default) and against the floor as in `contact`. 1,001 fields.
 //!
 //! The block is sized so that the scene holds about the requested number of
 //! particles (floor included); the grid is the block's box plus two cells on
@@ -15,7 +19,7 @@
 
 use super::BenchError;
 use mmpm::model::Model;
-use mmpm::scene::raw::{RawBc, RawBody, RawContact, RawGrid, RawMaterial, RawMultimaterial, RawOutput, RawRun, RawScene, RawShape};
+use mmpm::scene::raw::{NormalsValue, RawBc, RawBody, RawContact, RawGrid, RawMaterial, RawMultimaterial, RawOutput, RawRun, RawScene, RawShape};
 use mmpm::scene::{Method, Scene};
 use std::path::Path;
 
@@ -26,13 +30,24 @@ pub enum Case {
     Single,
     /// An elastic block on a rigid floor, Coulomb contact (two fields).
     Contact,
+    /// The contact case's block cut into `BODIES` tiles, each its own body and
+    /// velocity field (`fields = "body"`, `BODY_SLOTS` tagged slots a node),
+    /// Coulomb contact between the tiles (regression normals, the default)
+    /// and against the floor.
+    Bodies,
 }
+
+/// Tiles (columns × rows) of the bodies case.
+pub const BODY_TILES: [usize; 2] = [40, 25];
+/// Slots per node of the bodies case: a tile corner is shared by four tiles.
+pub const BODY_SLOTS: i64 = 4;
 
 impl Case {
     pub fn name(self) -> &'static str {
         match self {
             Case::Single => "single",
             Case::Contact => "contact",
+            Case::Bodies => "bodies",
         }
     }
 }
@@ -76,7 +91,7 @@ fn block_cells(spec: &CaseSpec) -> (usize, usize) {
     let nx = cells.sqrt().round().max(1.0) as usize;
     let floor = match spec.case {
         Case::Single => 0.0,
-        Case::Contact => ((nx + 2 * MARGIN) * FLOOR_CELLS) as f64,
+        Case::Contact | Case::Bodies => ((nx + 2 * MARGIN) * FLOOR_CELLS) as f64,
     };
     let ny = ((cells - floor) / nx as f64).round().max(1.0) as usize;
     (nx, ny)
@@ -85,7 +100,7 @@ fn block_cells(spec: &CaseSpec) -> (usize, usize) {
 /// A generated case as a parsed scene, its end time and output interval `end_time`.
 pub fn case_scene(spec: &CaseSpec, end_time: f64) -> RawScene {
     let (nx, ny) = block_cells(spec);
-    let floor = if spec.case == Case::Contact { FLOOR_CELLS } else { 0 };
+    let floor = if spec.case == Case::Single { 0 } else { FLOOR_CELLS };
     let tight = [nx + 2 * MARGIN, floor + ny + MARGIN];
     let scale = if spec.grid_scale.is_finite() { spec.grid_scale.max(1.0) } else { 1.0 };
     let cells = tight.map(|c| (c as f64 * scale).ceil() as usize);
@@ -139,7 +154,7 @@ pub fn case_scene(spec: &CaseSpec, end_time: f64) -> RawScene {
     };
     // The contact case adds a rigid floor (spanning the tight box only, so the
     // grid sweep keeps the particles), tilted gravity and a Coulomb pair.
-    if spec.case == Case::Contact {
+    if spec.case != Case::Single {
         scene.run.cfl = Some(0.25);
         scene.run.gravity = Some([4.903325, -8.492806]);
         scene.grid.bc = None;
@@ -151,6 +166,29 @@ pub fn case_scene(spec: &CaseSpec, end_time: f64) -> RawScene {
             law: Some("coulomb".into()),
             friction: Some(0.3),
             normal: Some([0.0, -1.0]),
+            ..Default::default()
+        });
+    }
+    if spec.case == Case::Bodies {
+        let [tx, ty] = BODY_TILES;
+        let (w, h) = ((x1 - x0) / tx as f64, (y1 - y0) / ty as f64);
+        scene.body.truncate(1);
+        for j in 0..ty {
+            for i in 0..tx {
+                let (a, b) = (x0 + i as f64 * w, y0 + j as f64 * h);
+                scene.body.push(body("block", rect([a, b], [a + w, b + h])));
+            }
+        }
+        scene.multimaterial = Some(RawMultimaterial {
+            fields: Some("body".into()),
+            slots: Some(NormalsValue::Number(BODY_SLOTS)),
+            normals: Some(NormalsValue::Name("avggrad".into())),
+            ..Default::default()
+        });
+        scene.contact.push(RawContact {
+            materials: Some(["block".into(), "block".into()]),
+            law: Some("coulomb".into()),
+            friction: Some(0.3),
             ..Default::default()
         });
     }

@@ -210,6 +210,8 @@ pub struct BenchResult {
     /// Nodes with mass in some field after the timed steps.
     pub active_nodes: usize,
     pub fields: usize,
+    /// Field slots per node (the fields in the dense layout).
+    pub slots: usize,
     /// Steps in the reported (fastest) round, and warm-up steps before.
     pub steps: u64,
     pub warmup: u64,
@@ -220,6 +222,8 @@ pub struct BenchResult {
     pub rounds: Vec<f64>,
     pub particle_steps_per_second: f64,
     pub bytes_per_particle: usize,
+    /// Per node and field slot (a field in the dense layout; its tag
+    /// included in the sparse one).
     pub bytes_per_node_field: usize,
     /// Device bytes of the particle and node buffers (`Model::device_bytes`).
     pub device_bytes: usize,
@@ -232,10 +236,10 @@ pub struct BenchResult {
 }
 
 impl BenchResult {
-    /// GPU bytes per node and field, the contact list shared out over the fields.
+    /// GPU bytes per node and field slot, the contact list shared out over the slots.
     pub fn gpu_bytes_per_node_field(&self) -> f64 {
         let particles = self.particles * self.bytes_per_particle;
-        (self.gpu_buffer_bytes - particles) as f64 / (self.grid_nodes * self.fields).max(1) as f64
+        (self.gpu_buffer_bytes - particles) as f64 / (self.grid_nodes * self.slots).max(1) as f64
     }
     /// Seconds per step of one stage (0 where the step has none).
     pub fn stage(&self, name: &str) -> f64 {
@@ -280,8 +284,9 @@ pub fn bench_solver(model: &Model, solver: &mut dyn Solver, case: &str, label: &
     let nodes = solver.nodes().map_err(fail("node readback"))?;
     let stride = model.config.node_stride();
     let nf = model.fields.len();
+    let slots = model.params.n_slots as usize;
     let active_nodes = nodes
-        .chunks(stride * nf)
+        .chunks(stride * slots)
         .filter(|n| n.chunks(stride).any(|q| q[mmpm::model::node::MASS] > 0.0))
         .count();
     let (stages, stage_source) = if cpu {
@@ -303,6 +308,7 @@ pub fn bench_solver(model: &Model, solver: &mut dyn Solver, case: &str, label: &
         grid_nodes: model.n_nodes(),
         active_nodes,
         fields: nf,
+        slots,
         steps: opts.steps,
         warmup: opts.warmup,
         repeats: rounds.len(),
@@ -310,7 +316,7 @@ pub fn bench_solver(model: &Model, solver: &mut dyn Solver, case: &str, label: &
         rounds,
         particle_steps_per_second: model.particles.len() as f64 * opts.steps as f64 / wall.max(1e-12),
         bytes_per_particle: model.bytes_per_particle(),
-        bytes_per_node_field: model.bytes_per_node_field(),
+        bytes_per_node_field: model.bytes_per_node_slot(),
         device_bytes: model.device_bytes(),
         gpu_buffer_bytes: gpu_buffer_bytes(model),
         stages,
