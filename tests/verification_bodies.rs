@@ -373,7 +373,7 @@ fn sparse_slots_match_the_dense_layout() {
 
 /// 400 grains (R 2.5–3.5 mm, 1.25–1.75 cells; E = 20 kPa) of one material,
 /// packed at random in a box of slip walls, fall onto its floor and pile up,
-/// frictionless: 401 velocity fields in 8 tagged slots a node. Measured on
+/// frictionless: 400 velocity fields in 8 tagged slots a node. Measured on
 /// both paths: the slots never overflow; with 3 slots they do, and the run
 /// says so (history, summary, a warning). Frictionless contact among the
 /// grains conserves the total nodal momentum in every contact pass to the
