@@ -65,6 +65,8 @@ pub struct RunOptions<'a> {
 #[derive(Debug)]
 pub struct RunOutcome {
     pub history: Vec<HistoryRow>,
+    /// Per velocity field, with `[output] body_history` (else empty).
+    pub body_history: Vec<history::BodyRow>,
     pub steps: u64,
     pub wall_seconds: f64,
     pub snapshots: Vec<PathBuf>,
@@ -136,6 +138,7 @@ fn drive(
     let snapshots = opts.snapshots && model.scene.output.snapshots && opts.out_dir.is_some();
     let mut out = RunOutcome {
         history: Vec::new(),
+        body_history: Vec::new(),
         steps: 0,
         wall_seconds: 0.0,
         snapshots: Vec::new(),
@@ -156,8 +159,13 @@ fn drive(
             std::fs::create_dir_all(dir).map_err(|e| unusable("cannot create it", e))?;
             out.cleared = run_dir::clear_run_outputs(dir).map_err(|e| unusable("cannot remove an earlier run's outputs", e))?;
             let hist = HistoryFile::create(dir).map_err(|e| unusable(run_dir::HISTORY, e))?;
+            let bodies = if model.scene.output.body_history {
+                Some(HistoryFile::create_named(dir, run_dir::BODY_HISTORY, history::BODY_HEADER).map_err(|e| unusable(run_dir::BODY_HISTORY, e))?)
+            } else {
+                None
+            };
             write_summary(dir, model, solver, &out, "running", None, control.backend_note).map_err(|e| unusable(run_dir::SUMMARY, e))?;
-            Some(hist)
+            Some((hist, bodies))
         }
         None => None,
     };
@@ -223,12 +231,24 @@ fn drive(
                     slot_overflow_nodes: tally.slot_overflow_nodes as f64 / span,
                 };
                 let rows = history::measure(model, &particles, &plastic, step, time, &reaction, columns);
-                if let Some(h) = hist.as_mut() {
+                let body_rows = if model.scene.output.body_history {
+                    history::measure_bodies(model, &particles, step, time)
+                } else {
+                    Vec::new()
+                };
+                if let Some((h, bodies)) = hist.as_mut() {
                     h.append(model, &rows).map_err(|e| RunError::Output {
                         path: h.path().display().to_string(),
                         message: e.to_string(),
                     })?;
+                    if let Some(b) = bodies.as_mut() {
+                        b.append_text(&history::body_rows_csv(model, &body_rows)).map_err(|e| RunError::Output {
+                            path: b.path().display().to_string(),
+                            message: e.to_string(),
+                        })?;
+                    }
                 }
+                out.body_history.extend(body_rows);
                 out.history.extend(rows);
                 watch(&particles);
                 last_output_step = step;
@@ -352,6 +372,11 @@ pub fn write_outputs(dir: &Path, model: &Model, solver: &dyn Solver, outcome: &R
     };
     let hist = dir.join(run_dir::HISTORY);
     write_atomic(&hist, history::to_csv(model, &outcome.history).as_bytes()).map_err(|e| io(&hist, e))?;
+    if model.scene.output.body_history {
+        let path = dir.join(run_dir::BODY_HISTORY);
+        let text = format!("{}\n{}", history::BODY_HEADER, history::body_rows_csv(model, &outcome.body_history));
+        write_atomic(&path, text.as_bytes()).map_err(|e| io(&path, e))?;
+    }
     let failure = outcome.failure.as_ref().map(|e| e.to_string());
     write_summary(dir, model, solver, outcome, outcome.status(), failure, None).map_err(|e| io(&dir.join(run_dir::SUMMARY), e))
 }

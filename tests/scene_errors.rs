@@ -411,6 +411,12 @@ fn slot_errors() {
     // (cell, field), which the sparse layout does not.
     let plastic = with("slots = 4").replace("kind = \"elastic\"\nE = 1.0e5", "kind = \"plastic\"\nyield_stress = 1.0e4\nE = 1.0e5");
     check(&plastic, Some("multimaterial.slots"), &["is plastic", "not implemented yet", "slots = \"all\""]);
+    // Rows per field need fields to tell apart.
+    check(
+        &format!("{GOOD}\n[output]\nbody_history = true\n"),
+        Some("output.body_history"),
+        &["multimaterial mode", "fields = \"body\""],
+    );
     let interface = with("slots = 4").replace(
         "law = \"coulomb\"\nfriction = 0.3",
         "law = \"interface\"\ndt = 1.0e6\ndn_tension = 1.0e6\ndn_compression = 1.0e6",

@@ -511,3 +511,53 @@ fn four_hundred_grains_contact_conserves_momentum() {
         assert!(worst < 1e-6, "{path:?}: a contact pass changed the total momentum by {worst:.2e}");
     }
 }
+
+/// `[output] body_history = true`: body_history.csv has a row per field at
+/// every output time, and the grains' rows add up to their material's row in
+/// history.csv (mass, centre of mass, momentum); the floor's row is the
+/// floor material's. Written row by row into the output folder, the file is
+/// what the run's rows in memory give.
+#[test]
+fn body_history_adds_up_to_the_material_rows() {
+    use mmpm::output::history;
+    use mmpm::sim::{run, NoProgress, RunOptions};
+    let mut text = std::fs::read_to_string(scene_path("grains.toml")).unwrap();
+    text = text.replace("[output]\n", "[output]\nbody_history = true\n");
+    let m = model(&parse(&text));
+    assert!(m.scene.output.body_history);
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = mmpm::cpu::CpuSolver::new(&m);
+    let opts = RunOptions {
+        out_dir: Some(dir.path()),
+        snapshots: false,
+        vtk: false,
+        max_steps: Some(400),
+    };
+    let out = run(&m, &mut solver, &opts, &NoProgress).unwrap();
+    let times: Vec<u64> = out.material_rows(0).iter().map(|r| r.step).collect();
+    assert_eq!(out.body_history.len(), times.len() * m.fields.len());
+    for &step in &times {
+        let rows: Vec<&history::BodyRow> = out.body_history.iter().filter(|r| r.step == step).collect();
+        let grain = out.material_rows(0).into_iter().find(|r| r.step == step).unwrap();
+        let grains: Vec<&&history::BodyRow> = rows.iter().filter(|r| r.material == 0).collect();
+        assert_eq!(grains.len(), 12);
+        let mass: f64 = grains.iter().map(|r| r.mass).sum();
+        let x: Vec<f64> = (0..2).map(|k| grains.iter().map(|r| r.mass * r.x[k]).sum::<f64>() / mass).collect();
+        let p: Vec<f64> = (0..2).map(|k| grains.iter().map(|r| r.p[k]).sum::<f64>()).collect();
+        assert!((mass / grain.mass - 1.0).abs() < 1e-12, "mass {mass} against {}", grain.mass);
+        for k in 0..2 {
+            assert!((x[k] - grain.x[k]).abs() < 1e-12, "step {step}: centre {x:?} against {:?}", grain.x);
+            assert!(
+                (p[k] - grain.p[k]).abs() < 1e-9 * grain.mass,
+                "step {step}: momentum {p:?} against {:?}",
+                grain.p
+            );
+        }
+        let platen = rows.iter().find(|r| r.material == 1).unwrap();
+        let material = out.material_rows(1).into_iter().find(|r| r.step == step).unwrap();
+        assert_eq!(platen.x, material.x);
+    }
+    let file = std::fs::read_to_string(dir.path().join("body_history.csv")).unwrap();
+    assert_eq!(file, format!("{}\n{}", history::BODY_HEADER, history::body_rows_csv(&m, &out.body_history)));
+    assert!(file.contains(",grain#12,grain,") && file.contains(",platen,platen,"));
+}

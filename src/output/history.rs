@@ -1,4 +1,6 @@
-//! `history.csv`: one row per material per output time, from the particles.
+//! `history.csv`: one row per material per output time, from the particles;
+//! and on request (`[output] body_history`) `body_history.csv`, one row per
+//! velocity field (each body with `fields = "body"`).
 
 use crate::model::{Model, Particle, PlasticState, KIND_PLASTIC};
 use crate::physics::materials::{plastic_strain_energy_density, plastic_work_density, strain_energy_density};
@@ -146,6 +148,103 @@ pub fn csv_field(s: &str) -> std::borrow::Cow<'_, str> {
 
 pub fn to_csv(model: &Model, rows: &[HistoryRow]) -> String {
     format!("{HEADER}\n{}", rows_csv(model, rows))
+}
+
+/// body_history.csv's columns: the field's name and material, and its
+/// particles' measures as in history.csv.
+pub const BODY_HEADER: &str = "step,time,field,material,mass,x,y,vx,vy,omega,kinetic_energy,px,py";
+
+/// One velocity field's measures at one output time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BodyRow {
+    pub step: u64,
+    pub time: f64,
+    pub field: usize,
+    /// The material of the field's first particle.
+    pub material: usize,
+    pub mass: f64,
+    /// Centre of mass (of volume, for a rigid field).
+    pub x: [f64; 2],
+    pub v: [f64; 2],
+    pub omega: f64,
+    pub kinetic_energy: f64,
+    pub p: [f64; 2],
+}
+
+/// Measure every velocity field in two passes over the particles (sums,
+/// then the angular momentum about each centre): O(particles + fields),
+/// whatever the number of bodies.
+pub fn measure_bodies(model: &Model, particles: &[Particle], step: u64, time: f64) -> Vec<BodyRow> {
+    let nf = model.fields.len();
+    let (mut w, mut mass, mut wx, mut wv, mut ke) = (vec![0.0; nf], vec![0.0; nf], vec![[0.0; 2]; nf], vec![[0.0; 2]; nf], vec![0.0; nf]);
+    let mut material = vec![usize::MAX; nf];
+    // Rigid particles have no mass: weighted by volume, as in history.csv.
+    let weight = |p: &Particle| if model.fields[p.field as usize].rigid { p.vol0 as f64 } else { p.mass as f64 };
+    for p in particles {
+        let f = p.field as usize;
+        let (wp, m, x) = (weight(p), p.mass as f64, p.position());
+        if material[f] == usize::MAX {
+            material[f] = p.material as usize;
+        }
+        w[f] += wp;
+        mass[f] += m;
+        for k in 0..2 {
+            wx[f][k] += wp * x[k] as f64;
+            wv[f][k] += wp * p.v[k] as f64;
+        }
+        ke[f] += 0.5 * m * ((p.v[0] as f64).powi(2) + (p.v[1] as f64).powi(2));
+    }
+    let centre = |f: usize| [wx[f][0] / w[f], wx[f][1] / w[f]];
+    let velocity = |f: usize| [wv[f][0] / w[f], wv[f][1] / w[f]];
+    let (mut l, mut i) = (vec![0.0; nf], vec![0.0; nf]);
+    for p in particles {
+        let f = p.field as usize;
+        let (c, v, x) = (centre(f), velocity(f), p.position());
+        let r = [x[0] as f64 - c[0], x[1] as f64 - c[1]];
+        let dv = [p.v[0] as f64 - v[0], p.v[1] as f64 - v[1]];
+        l[f] += weight(p) * (r[0] * dv[1] - r[1] * dv[0]);
+        i[f] += weight(p) * (r[0] * r[0] + r[1] * r[1]);
+    }
+    (0..nf)
+        .filter(|&f| w[f] > 0.0)
+        .map(|f| BodyRow {
+            step,
+            time,
+            field: f,
+            material: material[f],
+            mass: mass[f],
+            x: centre(f),
+            v: velocity(f),
+            omega: if i[f] > 0.0 { l[f] / i[f] } else { 0.0 },
+            kinetic_energy: ke[f],
+            p: [mass[f] * velocity(f)[0], mass[f] * velocity(f)[1]],
+        })
+        .collect()
+}
+
+/// body_history.csv's rows without the header.
+pub fn body_rows_csv(model: &Model, rows: &[BodyRow]) -> String {
+    let mut s = String::with_capacity(rows.len() * 160);
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{},{:.9e},{},{},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}",
+            r.step,
+            r.time,
+            csv_field(&model.fields[r.field].name),
+            csv_field(&model.scene.materials[r.material].name),
+            r.mass,
+            r.x[0],
+            r.x[1],
+            r.v[0],
+            r.v[1],
+            r.omega,
+            r.kinetic_energy,
+            r.p[0],
+            r.p[1]
+        );
+    }
+    s
 }
 
 /// The rows of history.csv without the header, one line each (what a run

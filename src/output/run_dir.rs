@@ -16,6 +16,8 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 pub const HISTORY: &str = "history.csv";
+/// Per velocity field, on request (`[output] body_history`).
+pub const BODY_HISTORY: &str = "body_history.csv";
 pub const SUMMARY: &str = "summary.json";
 /// What `mmpm run --gif` (and `mmpm animate DIR` by default) writes.
 pub const ANIMATION: &str = "animation.gif";
@@ -35,7 +37,7 @@ fn whole(name: &str) -> &str {
 /// Whether a file directly in the output folder is one a run writes.
 pub fn is_run_output(name: &str) -> bool {
     let name = whole(name);
-    [HISTORY, SUMMARY, ANIMATION, vtk::PARTICLES_PVD, vtk::NODES_PVD].contains(&name) || numbered(name, "snap_", ".png")
+    [HISTORY, BODY_HISTORY, SUMMARY, ANIMATION, vtk::PARTICLES_PVD, vtk::NODES_PVD].contains(&name) || numbered(name, "snap_", ".png")
 }
 
 /// Whether a file in the output folder's `vtk/` is one a run writes.
@@ -87,15 +89,26 @@ pub struct HistoryFile {
 impl HistoryFile {
     /// Create (or empty) `dir/history.csv` and write its header.
     pub fn create(dir: &Path) -> io::Result<HistoryFile> {
-        let path = dir.join(HISTORY);
+        Self::create_named(dir, HISTORY, history::HEADER)
+    }
+
+    /// Create (or empty) `dir/name` and write `header`: body_history.csv
+    /// goes the same way.
+    pub fn create_named(dir: &Path, name: &str, header: &str) -> io::Result<HistoryFile> {
+        let path = dir.join(name);
         let mut file = File::create(&path)?;
-        file.write_all(format!("{}\n", history::HEADER).as_bytes())?;
+        file.write_all(format!("{header}\n").as_bytes())?;
         Ok(HistoryFile { path, file })
     }
 
     /// Append one output time's rows in one write, then flush.
     pub fn append(&mut self, model: &Model, rows: &[HistoryRow]) -> io::Result<()> {
-        self.file.write_all(history::rows_csv(model, rows).as_bytes())?;
+        self.append_text(&history::rows_csv(model, rows))
+    }
+
+    /// Append lines already formatted (body_history.csv's rows), then flush.
+    pub fn append_text(&mut self, text: &str) -> io::Result<()> {
+        self.file.write_all(text.as_bytes())?;
         self.file.flush()
     }
 
@@ -112,6 +125,7 @@ mod tests {
     fn owned_names() {
         for n in [
             "history.csv",
+            "body_history.csv",
             "summary.json",
             "summary.json.partial",
             "snap_00000.png",

@@ -471,6 +471,9 @@ pub struct OutputSpec {
     /// Seconds between snapshots (PNG and VTK); `None`: at every output.
     pub interval: Option<f64>,
     pub width: u32,
+    /// body_history.csv: a row per velocity field (each body with
+    /// `fields = "body"`) at every output time, besides history.csv's per material.
+    pub body_history: bool,
 }
 
 /// A validated scene: every value checked, every default filled in.
@@ -824,6 +827,13 @@ impl Validator<'_> {
             }
         }
         let output = self.output(raw.output)?;
+        if output.body_history && multimaterial.is_none() {
+            return Err(self.err(
+                "output.body_history",
+                "rows per velocity field need multimaterial mode: without it every body moves in one field",
+                "add [multimaterial] (with fields = \"body\" for a row per body), or remove the key",
+            ));
+        }
         if run.method == Method::UslMinus && materials.iter().any(MaterialSpec::is_plastic) {
             return Err(self.err(
                 "run.method",
@@ -1881,6 +1891,7 @@ impl Validator<'_> {
             width: None,
             vtk: None,
             interval: None,
+            body_history: None,
         });
         let color = match o.color.as_deref().unwrap_or("material") {
             "material" => SnapshotColor::Material,
@@ -1906,6 +1917,7 @@ impl Validator<'_> {
             width: width as u32,
             vtk: o.vtk.unwrap_or(false),
             interval: o.interval,
+            body_history: o.body_history.unwrap_or(false),
         })
     }
 }

@@ -328,4 +328,6 @@ pub struct RawOutput {
     /// Seconds between snapshots (PNG, VTK); default: every output.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interval: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_history: Option<bool>,
 }
