@@ -56,11 +56,15 @@ fn the_estimate_matches_the_built_models() {
         eprintln!("{name}: {} particles, estimate {} ({:+.2}%); {est}", n, est.particles, 100.0 * err);
         assert!(err.abs() < 0.05, "{name}: estimate {} against {n} particles", est.particles);
         assert_eq!(est.nodes, model.n_nodes() as u64, "{name}");
-        assert_eq!(est.fields, model.fields.len() as u64, "{name}");
+        // Field slots a node: every field in the dense layout, a few tagged
+        // ones (and an overflow word a node) in the sparse one.
+        let slots = model.params.n_slots as usize;
+        assert_eq!(est.fields, slots as u64, "{name}");
         assert_eq!(est.node_stride, model.config.node_stride() as u64, "{name}");
+        let overflow_word = if model.config.sparse { 4 } else { 0 };
         assert_eq!(
             est.grid_bytes,
-            (model.n_nodes() * model.fields.len() * model.bytes_per_node_field()) as u64,
+            (model.n_nodes() * (slots * model.bytes_per_node_slot() + overflow_word)) as u64,
             "{name}"
         );
         assert_eq!(est.particle_bytes, est.particles * est.bytes_per_particle);
@@ -189,4 +193,39 @@ fn memory_sizes_and_the_default_budget() {
     let o = MemoryBudget::from_sources(Some("500MB"), Some(meminfo)).unwrap();
     assert_eq!(o.bytes, 500_000_000);
     assert!(MemoryBudget::from_sources(Some("much"), None).is_err());
+}
+
+/// 1,000 bodies on about 262,144 particles (the benchmark's `bodies` case,
+/// written as a scene): the grid holds 4 slots of 40 B a node and their tags,
+/// however many fields there are.
+#[test]
+fn a_thousand_bodies_take_four_slots_a_node() {
+    let _env = env_lock();
+    let mut text = String::from(
+        "[run]\nend_time = 0.001\noutput_interval = 0.001\n\n[grid]\norigin = [0.0, 0.0]\nsize = [0.26, 0.27]\ncell = 0.001\n\n\
+         [[material]]\nname = \"block\"\nkind = \"elastic\"\nE = 1.0e6\nnu = 0.3\nrho = 1000.0\n\n\
+         [multimaterial]\nfields = \"body\"\nslots = 4\nnormals = \"avggrad\"\n\n[[contact]]\nlaw = \"frictionless\"\n",
+    );
+    for j in 0..25 {
+        for i in 0..40 {
+            let (x, y) = (0.002 + 0.0064 * i as f64, 0.002 + 0.0102 * j as f64);
+            text.push_str(&format!(
+                "\n[[body]]\nmaterial = \"block\"\nshape = {{ rect = {{ min = [{x:.4}, {y:.4}], max = [{:.4}, {:.4}] }} }}\n",
+                x + 0.0064,
+                y + 0.0102
+            ));
+        }
+    }
+    let model = common::model(&Scene::parse(&text, "bodies.toml").unwrap());
+    assert_eq!(model.fields.len(), 1000);
+    assert!(model.config.sparse && model.params.n_slots == 4);
+    let nodes = model.n_nodes();
+    let particles = model.particles.len();
+    let per_node = (model.device_bytes() - particles * model.bytes_per_particle()) as f64 / nodes as f64;
+    eprintln!(
+        "{} particles, {nodes} nodes: {per_node} B a node (4 slots × 40 B, their tags and an overflow word)",
+        particles
+    );
+    assert!((250_000..275_000).contains(&particles), "{particles}");
+    assert!(per_node <= (4 * 40 + 4 * 4 + 4) as f64, "{per_node} B a node");
 }
