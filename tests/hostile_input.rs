@@ -147,7 +147,7 @@ fn history_csv_quotes_material_names() {
     let csv = mmpm::output::history::to_csv(&model, &outcome.history);
     let rows = parse_csv(&csv);
     let width = rows[0].len();
-    assert_eq!(width, 24, "header: {:?}", rows[0]);
+    assert_eq!(width, mmpm::output::history::HEADER.split(',').count(), "header: {:?}", rows[0]);
     assert!(rows.len() >= 3, "{csv}");
     assert_eq!(rows.len(), outcome.history.len() + 1, "{csv}");
     for r in &rows[1..] {

@@ -741,7 +741,8 @@ fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
             None => field_material[f] = Some(b.material),
         }
     }
-    let (groups, field_group, material_group): (Vec<Field>, Vec<u32>, Vec<u32>) = if by_material {
+    // A group per material in the sparse body layout; else the fields themselves.
+    let (by_material_groups, field_group, material_group): (Option<Vec<Field>>, Vec<u32>, Vec<u32>) = if by_material {
         let used: Vec<usize> = (0..scene.materials.len()).filter(|&mi| scene.bodies.iter().any(|b| b.material == mi)).collect();
         let group_of = |mi: usize| used.iter().position(|&u| u == mi).unwrap_or(0) as u32;
         let groups = used
@@ -755,22 +756,9 @@ fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
             })
             .collect();
         let field_group = field_material.iter().map(|m| group_of(m.unwrap_or(0))).collect();
-        (groups, field_group, (0..scene.materials.len()).map(group_of).collect())
+        (Some(groups), field_group, (0..scene.materials.len()).map(group_of).collect())
     } else {
-        let groups = names
-            .iter()
-            .enumerate()
-            .map(|(fi, n)| {
-                let rigid_material = rigid_material_of(fi);
-                Field {
-                    name: n.to_string(),
-                    rigid: rigid_material.is_some(),
-                    rigid_material,
-                    group: fi as u32,
-                }
-            })
-            .collect();
-        (groups, (0..names.len() as u32).collect(), material_field.clone())
+        (None, (0..names.len() as u32).collect(), material_field.clone())
     };
     let fields: Vec<Field> = names
         .iter()
@@ -785,6 +773,7 @@ fn velocity_fields(scene: &Scene) -> Result<FieldLayout, SceneError> {
             }
         })
         .collect();
+    let groups = by_material_groups.unwrap_or_else(|| fields.clone());
     if let Some(mi) =
         (0..scene.materials.len()).find(|&mi| by_material && scene.has_plastic() && matches!(scene.materials[mi].kind, MaterialKind::Plastic { .. }))
     {
