@@ -58,6 +58,59 @@ pub struct ContactColumns {
 
 pub const HEADER: &str = "step,time,material,mass,x,y,vx,vy,omega,kinetic_energy,strain_energy,gravity_energy,px,py,fx,fy,contact_nodes,no_normal_nodes,low_mass_nodes,friction_work,penetration,interface_energy,interface_fallback_nodes,plastic_work,slot_overflow_nodes";
 
+/// The sums over a set of particles that history.csv and body_history.csv
+/// share: weight (mass, or volume for rigid particles, which have no mass),
+/// mass, weighted position and velocity, kinetic energy; then, about the
+/// centre they give, angular momentum and moment of inertia.
+#[derive(Debug, Clone, Copy, Default)]
+struct Moments {
+    w: f64,
+    mass: f64,
+    wx: [f64; 2],
+    wv: [f64; 2],
+    kinetic_energy: f64,
+    l: f64,
+    i: f64,
+}
+
+impl Moments {
+    fn add(&mut self, wp: f64, p: &Particle) {
+        let (m, x) = (p.mass as f64, p.position());
+        self.w += wp;
+        self.mass += m;
+        for (k, (wx, wv)) in self.wx.iter_mut().zip(&mut self.wv).enumerate() {
+            *wx += wp * x[k] as f64;
+            *wv += wp * p.v[k] as f64;
+        }
+        self.kinetic_energy += 0.5 * m * (p.v[0] as f64).powi(2) + 0.5 * m * (p.v[1] as f64).powi(2);
+    }
+    fn centre(&self) -> [f64; 2] {
+        [self.wx[0] / self.w, self.wx[1] / self.w]
+    }
+    fn velocity(&self) -> [f64; 2] {
+        [self.wv[0] / self.w, self.wv[1] / self.w]
+    }
+    /// The second pass, once every particle is added.
+    fn add_spin(&mut self, wp: f64, p: &Particle) {
+        let (x, v, px) = (self.centre(), self.velocity(), p.position());
+        let r = [px[0] as f64 - x[0], px[1] as f64 - x[1]];
+        let dv = [p.v[0] as f64 - v[0], p.v[1] as f64 - v[1]];
+        self.l += wp * (r[0] * dv[1] - r[1] * dv[0]);
+        self.i += wp * (r[0] * r[0] + r[1] * r[1]);
+    }
+    fn omega(&self) -> f64 {
+        if self.i > 0.0 {
+            self.l / self.i
+        } else {
+            0.0
+        }
+    }
+    fn momentum(&self) -> [f64; 2] {
+        let v = self.velocity();
+        [self.mass * v[0], self.mass * v[1]]
+    }
+}
+
 /// Measure every material. `reaction` is the force on each field group; `plastic`
 /// the plastic states (one per particle, or none without plastic materials).
 pub fn measure(
@@ -77,18 +130,11 @@ pub fn measure(
             let rigid = model.scene.materials[mi].is_rigid();
             // Rigid particles have no mass: weight them by volume for position and velocity.
             let weight = |p: &Particle| if rigid { p.vol0 as f64 } else { p.mass as f64 };
-            let (mut w, mut mass, mut wx, mut wv, mut ke, mut se, mut ge, mut wp_sum) = (0.0, 0.0, [0.0; 2], [0.0; 2], 0.0, 0.0, 0.0, 0.0);
+            let (mut mo, mut se, mut ge, mut wp_sum) = (Moments::default(), 0.0, 0.0, 0.0);
             for (pi, p) in ps.clone() {
                 let px = p.position();
-                let wp = weight(p);
                 let m = p.mass as f64;
-                w += wp;
-                mass += m;
-                for k in 0..2 {
-                    wx[k] += wp * px[k] as f64;
-                    wv[k] += wp * p.v[k] as f64;
-                }
-                ke += 0.5 * m * (p.v[0] as f64).powi(2) + 0.5 * m * (p.v[1] as f64).powi(2);
+                mo.add(weight(p), p);
                 match plastic.get(pi) {
                     Some(s) if mat.kind == KIND_PLASTIC => {
                         se += plastic_strain_energy_density(mat, *s, p.disp_grad) * p.vol0 as f64;
@@ -98,16 +144,8 @@ pub fn measure(
                 }
                 ge -= m * (g[0] * px[0] as f64 + g[1] * px[1] as f64);
             }
-            let x = [wx[0] / w, wx[1] / w];
-            let v = [wv[0] / w, wv[1] / w];
-            let (mut l, mut i) = (0.0, 0.0);
             for (_, p) in ps {
-                let wp = weight(p);
-                let px = p.position();
-                let r = [px[0] as f64 - x[0], px[1] as f64 - x[1]];
-                let dv = [p.v[0] as f64 - v[0], p.v[1] as f64 - v[1]];
-                l += wp * (r[0] * dv[1] - r[1] * dv[0]);
-                i += wp * (r[0] * r[0] + r[1] * r[1]);
+                mo.add_spin(weight(p), p);
             }
             // The reaction is by group; a rigid material's bodies are one group.
             let group = model
@@ -120,15 +158,15 @@ pub fn measure(
                 step,
                 time,
                 material: mi,
-                mass,
-                x,
-                v,
-                omega: if i > 0.0 { l / i } else { 0.0 },
-                kinetic_energy: ke,
+                mass: mo.mass,
+                x: mo.centre(),
+                v: mo.velocity(),
+                omega: mo.omega(),
+                kinetic_energy: mo.kinetic_energy,
                 strain_energy: se,
                 plastic_work: wp_sum,
                 gravity_energy: ge,
-                p: [mass * v[0], mass * v[1]],
+                p: mo.momentum(),
                 f,
                 contact,
             }
@@ -176,48 +214,33 @@ pub struct BodyRow {
 /// whatever the number of bodies.
 pub fn measure_bodies(model: &Model, particles: &[Particle], step: u64, time: f64) -> Vec<BodyRow> {
     let nf = model.fields.len();
-    let (mut w, mut mass, mut wx, mut wv, mut ke) = (vec![0.0; nf], vec![0.0; nf], vec![[0.0; 2]; nf], vec![[0.0; 2]; nf], vec![0.0; nf]);
+    let mut mo = vec![Moments::default(); nf];
     let mut material = vec![usize::MAX; nf];
     // Rigid particles have no mass: weighted by volume, as in history.csv.
     let weight = |p: &Particle| if model.fields[p.field as usize].rigid { p.vol0 as f64 } else { p.mass as f64 };
     for p in particles {
         let f = p.field as usize;
-        let (wp, m, x) = (weight(p), p.mass as f64, p.position());
         if material[f] == usize::MAX {
             material[f] = p.material as usize;
         }
-        w[f] += wp;
-        mass[f] += m;
-        for k in 0..2 {
-            wx[f][k] += wp * x[k] as f64;
-            wv[f][k] += wp * p.v[k] as f64;
-        }
-        ke[f] += 0.5 * m * ((p.v[0] as f64).powi(2) + (p.v[1] as f64).powi(2));
+        mo[f].add(weight(p), p);
     }
-    let centre = |f: usize| [wx[f][0] / w[f], wx[f][1] / w[f]];
-    let velocity = |f: usize| [wv[f][0] / w[f], wv[f][1] / w[f]];
-    let (mut l, mut i) = (vec![0.0; nf], vec![0.0; nf]);
     for p in particles {
-        let f = p.field as usize;
-        let (c, v, x) = (centre(f), velocity(f), p.position());
-        let r = [x[0] as f64 - c[0], x[1] as f64 - c[1]];
-        let dv = [p.v[0] as f64 - v[0], p.v[1] as f64 - v[1]];
-        l[f] += weight(p) * (r[0] * dv[1] - r[1] * dv[0]);
-        i[f] += weight(p) * (r[0] * r[0] + r[1] * r[1]);
+        mo[p.field as usize].add_spin(weight(p), p);
     }
     (0..nf)
-        .filter(|&f| w[f] > 0.0)
+        .filter(|&f| mo[f].w > 0.0)
         .map(|f| BodyRow {
             step,
             time,
             field: f,
             material: material[f],
-            mass: mass[f],
-            x: centre(f),
-            v: velocity(f),
-            omega: if i[f] > 0.0 { l[f] / i[f] } else { 0.0 },
-            kinetic_energy: ke[f],
-            p: [mass[f] * velocity(f)[0], mass[f] * velocity(f)[1]],
+            mass: mo[f].mass,
+            x: mo[f].centre(),
+            v: mo[f].velocity(),
+            omega: mo[f].omega(),
+            kinetic_energy: mo[f].kinetic_energy,
+            p: mo[f].momentum(),
         })
         .collect()
 }
