@@ -57,10 +57,14 @@ fn reset_grid(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         first = row + (k - r * chunks) * RESET_WORDS;
         end = row + row_words;
     }
-    for (var i = first; i < min(first + RESET_WORDS, end); i++) {
+    let last = min(first + RESET_WORDS, end);
+    for (var i = first; i < last; i++) {
         store_node(i, 0.0);
-        if SPARSE && i % len == 0u {
-            let n = i / len;
+    }
+    // The tags of the nodes whose first word this thread cleared (found once,
+    // not by a remainder at every word).
+    if SPARSE {
+        for (var n = (first + len - 1u) / len; n * len < last; n++) {
             for (var s = 0u; s <= N_SLOTS; s++) {
                 store_list(tag_word(n, s), 0u);
             }
