@@ -271,10 +271,6 @@ impl<'a> NodeSlots<'a> {
         }
         tag_field(self.tags[node * (self.k + 1) + slot])
     }
-    /// Whether `node` had more fields than slots this step.
-    pub fn overflowed(&self, node: usize) -> bool {
-        !self.tags.is_empty() && self.tags[node * (self.k + 1) + self.k] != 0
-    }
 }
 
 /// One velocity field: the materials that move as one body on the grid. A
