@@ -179,11 +179,17 @@ fn node_position(n: u32) -> vec2<f32> {
 }
 
 // physics::contact::rigid_normal: the normal from the deformable fields into
-// rigid group r at node position x, once per node.
-fn rigid_normal(r: u32, x: vec2<f32>) -> MaybeUnit {
+// rigid group r and the signed distance at node position x, once per node.
+fn rigid_normal(r: u32, x: vec2<f32>) -> MaybeSurface {
     let sh = step_params.field_shift[r];
     let at = rigid_surface(r, vec2<f32>(sh.x, sh.y), x);
-    return MaybeUnit(-at.s.normal, at.ok);
+    return MaybeSurface(SurfacePoint(at.s.distance, -at.s.normal), at.ok);
+}
+
+// physics::contact::rigid_bond_holds: a `single` bond to the rigid field acts
+// at nodes inside it or within RIGID_BOND_REACH spacings outside it.
+fn rigid_bond_holds(at: MaybeSurface) -> bool {
+    return !at.ok || at.s.distance < RIGID_BOND_REACH * perp_spacing(at.s.normal);
 }
 
 // physics::contact::Face: a field's face against its partner from geometry
@@ -538,6 +544,30 @@ fn correct_node(n: u32) {
     if nd == 0u {
         return;
     }
+    // The rigid field's exact surface at the node, once (without exact
+    // surfaces `at` is not ok: no normal, and the bond holds).
+    // physics::contact::NodeFaces::acting_rigid: a rigid field bonded
+    // (`single`) to every deformable one here, by a bond that does not reach
+    // this node, leaves them to each other's laws.
+    var at = MaybeSurface(SurfacePoint(0.0, vec2<f32>(0.0, 0.0)), false);
+    if rigid >= 0 && RIGID_GEOMETRY {
+        at = rigid_normal(group[u32(rigid)], node_position(n));
+    }
+    let bond_holds = rigid_bond_holds(at);
+    if rigid >= 0 && !bond_holds {
+        var bonded_to_all = true;
+        for (var k = 0u; k < nd; k++) {
+            if law(group[deformable[k]], group[u32(rigid)]).law != LAW_SINGLE {
+                bonded_to_all = false;
+            }
+        }
+        if bonded_to_all {
+            rigid = -1;
+        }
+    }
+    if rigid < 0 && nd < 2u {
+        return;
+    }
     var change: array<vec2<f32>, MAX_FIELDS>;
     var force: array<vec2<f32>, MAX_FIELDS>;
     var rec = Record(false, false, false, false, 0.0, 0.0, 0.0, false, 0.0);
@@ -545,19 +575,19 @@ fn correct_node(n: u32) {
         let r = u32(rigid);
         let gr = group[r];
         let vr = step_params.field_velocity[gr];
-        var normal = MaybeUnit(vec2<f32>(0.0, 0.0), false);
-        if RIGID_GEOMETRY {
-            normal = rigid_normal(gr, node_position(n));
-        }
+        let normal = MaybeUnit(at.s.normal, at.ok);
         for (var k = 0u; k < nd; k++) {
             let a = deformable[k];
+            let ga = group[a];
+            if law(ga, gr).law == LAW_SINGLE && !bond_holds {
+                continue;
+            }
             var face = no_face();
             if RIGID_GEOMETRY {
                 face = rigid_face(n, a, gr, normal, side[a]);
             } else if REGRESSION {
                 face = regression_normal(n, a, 1u << r);
             }
-            let ga = group[a];
             let res = contact_pair(side[a], side[r], true, vec2<f32>(vr.x, vr.y), face, law(ga, gr), area_scale(ga, gr));
             sum_interface_area(ga, gr, res);
             rec = record(rec, res);

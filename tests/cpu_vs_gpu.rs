@@ -64,8 +64,8 @@
 //! wide (see `interface_bar`); measured there positions ≤ 9.3e-7, velocities
 //! ≤ 9.0e-6, stresses ≤ 1.8e-5 (lavapipe, native and CAS).
 
-#[path = "common/skip.rs"]
-mod skip;
+mod common;
+use common::skip;
 
 use mmpm::cpu::CpuSolver;
 use mmpm::gpu::kernels::dispatch_size;
@@ -992,6 +992,92 @@ fn three_fields_with_gap_check_match_cpu() {
         compare_tallies(&tag, &tc, &gpu.take_tally().unwrap(), 4);
         // The gap check saw the overlap it is there for (measured 1.2e-2 m).
         assert!(tc.max_penetration > 0.0, "{tag}: the gap check never saw an overlap");
+    }
+}
+
+/// Two blocks side by side on a rigid base drawn at 30° to the grid, each
+/// bonded to it with `single`, pushed together along it, frictionless
+/// between them: the bond acts only within half a spacing of the base's
+/// surface (`rigid_bond_holds`), and at nodes farther out, where both blocks
+/// and the base meet, the blocks' own law applies (a probe counted 882 such
+/// node-passes over 294 steps on the CPU).
+fn blocks_bonded_at_an_angle() -> Model {
+    let (s, c) = 30f64.to_radians().sin_cos();
+    let rect = |x: [f64; 2], y: [f64; 2]| common::turned_rect(30.0, [0.04, 0.024], x, y);
+    let v = 0.2;
+    let text = format!(
+        r#"
+[run]
+end_time = 0.004
+output_interval = 0.001
+cfl = 0.5
+
+[grid]
+origin = [0.0, 0.0]
+size = [0.08, 0.05]
+cell = 0.001
+
+[[material]]
+name = "left"
+kind = "linear_elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "right"
+kind = "linear_elastic"
+E = 1.0e6
+nu = 0.3
+rho = 1000.0
+
+[[material]]
+name = "base"
+kind = "rigid"
+velocity = [0.0, 0.0]
+
+[[body]]
+material = "base"
+shape = {{ {} }}
+
+[[body]]
+material = "left"
+velocity = [{}, {}]
+shape = {{ {} }}
+
+[[body]]
+material = "right"
+velocity = [{}, {}]
+shape = {{ {} }}
+
+[multimaterial]
+
+[[contact]]
+materials = ["left", "right"]
+law = "frictionless"
+
+[[contact]]
+law = "single"
+"#,
+        rect([-0.02, 0.02], [-0.0025, 0.0]),
+        v * c,
+        v * s,
+        rect([-0.0105, -0.0005], [0.0, 0.005]),
+        -v * c,
+        -v * s,
+        rect([0.0005, 0.0105], [0.0, 0.005]),
+    );
+    model(&text, "bonded_at_an_angle.toml")
+}
+
+#[test]
+fn single_bond_at_an_angle_matches_cpu() {
+    let m = blocks_bonded_at_an_angle();
+    for ctx in contexts() {
+        let tag = format!("blocks bonded to a base at 30° [{}]", ctx.atomics.name());
+        let mut gpu = gpu_solver(&ctx, &m);
+        let (_, tally) = compare_run(&m, &mut gpu, 150, &tag, 2);
+        assert!(tally.contact_nodes > 0, "{tag}: no contact");
     }
 }
 

@@ -296,16 +296,6 @@ fn interface_limits_equal_bonded_and_frictionless() {
     }
 }
 
-/// The scene's rect covering `x` along and `y` across a frame turned by `deg`
-/// about `centre`.
-fn turned_rect(deg: f64, centre: [f64; 2], x: [f64; 2], y: [f64; 2]) -> String {
-    let (s, c) = deg.to_radians().sin_cos();
-    let (xc, yc) = ((x[0] + x[1]) / 2.0, (y[0] + y[1]) / 2.0);
-    let (cx, cy) = (centre[0] + c * xc - s * yc, centre[1] + s * xc + c * yc);
-    let (hx, hy) = ((x[1] - x[0]) / 2.0, (y[1] - y[0]) / 2.0);
-    format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
-}
-
 /// Issue 14's pull test: two blocks (E = 1 and 2 MPa, ν = 0, 20 mm long,
 /// 10 mm thick, 1 mm cells) joined by an interface of D_n = `dn` (D_t
 /// perfect), between rigid grips bonded with `single`: the left one fixed, the
@@ -432,31 +422,34 @@ fn interface_pull_stays_linear_past_half_a_cell_cpu() {
     }
 }
 
-/// The same on the GPU, at 30° over the first 20 ms (the full runs take
-/// minutes on a software adapter): the grip force within 1% of the CPU's
-/// at every output from 10 ms on (1e-4–2e-4 over 25 ms at 5 mm/s; by hand
-/// over 50 ms: slopes equal to 0.01%, the final force 0.3% apart).
+/// The same on the GPU, along the grid, at 30° and at 45°, over the first
+/// 20 ms (the full runs take minutes on a software adapter): the grip force
+/// within 1% of the CPU's at every output from 10 ms on (measured 1.3e-6,
+/// 3.4e-5 and 4.6e-6 of the force; by hand over the whole 60 ms, to 0.52
+/// cells of opening: 1.5e-6, 2.9e-3, 4.0e-6).
 #[test]
 fn interface_pull_gpu_matches_cpu() {
-    let m = model(&parse(&pull_scene(30.0, 5.0e6, 0.01, 0.001, 0.02)));
-    let Some(gpu) = run_on(Path::Gpu, &m) else { return };
-    let cpu = run_on(Path::Cpu, &m).unwrap();
-    let (c, g) = (grip_force(&cpu, 30.0), grip_force(&gpu, 30.0));
-    let scale = c.last().unwrap().1.abs();
-    let worst = c
-        .iter()
-        .zip(&g)
-        .filter(|(a, _)| a.0 >= 0.01)
-        .map(|(a, b)| (a.1 - b.1).abs())
-        .fold(0.0, f64::max);
-    eprintln!(
-        "pull at 30°: grip force CPU {:.4}, GPU {:.4} at 20 ms; largest difference {:.2e} of it",
-        c.last().unwrap().1,
-        g.last().unwrap().1,
-        worst / scale
-    );
-    assert!(worst < 0.01 * scale, "CPU {c:?}\nGPU {g:?}");
-    assert!((cpu.contact.interface_max_scale - gpu.contact.interface_max_scale).abs() < 0.01);
+    for deg in [0.0, 30.0, 45.0] {
+        let m = model(&parse(&pull_scene(deg, 5.0e6, 0.01, 0.001, 0.02)));
+        let Some(gpu) = run_on(Path::Gpu, &m) else { return };
+        let cpu = run_on(Path::Cpu, &m).unwrap();
+        let (c, g) = (grip_force(&cpu, deg), grip_force(&gpu, deg));
+        let scale = c.last().unwrap().1.abs();
+        let worst = c
+            .iter()
+            .zip(&g)
+            .filter(|(a, _)| a.0 >= 0.01)
+            .map(|(a, b)| (a.1 - b.1).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "pull at {deg}°: grip force CPU {:.4}, GPU {:.4} at 20 ms; largest difference {:.2e} of it",
+            c.last().unwrap().1,
+            g.last().unwrap().1,
+            worst / scale
+        );
+        assert!(worst < 0.01 * scale, "{deg}°: CPU {c:?}\nGPU {g:?}");
+        assert!((cpu.contact.interface_max_scale - gpu.contact.interface_max_scale).abs() < 0.01);
+    }
 }
 
 /// Past its range the run says so: pulled on until the opening passes about
@@ -480,7 +473,7 @@ fn interface_opened_past_its_range_warns() {
 /// over 40 ms, then held), both bonded with `single`; default normals.
 fn shear_scene(deg: f64, d_t: f64) -> String {
     let (s, c) = deg.to_radians().sin_cos();
-    let centre = [0.04, 0.024];
+    let centre = shear_centre(deg);
     let rect = |y0: f64, y1: f64| turned_rect(deg, centre, [-0.03, 0.03], [y0, y1]);
     let table: Vec<String> = (0..=20)
         .map(|i| {
@@ -498,7 +491,7 @@ cfl = 0.5
 
 [grid]
 origin = [0.0, 0.0]
-size = [0.08, 0.05]
+size = [0.08, {}]
 cell = 0.001
 
 [[material]]
@@ -553,6 +546,7 @@ dn_compression = -1.0
 [[contact]]
 law = "single"
 "#,
+        2.0 * centre[1] + 0.002,
         table.join(", "),
         rect(-0.0025, 0.0),
         rect(0.0, 0.005),
@@ -561,30 +555,18 @@ law = "single"
     )
 }
 
-/// Issue 14 (open): V5 at 30° to the grid. τ, the layers' mean shear stress
-/// in the layers' frame at mid-length, should be within 5% of u / (h1/G1 +
-/// h2/G2 + 1/D_t); it is **12.2% low** (−12.5% with the pair's exact normal
-/// written, so not the regression normal). The set-up is right: along the
-/// grid the same scene gives +1.40% (the bundled V5's figure) and at 30° a
-/// perfect interface (D_t = −1) +0.88%. So the tangential traction of an
-/// interface at an angle is too soft, cause not found yet: the error is the
-/// same −12.24% at D_t = 1e6 (where the interface is 98% of the compliance,
-/// not 84%), −9.5% at 15°, −9.9% at 30° with avggrad normals, −13.4% with
-/// USL−, −7.0% with linear shape functions; at 2 mm cells −29% (along the
-/// grid +3.0%), so it shrinks with the cell like a first-order resolution
-/// term, one much larger off the grid axes than along them. Ignored until it
-/// passes: `cargo test --release --test verification_interface -- --ignored`.
-#[test]
-#[ignore]
-fn v5_interface_in_simple_shear_at_30_degrees_cpu() {
-    let (deg, d_t) = (30.0f64, 1.0e7);
-    let m = model(&parse(&shear_scene(deg, d_t)));
-    let (_, _, g1) = moduli(&m, 0);
-    let (_, _, g2) = moduli(&m, 1);
-    let tau_theory = 2.0e-6 / (0.005 / g1 + 0.005 / g2 + 1.0 / d_t);
-    let (_, ps) = run_on_full(Path::Cpu, &m).unwrap();
+/// Where the bilayer of `shear_scene` is turned about: its 60 mm length
+/// drawn at 45° needs a taller grid.
+fn shear_centre(deg: f64) -> [f64; 2] {
+    [0.04, if deg > 30.0 { 0.035 } else { 0.024 }]
+}
+
+/// τ of `shear_scene`: the layers' mean shear stress in the layers' frame,
+/// over their particles within 4 mm of mid-length (away from the free ends).
+fn shear_tau(deg: f64, ps: &[Particle]) -> f64 {
     let (s, c) = deg.to_radians().sin_cos();
-    let along = |p: &Particle| (p.x0[0] as f64 - 0.04) * c + (p.x0[1] as f64 - 0.024) * s;
+    let o = shear_centre(deg);
+    let along = |p: &Particle| (p.x0[0] as f64 - o[0]) * c + (p.x0[1] as f64 - o[1]) * s;
     let v: Vec<f64> = ps
         .iter()
         .filter(|p| p.material < 2 && along(p).abs() < 0.004)
@@ -593,8 +575,46 @@ fn v5_interface_in_simple_shear_at_30_degrees_cpu() {
             (yy - xx) * s * c + xy * (c * c - s * s)
         })
         .collect();
-    let tau = v.iter().sum::<f64>() / v.len() as f64;
-    let e = (tau - tau_theory) / tau_theory;
-    eprintln!("V5 at {deg}°: τ = {tau:.3} Pa, theory {tau_theory:.3} Pa ({:+.2}%)", 100.0 * e);
-    assert!(e.abs() < 0.05, "τ {tau}, theory {tau_theory}");
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// V5 drawn at 30° and 45° to the grid, CPU: τ within 5% of u / (h1/G1 +
+/// h2/G2 + 1/D_t) (issue 14). Measured +0.64% at 30° and +2.41% at 45°
+/// (+1.31% at 15°, +1.40% along the grid, by hand), and −1.17% at 30° with
+/// a perfect interface. Before a `single` bond to a rigid grip held only the
+/// nodes within half a spacing of its surface (`rigid_bond_holds`), 30° gave
+/// −12.4%: every node the grips' particles reached took their velocity, up
+/// to a cell into the layers, whose particles there lost their strain
+/// (docs/verification.md V5).
+#[test]
+fn v5_interface_in_simple_shear_at_an_angle_cpu() {
+    let d_t = 1.0e7;
+    let run = |deg: f64| {
+        let m = model(&parse(&shear_scene(deg, d_t)));
+        let (_, _, g1) = moduli(&m, 0);
+        let (_, _, g2) = moduli(&m, 1);
+        let theory = 2.0e-6 / (0.005 / g1 + 0.005 / g2 + 1.0 / d_t);
+        let (_, ps) = run_on_full(Path::Cpu, &m).unwrap();
+        (shear_tau(deg, &ps), theory)
+    };
+    let (a, b) = rayon::join(|| run(30.0), || run(45.0));
+    for (deg, (tau, theory)) in [(30, a), (45, b)] {
+        let e = tau / theory - 1.0;
+        eprintln!("V5 at {deg}°: τ = {tau:.3} Pa, theory {theory:.3} Pa ({:+.2}%)", 100.0 * e);
+        assert!(e.abs() < 0.05, "{deg}°: τ {tau}, theory {theory}");
+    }
+}
+
+/// The same at 30° on the GPU, to 15 ms (the full run takes minutes on a
+/// software adapter), with the grip still moving: τ within 1% of the CPU's
+/// (measured by hand over the full run: +0.50% against +0.64% of theory).
+#[test]
+fn v5_at_30_degrees_gpu_matches_cpu() {
+    let m = model(&parse(&shear_scene(30.0, 1.0e7)));
+    let steps = (0.015 / m.dt).ceil() as u64;
+    let Some((_, gpu)) = run_on_steps_full(Path::Gpu, &m, steps) else { return };
+    let (_, cpu) = run_on_steps_full(Path::Cpu, &m, steps).unwrap();
+    let (c, g) = (shear_tau(30.0, &cpu), shear_tau(30.0, &gpu));
+    eprintln!("V5 at 30°, 15 ms: τ CPU {c:.4} Pa, GPU {g:.4} Pa ({:+.2e})", g / c - 1.0);
+    assert!((g / c - 1.0).abs() < 0.01, "CPU {c}, GPU {g}");
 }

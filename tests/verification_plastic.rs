@@ -180,12 +180,11 @@ fn v10_plane_strain_compression_hardening_slope() {
 /// Work of the platen (its reaction force from history.csv times its
 /// prescribed displacement) against the block's strain energy, plastic work
 /// and kinetic energy, in the perfectly plastic compression to 5%. Measured
-/// (CPU): the block holds 98.2% of the work with a 5% PIC blend. The missing
-/// part is lost at the nodes that the post-update contact pass corrects and
-/// the post-extrapolation pass does not (their gap is closed to rounding): a
-/// small inelastic catch-up to the platen's velocity each step, which grows
-/// with the number of steps (docs/verification.md V10). The issue asks for 1%;
-/// this bound (3%) is what the contact allows today.
+/// (CPU): the block holds 98.2% of the work with a 5% PIC blend. Of the
+/// missing part, the blend's damping takes 1.59% of the work (uncounted);
+/// the first contact pass's momentum change, never counted as reaction, is
+/// the rest (docs/verification.md V10). The issue asks for 1%; this bound
+/// (3%) is what the contact allows today.
 #[test]
 fn v10_compression_energy_balance() {
     let m = compression(0.0005, None, 0.05, 0.95);

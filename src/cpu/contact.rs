@@ -3,7 +3,7 @@
 //! WGSL twin is shaders/contact.wgsl with the same functions in the same order.
 
 use super::CpuSolver;
-use crate::model::{node, NodeSlots, MAX_FIELDS};
+use crate::model::{node, NodeSlots, LAW_SINGLE, MAX_FIELDS};
 use crate::physics::contact::{
     conserve_momentum, contact_pair, interface_area_scale, lumped_rest, neg, read_node, ContactCtx, ContactTally, NodeFaces, NodeFields, PairResult,
     INTERFACE_THIN_SCALE,
@@ -77,11 +77,19 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         PairResult::Separate => {}
     };
     let faces = NodeFaces::new(ctx.params, ctx.step, ctx.geometry, linking, node, rigid.map(group));
+    let (rigid, faces) = faces.acting_rigid(rigid, |r| deformable.iter().all(|&a| ctx.laws[group(a) * ng + group(r)].law == LAW_SINGLE));
+    if rigid.is_none() && deformable.len() < 2 {
+        return;
+    }
     if let Some(r) = rigid {
         let vr = ctx.step.field_velocity[group(r)];
+        let bond_holds = faces.rigid_bond_holds();
         for &a in deformable {
-            let face = faces.face(a, &side[a], 1 << r);
             let k = group(a) * ng + group(r);
+            if ctx.laws[k].law == LAW_SINGLE && !bond_holds {
+                continue;
+            }
+            let face = faces.face(a, &side[a], 1 << r);
             let res = contact_pair(ctx, &side[a], &side[r], Some([vr[0], vr[1]]), face, &ctx.laws[k], ctx.area_scale[k]);
             record(res, k, &mut change[a], &mut force[a]);
         }

@@ -100,6 +100,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("LOW_MASS_FRACTION", WgslValue::F32(crate::physics::contact::LOW_MASS_FRACTION)),
         ("INTERFACE_AREA_CAP", WgslValue::F32(crate::physics::contact::INTERFACE_AREA_CAP)),
         ("INTERFACE_THIN_SCALE", WgslValue::F32(crate::physics::contact::INTERFACE_THIN_SCALE)),
+        ("RIGID_BOND_REACH", WgslValue::F32(crate::physics::contact::RIGID_BOND_REACH)),
         ("REGRESSION_ITERATIONS", U32(crate::physics::regression::REGRESSION_ITERATIONS)),
         ("REGRESSION_TOLERANCE", WgslValue::F32(crate::physics::regression::REGRESSION_TOLERANCE)),
         ("REGRESSION_RIDGE", WgslValue::F32(crate::physics::regression::REGRESSION_RIDGE)),

@@ -3,7 +3,7 @@
 //! them, and the tally. shaders/contact.wgsl has the same functions under the
 //! same names (docs/physics.md §2–4).
 
-use super::geometry::rigid_surface;
+use super::geometry::{rigid_surface, SurfacePoint};
 use super::regression::{regression_normal, rigid_particle_gap, LinkedQuery, Linking};
 use crate::model::{node, Model, NodeSlots, PairLaw, Params, RigidGeometry, StepParams, LAW_COULOMB, LAW_FRICTIONLESS, LAW_INTERFACE, LAW_SINGLE, MAX_FIELDS};
 use crate::scene::{MultimaterialSpec, Normals};
@@ -20,6 +20,15 @@ pub const INTERFACE_AREA_CAP: f32 = 4.0;
 /// Past this scale (under a third of the area at bonding) a node is counted as
 /// outside the range where the interface method holds (`interface_thin_nodes`).
 pub const INTERFACE_THIN_SCALE: f32 = 3.0;
+
+/// How far outside a rigid body's exact surface a `single` bond to it still
+/// holds a node, in grid spacings along the surface normal
+/// (`rigid_bond_holds`): half a spacing, less a thousandth, so that a node
+/// exactly half a spacing out (a surface halfway between two rows of nodes,
+/// or one at 30° through a node) is outside on both paths, whichever way f32
+/// rounds its distance. At exactly 0.5 the two paths took different nodes of
+/// V5 drawn at 30° and their shear stresses differed by 0.9%.
+pub const RIGID_BOND_REACH: f32 = 0.499;
 
 /// What one node's correction did, summed over nodes by the caller.
 #[derive(Debug, Clone, Copy, Default)]
@@ -133,11 +142,31 @@ pub fn node_position(params: &Params, node: usize) -> [f32; 2] {
 }
 
 /// A rigid field's exact surface seen from node x: the normal from the
-/// deformable fields into the rigid body, its outward normal nearest the
-/// node reversed. The same for every field at the node: evaluated once.
-pub fn rigid_normal(step: &StepParams, geometry: &RigidGeometry, r: usize, x: [f32; 2]) -> Option<[f32; 2]> {
+/// deformable fields into the rigid body (its outward normal nearest the
+/// node reversed) and the node's signed distance to it. The same for every
+/// field at the node: evaluated once.
+pub fn rigid_normal(step: &StepParams, geometry: &RigidGeometry, r: usize, x: [f32; 2]) -> Option<SurfacePoint> {
     let shift = [step.field_shift[r][0], step.field_shift[r][1]];
-    rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, x).map(|sp| neg(sp.normal))
+    rigid_surface(&geometry.surfaces, &geometry.vertices, r as u32, shift, x).map(|sp| SurfacePoint {
+        distance: sp.distance,
+        normal: neg(sp.normal),
+    })
+}
+
+/// Whether a `single` bond to a rigid field acts at a node whose exact
+/// surface point is `at`: inside the body, or outside it by less than
+/// `RIGID_BOND_REACH` grid spacings. The bond is the rigid velocity imposed
+/// at the nodes, so the nodes that take it stand for the surface. Every node
+/// the rigid particles reach takes it otherwise, up to a spacing into the
+/// deformable body where the surface cuts the cells at an angle: the bonded
+/// layer then lost half a cell of its thickness on average (and its
+/// particles next to the surface their strain), V5 drawn at 30° −12% in the
+/// mean shear stress; holding only the nodes inside, it gained as much
+/// (−16%, perfect interface). Within half a spacing the nodes that take the
+/// bond straddle the surface, as the grid line does when the surface lies
+/// on one (docs/verification.md V5).
+pub fn rigid_bond_holds(params: &Params, at: Option<SurfacePoint>) -> bool {
+    at.is_none_or(|sp| sp.distance < RIGID_BOND_REACH * perp_spacing(params, sp.normal))
 }
 
 /// A field's face against its partner found from geometry rather than from
@@ -193,8 +222,9 @@ pub struct NodeFaces<'a> {
     pub step: &'a StepParams,
     pub linking: Option<&'a Linking<'a>>,
     pub node: usize,
-    /// The rigid field's group, its exact surfaces and the node's normal from them.
-    pub rigid: Option<(usize, &'a RigidGeometry, Option<[f32; 2]>)>,
+    /// The rigid field's group, its exact surfaces and the node's normal and
+    /// distance from them.
+    pub rigid: Option<(usize, &'a RigidGeometry, Option<SurfacePoint>)>,
 }
 
 impl<'a> NodeFaces<'a> {
@@ -217,6 +247,23 @@ impl<'a> NodeFaces<'a> {
         }
     }
 
+    /// Whether a `single` bond to the node's rigid field acts here
+    /// (`rigid_bond_holds`; always without exact surfaces).
+    pub fn rigid_bond_holds(&self) -> bool {
+        self.rigid.is_none_or(|(_, _, at)| rigid_bond_holds(self.params, at))
+    }
+
+    /// The node's rigid field (slot `rigid`) as contact takes it: left out,
+    /// with its surface, where a `single` bond to it does not reach the node
+    /// and `bonded_to_all(rigid)` (every deformable field there is bonded to
+    /// it), so that those fields take their own laws with each other.
+    pub fn acting_rigid(self, rigid: Option<usize>, bonded_to_all: impl FnOnce(usize) -> bool) -> (Option<usize>, Self) {
+        match rigid {
+            Some(r) if !self.rigid_bond_holds() && bonded_to_all(r) => (None, NodeFaces { rigid: None, ..self }),
+            _ => (rigid, self),
+        }
+    }
+
     /// The face of the field in slot a against its partner: the rigid
     /// field's exact surface, else (regression normals) the fit against the
     /// fields in the slots of `partner` (a bit each: the rigid field, or the
@@ -224,9 +271,9 @@ impl<'a> NodeFaces<'a> {
     pub fn face(&self, a: usize, side_a: &Side, partner: u32) -> Option<Face> {
         let query = |partner: u32| self.linking.map(|l| l.query(self.params, self.node, a, partner));
         match self.rigid {
-            Some((r, g, n)) => {
+            Some((r, g, at)) => {
                 let linked = query(0).filter(|_| self.linking.is_some_and(|l| l.rigid_gap));
-                Some(rigid_face(self.params, self.step, g, r, n, side_a, linked))
+                Some(rigid_face(self.params, self.step, g, r, at.map(|sp| sp.normal), side_a, linked))
             }
             None => query(partner)
                 .filter(|_| self.linking.is_some_and(|l| l.regression))
@@ -656,17 +703,26 @@ pub fn node_contact(model: &Model, step: &StepParams, linking: Option<&Linking>,
         field: std::array::from_fn(|s| if s < nf { slots.field(node, s) } else { None }),
         ..Default::default()
     };
+    let deformable = |f: &usize| present[*f] && !is_rigid(*f);
+    let law = |a: usize, b: usize| &model.laws[group(a) * ng + group(b)];
     let faces = NodeFaces::new(params, step, geometry, linking, node, rigid.map(group));
-    for a in (0..nf).filter(|&f| present[f] && !is_rigid(f)) {
+    let (rigid, faces) = faces.acting_rigid(rigid, |r| (0..nf).filter(deformable).all(|a| law(a, r).law == LAW_SINGLE));
+    if rigid.is_none() && (0..nf).filter(deformable).count() < 2 {
+        return None;
+    }
+    let bond_holds = faces.rigid_bond_holds();
+    for a in (0..nf).filter(deformable) {
         let (partner, main) = match rigid {
             Some(r) => (side[r], r),
-            // No rigid field present, so the present ones are the deformable ones.
-            None => lumped_rest(&side, a, (0..nf).filter(|&b| present[b])),
+            None => lumped_rest(&side, a, (0..nf).filter(deformable)),
         };
-        let law = &model.laws[group(a) * ng + group(main)];
+        let law = law(a, main);
+        if rigid.is_some() && law.law == LAW_SINGLE && !bond_holds {
+            continue;
+        }
         let others = match rigid {
             Some(r) => 1 << r,
-            None => (0..nf).filter(|&b| b != a && present[b]).fold(0u32, |m, b| m | 1 << b),
+            None => (0..nf).filter(|&b| b != a && deformable(&b)).fold(0u32, |m, b| m | 1 << b),
         };
         let face = faces.face(a, &side[a], others);
         let n = pair_normal(spec.normals, params, law, face, &side[a], &partner, rigid.is_some());

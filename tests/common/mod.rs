@@ -9,6 +9,16 @@ use mmpm::sim::{run, NoProgress, RunOptions, RunOutcome};
 use mmpm::{Model, Scene};
 use std::path::PathBuf;
 
+/// The scene's rect covering `x` along and `y` across a frame turned by `deg`
+/// about `centre`.
+pub fn turned_rect(deg: f64, centre: [f64; 2], x: [f64; 2], y: [f64; 2]) -> String {
+    let (s, c) = deg.to_radians().sin_cos();
+    let (xc, yc) = ((x[0] + x[1]) / 2.0, (y[0] + y[1]) / 2.0);
+    let (cx, cy) = (centre[0] + c * xc - s * yc, centre[1] + s * xc + c * yc);
+    let (hx, hy) = ((x[1] - x[0]) / 2.0, (y[1] - y[0]) / 2.0);
+    format!("rect = {{ min = [{}, {}], max = [{}, {}], angle = {deg} }}", cx - hx, cy - hy, cx + hx, cy + hy)
+}
+
 /// A small valid scene (one elastic block) that the input-error tests edit.
 pub const GOOD: &str = r#"
 [run]
