@@ -53,7 +53,6 @@ override RIGID_GEOMETRY: bool = false; // contact: rigid partners' normals and g
 override RIGID_PARTICLE_GAP: bool = false; // contact: gaps to rigid surfaces from the particles (regression.wgsl)
 override REGRESSION: bool = false;   // contact: deformable partners' normals and gaps from the particles (regression.wgsl)
 override DCHECK: bool = false;       // contact gap check
-override PASS: u32 = PASS_POST_EXTRAPOLATION; // contact correction PASS_*
 override COMPACT: bool = false;      // contact_correct: one thread per listed node (indirect dispatch)
 override MAX_GROUPS: u32 = 65535u;   // contact_args: workgroups per dispatch dimension
 override FRACTION: f32 = 1.0;        // update_stress: fraction of dt
@@ -166,6 +165,18 @@ struct Tables {
 // @group(0) @binding(9): the rigid surfaces, in geometry.wgsl (contact module only).
 // @group(0) @binding(10): the plastic states, in stress.wgsl.
 // @group(0) @binding(11): the mean-dilatation cell sums (model::cell), in the node-access file.
+
+// The contact pass now running (PASS_*), copied in before each
+// `contact_correct` dispatch (gpu::buffers::GpuBuffers::set_contact_pass):
+// a uniform rather than a pipeline constant, so the three passes share one
+// pipeline (gpu::buffers::CONTACT_PASS_BYTES).
+struct ContactPassNow {
+    number: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+@group(0) @binding(12) var<uniform> contact_pass: ContactPassNow;
 
 // The indirect dispatch arguments (DISPATCH_*: x, y, z, pad each), bound
 // (group 1) only to `contact_args` and `region_args`: a buffer may not be

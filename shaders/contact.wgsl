@@ -1,8 +1,9 @@
 // contact.wgsl: `contact_correct` at nodes with several fields (physics.md
 // sections 2-3), mirroring src/cpu/contact.rs step for step: `contact_normals`,
 // `contact_pair`, `interface_pair`, `correct_node`. One thread per node; it owns every field of
-// its node, so only the tally needs atomics. NORMALS, DCHECK, PASS,
-// RIGID_GEOMETRY, RIGID_PARTICLE_GAP and REGRESSION are pipeline constants.
+// its node, so only the tally needs atomics. NORMALS, DCHECK, RIGID_GEOMETRY,
+// RIGID_PARTICLE_GAP and REGRESSION are pipeline constants; the pass is the
+// `contact_pass` uniform (common.wgsl).
 // A node's fields are its slots (the arrays below are indexed by slot, the
 // partner masks have a bit per slot); the per-group tables (laws, rigid
 // velocities, shifts, surfaces, reactions, interface areas) are read by the
@@ -302,7 +303,7 @@ fn contact_pair(a: Side, b: Side, b_rigid: bool, vr: vec2<f32>, face: Face, pl: 
         let now = contact_gap(a, b, n, face);
         var gap = now;
         let extrapolate = !face.present || !face.has_gap || face.extrapolate;
-        if PASS == PASS_POST_UPDATE && extrapolate {
+        if contact_pass.number == PASS_POST_UPDATE && extrapolate {
             let dt = step_params.dt;
             gap += dt * (dn - 0.5 * dot2(df, n) * dt) / m_red;
         }
@@ -354,7 +355,7 @@ fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl:
     var energy = 0.0f;
     var fallback = false;
     let node_area = sqrt(2.0 * min(a.vol, b.vol) * (a.vol + b.vol)) / perp_spacing(n);
-    if PASS == PASS_POST_UPDATE {
+    if contact_pass.number == PASS_POST_UPDATE {
         let delta = contact_jump(a, b);
         let open_n = dot2(delta, n);
         let open_t = vec2<f32>(delta.x - open_n * n.x, delta.y - open_n * n.y);
@@ -405,7 +406,7 @@ fn interface_pair(a: Side, b: Side, dp: vec2<f32>, m_red: f32, n: vec2<f32>, pl:
 // pass. The first post-update pass that sees the pair stores its bond; every
 // thread stores the same sum, and all find the scale 1 then.
 fn interface_area_scale(key: u32) -> f32 {
-    if PASS != PASS_POST_UPDATE {
+    if contact_pass.number != PASS_POST_UPDATE {
         return 1.0;
     }
     let now = load_ftally(FTALLY_AREA_NOW + 2u * key);
@@ -434,7 +435,7 @@ fn area_scale(a: u32, b: u32) -> f32 {
 
 // In the first pass, add an interface pair's areas to this step's sums.
 fn sum_interface_area(a: u32, b: u32, res: PairResult) {
-    if PASS == PASS_POST_EXTRAPOLATION && res.kind == PAIR_INTERFACE {
+    if contact_pass.number == PASS_POST_EXTRAPOLATION && res.kind == PAIR_INTERFACE {
         let key = a * N_GROUPS + b;
         add_ftally(FTALLY_AREA_NOW + 2u * key, res.area);
         add_ftally(FTALLY_AREA_NOW + 2u * key + 1u, res.grad_area);
@@ -657,7 +658,7 @@ fn correct_node(n: u32) {
     }
     // The tally keeps the post-update pass only, as cpu::CpuSolver::contact_correct
     // does (it adds the node tallies of pass 2 alone, penetration included).
-    if PASS == PASS_POST_UPDATE {
+    if contact_pass.number == PASS_POST_UPDATE {
         if rec.no_normal {
             atomicAdd(&tally[TALLY_NO_NORMAL], 1u);
         }
@@ -668,7 +669,7 @@ fn correct_node(n: u32) {
     if !rec.applied {
         return;
     }
-    if PASS == PASS_POST_UPDATE {
+    if contact_pass.number == PASS_POST_UPDATE {
         atomicAdd(&tally[TALLY_CONTACT], 1u);
         // Penetrations are >= 0 (and +0.0 has bits 0): the bits order like the values.
         if rec.penetration > 0.0 {
@@ -697,7 +698,7 @@ fn correct_node(n: u32) {
     for (var k = 0u; k < nd; k++) {
         let a = deformable[k];
         let o = node_offset(n, a);
-        if PASS == PASS_POST_UPDATE {
+        if contact_pass.number == PASS_POST_UPDATE {
             // The momentum change and, for interfaces, the traction over the step.
             let d = change[a];
             let fi = force[a];

@@ -146,6 +146,21 @@ fn contexts() -> Contexts {
         left: all.into_iter(),
         ran: Vec::new(),
         done: false,
+        both_modes: true,
+    }
+}
+
+/// Auto alone, for the comparisons of contact options and dispatch variants:
+/// their kernels add through the same atomics as the scenes that `contexts()`
+/// compares in both modes (every method and shape, contact stage by stage,
+/// stick, three fields, friction, interfaces), so a second mode there checks
+/// nothing new and doubled the suite's GPU time.
+fn auto_context() -> Contexts {
+    Contexts {
+        left: context(AtomicsMode::Auto).into_iter().collect::<Vec<_>>().into_iter(),
+        ran: Vec::new(),
+        done: false,
+        both_modes: false,
     }
 }
 
@@ -154,6 +169,8 @@ struct Contexts {
     /// The modes handed out; all of them ran once `done`.
     ran: Vec<AtomicsMode>,
     done: bool,
+    /// Both modes asked for (`contexts()`), so CAS must have run.
+    both_modes: bool,
 }
 
 impl Iterator for Contexts {
@@ -181,7 +198,9 @@ impl Drop for Contexts {
         }
         let names: Vec<&str> = self.ran.iter().map(|m| m.name()).collect();
         eprintln!("{test}: compared with {} atomics", names.join(" and "));
-        assert!(self.ran.contains(&AtomicsMode::Cas), "{test}: CAS atomics never ran: {names:?}");
+        if self.both_modes {
+            assert!(self.ran.contains(&AtomicsMode::Cas), "{test}: CAS atomics never ran: {names:?}");
+        }
         if !self.ran.contains(&AtomicsMode::Native) {
             skip::skip("native f32 atomics: the adapter lacks SHADER_FLOAT32_ATOMIC, so only CAS atomics were compared with the CPU");
         }
@@ -1073,7 +1092,7 @@ law = "single"
 #[test]
 fn single_bond_at_an_angle_matches_cpu() {
     let m = blocks_bonded_at_an_angle();
-    for ctx in contexts() {
+    for ctx in auto_context() {
         let tag = format!("blocks bonded to a base at 30° [{}]", ctx.atomics.name());
         let mut gpu = gpu_solver(&ctx, &m);
         let (_, tally) = compare_run(&m, &mut gpu, 150, &tag, 2);
@@ -1121,7 +1140,7 @@ fn frictionless_oblique_disks_match_cpu() {
 /// cannot settle it and the steps run to their limit.
 #[test]
 fn frictionless_oblique_disks_logistic_match_cpu() {
-    for ctx in contexts() {
+    for ctx in auto_context() {
         let m = frictionless_disks_with("logistic");
         let tag = format!("frictionless oblique disks, logistic normals [{}]", ctx.atomics.name());
         let mut cpu = CpuSolver::new(&m);
@@ -1268,7 +1287,7 @@ const EFFECT: f32 = 10.0;
 /// tolerance. Returns the CPU tallies of `m` and of `base` (None: no adapter).
 fn option_matches_cpu(what: &str, base: &Model, m: &Model, steps: usize) -> Option<(ContactTally, ContactTally)> {
     let mut cpu = None;
-    for ctx in contexts() {
+    for ctx in auto_context() {
         let mut gpu = gpu_solver(&ctx, m);
         let r = compare_run(m, &mut gpu, steps, &format!("{what} [{}]", ctx.atomics.name()), 4);
         cpu.get_or_insert(r);
@@ -1505,7 +1524,7 @@ fn compacted_contact_list_is_the_cpu_multi_field_set() {
 /// over the whole grid, as the CPU loops.
 #[test]
 fn full_grid_contact_fallback_matches_cpu() {
-    for ctx in contexts() {
+    for ctx in auto_context() {
         let m = slide(COULOMB, AVGGRAD);
         let mut gpu = GpuSolver::with_contact_dispatch(ctx.clone(), &m, ContactDispatch::FullGrid).unwrap();
         assert_eq!(gpu.contact_dispatch(), ContactDispatch::FullGrid);
@@ -1561,7 +1580,7 @@ law = "coulomb"
 friction = 0.3
 "#;
     let m = model(text, "wide_block.toml");
-    for ctx in contexts() {
+    for ctx in auto_context() {
         let mut gpu = GpuSolver::with_contact_rows(ctx.clone(), &m, ContactDispatch::Compacted, 1).unwrap();
         let tag = format!("wide block, rows of one workgroup [{}]", ctx.atomics.name());
         let (_, tc) = compare_run(&m, &mut gpu, 20, &tag, 4);
@@ -1712,7 +1731,7 @@ shape = { rect = { min = [0.99, 0.99], max = [0.998, 0.998] } }
 /// mass left behind where the block was), and so do the particles.
 #[test]
 fn node_kernels_sweep_the_touched_box() {
-    for ctx in contexts() {
+    for ctx in auto_context() {
         for method in Method::ALL {
             let text = format!(
                 r#"
@@ -1971,10 +1990,11 @@ fn stage_timings_cover_the_step() {
 }
 
 /// Pipelines are built per distinct (kernel, constants): USAVG+ with contact
-/// runs 13 stages on 12 kernels (reset_grid, p2g and update_stress twice; three
-/// contact passes, and the two list builders of the compacted contact pass),
-/// 14 with the two variants of region_args where the node kernels sweep the
-/// touched box, and a second solver on the device builds none.
+/// runs 13 stages on 10 kernels (reset_grid, p2g and update_stress twice; the
+/// three contact passes on one pipeline, which reads its pass from a uniform;
+/// and the two list builders of the compacted contact pass), 12 with the two
+/// variants of region_args where the node kernels sweep the touched box, and
+/// a second solver on the device builds none.
 #[test]
 fn one_pipeline_per_distinct_kernel() {
     let Some(ctx) = gpu_or_skip(&GpuOptions::default()) else {
@@ -1983,7 +2003,7 @@ fn one_pipeline_per_distinct_kernel() {
     let m = two_disks(Method::UsavgPlus, "uGIMP");
     assert_eq!(stages(&m.config).len(), 13);
     let a = gpu_solver(&ctx, &m);
-    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 12 } else { 10 } + if a.sweeps_region() { 2 } else { 0 };
+    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 10 } else { 8 } + if a.sweeps_region() { 2 } else { 0 };
     assert_eq!(ctx.pipelines_built(), n);
     let _b = gpu_solver(&ctx, &m);
     assert_eq!(ctx.pipelines_built(), n);

@@ -16,6 +16,7 @@
 use super::GpuError;
 use crate::model::{MaterialGpu, Model, NodeSlots, PairLaw, Params, Particle, PlasticState, StepConfig, StepParams, MAX_FIELDS, MAX_MATERIALS};
 use crate::model::{RigidGeometry, RigidSurface, MAX_RIGID_SURFACES};
+use crate::step::ContactPass;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
@@ -144,6 +145,9 @@ pub const DISPATCH_NODES: usize = 12;
 pub const DISPATCH_ARGS_WORDS: usize = 16;
 /// The indirect dispatch arguments before any list or box is frozen: no workgroups.
 pub const NO_DISPATCH: [u32; 4] = [0, 1, 1, 0];
+/// Bytes of the `contact_pass` uniform (binding 12): the pass number
+/// (step::ContactPass) and padding to a uniform's 16 bytes.
+pub const CONTACT_PASS_BYTES: u64 = 16;
 /// Words in the status buffer: [0] first faulty particle (or u32::MAX).
 pub const STATUS_WORDS: usize = 4;
 pub const NO_FAULT: u32 = u32::MAX;
@@ -171,6 +175,13 @@ pub struct GpuBuffers {
     /// Indirect dispatch arguments of the compacted `contact_correct` and of
     /// the node kernels over the swept box (DISPATCH_*).
     pub dispatch_args: wgpu::Buffer,
+    /// The contact pass now running (binding 12), copied from `pass_values`
+    /// before each `contact_correct` dispatch, so that the three passes share
+    /// one pipeline instead of one each (lavapipe compiled the kernel for
+    /// about 4 s a pass; docs/benchmarks.md).
+    pub contact_pass: wgpu::Buffer,
+    /// `CONTACT_PASS_BYTES` per pass number 1, 2, 3, the copies' source.
+    pub pass_values: wgpu::Buffer,
     pub layout: wgpu::BindGroupLayout,
     pub bind_group: wgpu::BindGroup,
     /// Group 1 of `contact_args`: `dispatch_args` as storage.
@@ -235,6 +246,7 @@ pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             read_only_entry(9),
             storage_entry(10),
             storage_entry(11),
+            uniform_entry(12),
         ],
     })
 }
@@ -330,6 +342,12 @@ impl GpuBuffers {
             bytemuck::cast_slice(&NO_DISPATCH.repeat(DISPATCH_ARGS_WORDS / 4)),
             storage | wgpu::BufferUsages::INDIRECT,
         );
+        let contact_pass = init("contact pass", &[0u8; CONTACT_PASS_BYTES as usize], uniform);
+        let words: Vec<u32> = [ContactPass::PostExtrapolation, ContactPass::PostUpdate, ContactPass::Reextrapolation]
+            .iter()
+            .flat_map(|&p| [p as u32, 0, 0, 0])
+            .collect();
+        let pass_values = init("contact pass values", bytemuck::cast_slice(&words), wgpu::BufferUsages::COPY_SRC);
         fn entry(binding: u32, b: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
             wgpu::BindGroupEntry {
                 binding,
@@ -352,6 +370,7 @@ impl GpuBuffers {
                 entry(9, &geometry),
                 entry(10, &plastic),
                 entry(11, &cells),
+                entry(12, &contact_pass),
             ],
         });
         let args_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -373,6 +392,8 @@ impl GpuBuffers {
             plastic,
             cells,
             dispatch_args,
+            contact_pass,
+            pass_values,
             layout: layout.clone(),
             bind_group,
             args_bind_group,
@@ -384,6 +405,12 @@ impl GpuBuffers {
 
     pub fn write_step(&self, queue: &wgpu::Queue, sp: &StepParams) {
         queue.write_buffer(&self.step, 0, bytemuck::bytes_of(sp));
+    }
+
+    /// Encode the copy that makes `pass` the one `contact_correct` runs next.
+    pub fn set_contact_pass(&self, encoder: &mut wgpu::CommandEncoder, pass: ContactPass) {
+        let from = (pass as u64 - ContactPass::PostExtrapolation as u64) * CONTACT_PASS_BYTES;
+        encoder.copy_buffer_to_buffer(&self.pass_values, from, &self.contact_pass, 0, CONTACT_PASS_BYTES);
     }
 
     pub fn write_params(&self, queue: &wgpu::Queue, p: &Params) {

@@ -259,7 +259,8 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
         Stage::GridForces => (with(&[("SHAPE", shape), ("PLASTIC", b(config.plastic))]), Threads::Particles),
         Stage::CellDilatation | Stage::CellStress => (with(&[("SHAPE", shape)]), Threads::Particles),
         Stage::BinParticles => (grid.clone(), Threads::Particles),
-        Stage::ContactCorrect(pass) => {
+        // The pass is read from the `contact_pass` uniform: one pipeline for all three.
+        Stage::ContactCorrect(_) => {
             let c = config.contact?;
             let options = [
                 ("SHAPE", shape),
@@ -268,7 +269,6 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
                 ("REGRESSION", b(config.regression)),
                 ("RIGID_PARTICLE_GAP", b(config.rigid_particle_gap)),
                 ("DCHECK", b(c.dcheck)),
-                ("PASS", pass as u32 as f64),
                 ("COMPACT", 1.0),
             ];
             (with(&options), Threads::ContactList)

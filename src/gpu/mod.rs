@@ -391,6 +391,9 @@ impl GpuSolver {
                 let head = buffers::bins_head(n as usize, self.buffers.tag_words);
                 encoder.clear_buffer(&self.buffers.contact_list, 4 * head as u64, Some(4 * n));
             }
+            if let Stage::ContactCorrect(pass) = p.stage {
+                self.buffers.set_contact_pass(encoder, pass);
+            }
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some(p.stage.name()),
                 timestamp_writes,

@@ -84,7 +84,7 @@ pub fn wgsl_constants() -> Vec<(&'static str, WgslValue)> {
         ("BC_FREE", U32(model::BC_FREE)),
         ("BC_SLIP", U32(model::BC_SLIP)),
         ("BC_FIXED", U32(model::BC_FIXED)),
-        // Values of the pipeline constants SHAPE, NORMALS and PASS.
+        // Values of the pipeline constants SHAPE and NORMALS, and of the `contact_pass` uniform.
         ("SHAPE_LINEAR", U32(shape_code(ShapeFunction::Linear))),
         ("SHAPE_UGIMP", U32(shape_code(ShapeFunction::Ugimp))),
         ("NORMALS_MAXGRAD", U32(Normals::MaxGrad.index())),

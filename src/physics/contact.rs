@@ -639,7 +639,7 @@ pub fn read_node(params: &Params, nf: usize, stride: usize, fields: &[f32], is_r
 /// their sum is taken back from every field in proportion to its mass, the
 /// least change of kinetic energy that conserves momentum. Measured on three
 /// disks meeting at a point: without it the total momentum drifted by 11% of
-/// one disk's (tests/verification_bodies.rs).
+/// one disk's (tests/verification/bodies.rs).
 pub fn conserve_momentum(side: &[Side; MAX_FIELDS], fields: &[usize], change: &mut [[f32; 2]; MAX_FIELDS], force: &mut [[f32; 2]; MAX_FIELDS]) {
     let mt: f32 = fields.iter().map(|&a| side[a].m).sum();
     let (mut sd, mut sf) = ([0.0f32; 2], [0.0f32; 2]);
