@@ -42,7 +42,7 @@ const SPREAD: [(&str, f64); 16] = [
     ("block_on_ramp", 9.9e-3),       // contact_nodes (the gap check takes a node in or out; omega 1.1e-3, vy 1.6e-4)
     ("disks_contact", 2.6e-5),       // penetration
     ("disks_single_field", 2.7e-6),  // omega
-    ("ecap", 8.6e-1), // penetration (the billet's flow at the die's corners amplifies round-off to order one in penetration, vx and omega; strain energy 3.2e-2, plastic work 9.6e-4): a weak check here, tests/verification_plastic.rs checks the physics
+    ("ecap", 8.6e-1), // penetration (the billet's flow at the die's corners amplifies round-off to order one in penetration, vx and omega; strain energy 3.2e-2, plastic work 9.6e-4): a weak check here, tests/verification/plastic.rs checks the physics
     ("grains", 1.05), // penetration (granular flow: order one in velocities and ω too over the full run); the default test compares a prefix, PREFIX_SPREAD
     ("granular", 3.8e-1), // penetration (granular flow again; fy 9.1e-2, omega 1.5e-1); the default test compares a prefix, PREFIX_SPREAD
     ("identity_single", 4.2e-8), // omega

@@ -35,7 +35,7 @@ cp target/release/mmpm "$BUNDLE/stage/mmpm"
 
 # The GPU tests: the GPU path against the CPU reference, the verification
 # scenes that run on both paths, and mmpm bench's GPU table.
-TESTS=(mmpm:cpu_vs_gpu mmpm:verification_core mmpm:verification_contact mmpm-cli:bench)
+TESTS=(mmpm:cpu_vs_gpu mmpm:verification mmpm-cli:bench)
 for t in "${TESTS[@]}"; do
     pkg=${t%%:*} name=${t#*:}
     echo "bundle.sh: cargo test --release -p $pkg --test $name --no-run" >&2

@@ -138,7 +138,12 @@ if [ "${MMPM_DEVICE_TESTS:-1}" != 0 ]; then
             continue
         fi
         echo "--- $(basename "$t") (at most ${left}s)"
-        if ! MMPM_NO_SKIP=1 MMPM_ADAPTER=$ADAPTER timeout "$left" "$t" --test-threads 4 ${MMPM_DEVICE_TEST_FILTER:+"$MMPM_DEVICE_TEST_FILTER"}; then
+        # Of the verification binary, the families that run on both paths
+        # (bar: V7/V8, contact: V1-V3); MMPM_DEVICE_TEST_FILTER replaces them.
+        filters=()
+        [ "$(basename "$t")" = mmpm-verification ] && filters=(bar:: contact::)
+        [ -n "${MMPM_DEVICE_TEST_FILTER:-}" ] && filters=("$MMPM_DEVICE_TEST_FILTER")
+        if ! MMPM_NO_SKIP=1 MMPM_ADAPTER=$ADAPTER timeout "$left" "$t" --test-threads 4 ${filters[@]+"${filters[@]}"}; then
             FAILED+=("$(basename "$t")")
         fi
     done

@@ -2,8 +2,7 @@
 //! about 100 periods for every update method) and V8 identity (two identical
 //! materials that stick equal one material).
 
-mod common;
-use common::*;
+use crate::common::*;
 use mmpm::scene::MaterialKind;
 
 /// The bar's period (from the zero crossings of its mean velocity) and the

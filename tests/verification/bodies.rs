@@ -1,8 +1,7 @@
 //! Many bodies of one material, each in its own velocity field
 //! (`[multimaterial] fields = "body"`, docs/verification.md V12) on both paths.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mmpm::model::Particle;
 
 /// Mass-weighted centre and velocity of the particles `pick` selects.

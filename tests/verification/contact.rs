@@ -9,8 +9,7 @@
 //! accelerations are compared to 0.5% of their value and first-contact times to
 //! one output interval.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mmpm::model::Model;
 use mmpm::output::history::HistoryRow;
 

@@ -2,8 +2,7 @@
 //! both paths: each test checks the analytic answer on the CPU and, where an
 //! adapter exists, on the GPU, and that the two agree.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mmpm::model::{Model, Particle};
 use mmpm::scene::MaterialKind;
 

@@ -3,8 +3,7 @@
 //! hardening slope, energy) and equal channel angular pressing (Segal's
 //! strain), and the CPU and GPU paths against each other.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mmpm::model::{Model, KIND_PLASTIC};
 use mmpm::scene::{MaterialKind, RigidVelocity};
 

@@ -11,8 +11,7 @@
 //! final speed under 2% of the free-sliding speed. The CPU runs every case, the
 //! GPU one sliding and one sticking case per pair of angles, within 0.5% of the CPU.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mmpm::output::history::HistoryRow;
 
 const RAMP: f64 = 0.01;

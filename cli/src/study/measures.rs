@@ -259,7 +259,7 @@ pub fn measure(problem: Problem, model: &Model, run: &Watched) -> Vec<Measure> {
             }
         }
         Problem::V4Tension => {
-            // As tests/verification_interface.rs: σ the bar's mean σ_xx at the end
+            // As tests/verification/interface.rs: σ the bar's mean σ_xx at the end
             // of the hold; the jump from the two sides' displacement lines at the
             // interface; the elongation the stress implies against the imposed one.
             let ps = &run.particles;
