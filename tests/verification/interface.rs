@@ -394,9 +394,11 @@ fn pull_rate(dn: f64, v: f64) -> f64 {
 /// half a cell, along the grid and at 30° and 45° to it. D_n = 5 MPa/m makes
 /// the interface 87% of the pull's compliance; pulled at 10 mm/s the opening
 /// reaches 0.52 cells by 60 ms. Grip force slopes over 10–35 ms and 35–60 ms
-/// within 5% of the series stiffness (measured +0.62%/+1.09%, +1.97%/+0.81%,
-/// +3.0%/+1.6%; at 5 mm/s to 120 ms +0.35%/+0.77%, +2.0%/+1.1%, +2.8%/+1.8%;
-/// before the bonded-area scale, at 5 mm/s: −33%/−80% along the grid), and no
+/// within 5% of the series stiffness (measured +0.62%/−0.27%, +1.57%/+0.26%,
+/// +2.15%/+1.49%, with the grips' bond ending at their surface; before that
+/// +0.62%/+1.09%, +1.97%/+0.81%, +3.0%/+1.6%, and at 5 mm/s to 120 ms
+/// +0.35%/+0.77%, +2.0%/+1.1%, +2.8%/+1.8%; before the bonded-area scale, at
+/// 5 mm/s: −33%/−80% along the grid), and no
 /// node counted past the method's range.
 #[test]
 fn interface_pull_stays_linear_past_half_a_cell_cpu() {
@@ -424,7 +426,7 @@ fn interface_pull_stays_linear_past_half_a_cell_cpu() {
 /// The same on the GPU, along the grid, at 30° and at 45°, over the first
 /// 20 ms (the full runs take minutes on a software adapter): the grip force
 /// within 1% of the CPU's at every output from 10 ms on (measured 1.3e-6,
-/// 3.4e-5 and 4.6e-6 of the force; by hand over the whole 60 ms, to 0.52
+/// 2.1e-5 and 4.7e-6 of the force; by hand over the whole 60 ms, to 0.52
 /// cells of opening: 1.5e-6, 2.9e-3, 4.0e-6).
 #[test]
 fn interface_pull_gpu_matches_cpu() {
