@@ -485,11 +485,11 @@ fn record(r: Record, res: PairResult) -> Record {
 // every deformable field in proportion to its mass, the least change of
 // kinetic energy that conserves momentum.
 fn conserve_momentum(
-    side: ptr<function, array<Side, MAX_FIELDS>>,
-    deformable: ptr<function, array<u32, MAX_FIELDS>>,
+    side: ptr<function, array<Side, SLOT_CAP>>,
+    deformable: ptr<function, array<u32, SLOT_CAP>>,
     nd: u32,
-    change: ptr<function, array<vec2<f32>, MAX_FIELDS>>,
-    force: ptr<function, array<vec2<f32>, MAX_FIELDS>>,
+    change: ptr<function, array<vec2<f32>, SLOT_CAP>>,
+    force: ptr<function, array<vec2<f32>, SLOT_CAP>>,
 ) {
     var mt = 0.0;
     var sd = vec2<f32>(0.0, 0.0);
@@ -508,12 +508,15 @@ fn conserve_momentum(
     }
 }
 
-// Correct one node's fields (its slots) in place.
+// Correct one node's fields (its slots) in place. The per-slot arrays hold
+// SLOT_CAP entries (gpu::kernels::slot_cap, at least N_SLOTS; prepended to
+// this module): sized MAX_FIELDS, they made lavapipe's compile of this
+// kernel nearly three times as long.
 fn correct_node(n: u32) {
-    var side: array<Side, MAX_FIELDS>;
-    var present: array<bool, MAX_FIELDS>;
-    var is_rigid: array<bool, MAX_FIELDS>;
-    var group: array<u32, MAX_FIELDS>;
+    var side: array<Side, SLOT_CAP>;
+    var present: array<bool, SLOT_CAP>;
+    var is_rigid: array<bool, SLOT_CAP>;
+    var group: array<u32, SLOT_CAP>;
     var count = 0u;
     var total_vol = 0.0;
     var rigid = -1;
@@ -534,7 +537,7 @@ fn correct_node(n: u32) {
     if count < 2u || total_vol < params.vmin_volume {
         return;
     }
-    var deformable: array<u32, MAX_FIELDS>;
+    var deformable: array<u32, SLOT_CAP>;
     var nd = 0u;
     for (var f = 0u; f < N_SLOTS; f++) {
         if present[f] && !is_rigid[f] {
@@ -569,8 +572,8 @@ fn correct_node(n: u32) {
     if rigid < 0 && nd < 2u {
         return;
     }
-    var change: array<vec2<f32>, MAX_FIELDS>;
-    var force: array<vec2<f32>, MAX_FIELDS>;
+    var change: array<vec2<f32>, SLOT_CAP>;
+    var force: array<vec2<f32>, SLOT_CAP>;
     var rec = Record(false, false, false, false, 0.0, 0.0, 0.0, false, 0.0);
     if rigid >= 0 {
         let r = u32(rigid);

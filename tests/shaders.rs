@@ -11,7 +11,9 @@
 //! reads each generated declaration back as the Rust value.
 
 use mmpm::gpu::buffers::{GeometryGpu, TablesGpu};
-use mmpm::gpu::kernels::{compaction_kernels, full_grid, module_source, over_region, region_kernels, stage_kernel, KernelSpec, NodeAccess, ShaderFile};
+use mmpm::gpu::kernels::{
+    compaction_kernels, full_grid, module_source, module_source_with, over_region, region_kernels, slot_cap, stage_kernel, KernelSpec, NodeAccess, ShaderFile,
+};
 use mmpm::gpu::prelude::{wgsl_constants, wgsl_prelude, WgslValue};
 use mmpm::gpu::AtomicsMode;
 use mmpm::model::{MaterialGpu, PairLaw, Params, Particle, RigidSurface, StepConfig, StepParams, MAX_FIELDS, MAX_MATERIALS};
@@ -488,3 +490,26 @@ const _: () = {
     use mmpm::gpu::buffers as b;
     assert!(b::TALLY_SLOT_OVERFLOW < b::TALLY_WORDS && b::FTALLY_INTERFACE_ENERGY < b::FTALLY_WORDS);
 };
+
+/// contact.wgsl's per-slot arrays are sized by `slot_cap`: every node layout
+/// gets room for its slots, and each size the host builds parses and validates.
+#[test]
+fn contact_module_validates_for_every_slot_cap() {
+    for n in 1..=mmpm::model::MAX_FIELDS as u32 {
+        let cap = slot_cap(n);
+        assert!(
+            cap >= n && cap >= 2 && cap.is_power_of_two() && cap <= mmpm::model::MAX_FIELDS as u32,
+            "{n} slots: cap {cap}"
+        );
+    }
+    for cap in [2, 4, 8, 16] {
+        for nodes in variants(ShaderFile::Contact) {
+            let src = module_source_with(ShaderFile::Contact, nodes, cap);
+            assert!(src.contains(&format!("const SLOT_CAP: u32 = {cap}u;")));
+            let module = naga::front::wgsl::parse_str(&src).unwrap_or_else(|e| panic!("SLOT_CAP {cap}: {}", e.emit_to_string(&src)));
+            Validator::new(ValidationFlags::all(), caps(nodes))
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("SLOT_CAP {cap} ({}): {}", nodes.name(), e.emit_to_string(&src)));
+        }
+    }
+}

@@ -5,7 +5,7 @@
 use super::context::AtomicsMode;
 use super::prelude::wgsl_prelude;
 use super::GpuError;
-use crate::model::StepConfig;
+use crate::model::{StepConfig, MAX_FIELDS};
 use crate::scene::ShapeFunction;
 use crate::step::Stage;
 use std::collections::HashMap;
@@ -141,20 +141,36 @@ impl NodeAccess {
 }
 
 /// The module the device compiles: the generated prelude (gpu::prelude) +
-/// common + materials + node-buffer accessors + stage file.
+/// common + materials + node-buffer accessors + stage file, with per-slot
+/// arrays of `MAX_FIELDS` (the module that holds any node layout).
 pub fn module_source(file: ShaderFile, nodes: NodeAccess) -> String {
+    module_source_with(file, nodes, MAX_FIELDS as u32)
+}
+
+/// The size of `correct_node`'s private per-slot arrays (`SLOT_CAP` in
+/// contact.wgsl) for nodes of `n_slots` slots: the power of two at or above
+/// it, from 2 to MAX_FIELDS, so that a few module texts serve every layout.
+/// lavapipe compiled `contact_correct` for interface_shear.toml (3 slots) in
+/// 3.35 s with arrays of MAX_FIELDS = 16 and in 1.31 s with 4
+/// (docs/benchmarks.md).
+pub fn slot_cap(n_slots: u32) -> u32 {
+    n_slots.clamp(2, MAX_FIELDS as u32).next_power_of_two()
+}
+
+/// `module_source` with the contact file's per-slot arrays sized `slot_cap`.
+pub fn module_source_with(file: ShaderFile, nodes: NodeAccess, slot_cap: u32) -> String {
     let nodes_src = match nodes {
         NodeAccess::Native => ATOMICS_NATIVE_WGSL,
         NodeAccess::Cas => ATOMICS_CAS_WGSL,
         NodeAccess::Plain => NODES_PLAIN_WGSL,
     };
-    let (geometry, regression) = if file == ShaderFile::Contact {
-        (GEOMETRY_WGSL, REGRESSION_WGSL)
+    let (geometry, regression, cap) = if file == ShaderFile::Contact {
+        (GEOMETRY_WGSL, REGRESSION_WGSL, format!("const SLOT_CAP: u32 = {slot_cap}u;\n"))
     } else {
-        ("", "")
+        ("", "", String::new())
     };
     format!(
-        "{}\n{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{geometry}\n{}\n{regression}",
+        "{}\n{cap}{COMMON_WGSL}\n{MATERIALS_WGSL}\n{nodes_src}\n{geometry}\n{}\n{regression}",
         wgsl_prelude(),
         file.source()
     )
@@ -391,7 +407,8 @@ pub(crate) struct KernelCache {
     args_pipeline_layout: wgpu::PipelineLayout,
     /// The device's atomics mode: `Native` or `Cas`.
     atomics: AtomicsMode,
-    modules: HashMap<(ShaderFile, NodeAccess), wgpu::ShaderModule>,
+    /// By file, node access and `slot_cap` (MAX_FIELDS outside contact.wgsl).
+    modules: HashMap<(ShaderFile, NodeAccess, u32), wgpu::ShaderModule>,
     pipelines: HashMap<String, wgpu::ComputePipeline>,
 }
 
@@ -426,12 +443,17 @@ impl KernelCache {
         if let Some(p) = self.pipelines.get(&key) {
             return Ok(p.clone());
         }
-        if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry((spec.file, nodes)) {
+        let n_slots = spec.constants.iter().find(|(n, _)| *n == "N_SLOTS").map(|&(_, v)| v as u32);
+        let cap = match (spec.file, n_slots) {
+            (ShaderFile::Contact, Some(n)) => slot_cap(n),
+            _ => MAX_FIELDS as u32,
+        };
+        if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry((spec.file, nodes, cap)) {
             let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
             let label = format!("{} ({})", spec.file.file_name(), nodes.name());
             let desc = wgpu::ShaderModuleDescriptor {
                 label: Some(&label),
-                source: wgpu::ShaderSource::Wgsl(module_source(spec.file, nodes).into()),
+                source: wgpu::ShaderSource::Wgsl(module_source_with(spec.file, nodes, cap).into()),
             };
             // SAFETY: our own kernels, not user code. Every index they form is
             // in range by construction — particle indices below n_particles,
@@ -452,7 +474,7 @@ impl KernelCache {
             }
             slot.insert(module);
         }
-        let module = &self.modules[&(spec.file, nodes)];
+        let module = &self.modules[&(spec.file, nodes, cap)];
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some(&key),
