@@ -511,7 +511,7 @@ fn conserve_momentum(
 // Correct one node's fields (its slots) in place. The per-slot arrays hold
 // SLOT_CAP entries (gpu::kernels::slot_cap, at least N_SLOTS; prepended to
 // this module): sized MAX_FIELDS, they made lavapipe's compile of this
-// kernel nearly three times as long.
+// kernel 1.4 to 3.4 times as long (docs/benchmarks.md).
 fn correct_node(n: u32) {
     var side: array<Side, SLOT_CAP>;
     var present: array<bool, SLOT_CAP>;

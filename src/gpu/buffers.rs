@@ -177,8 +177,8 @@ pub struct GpuBuffers {
     pub dispatch_args: wgpu::Buffer,
     /// The contact pass now running (binding 12), copied from `pass_values`
     /// before each `contact_correct` dispatch, so that the three passes share
-    /// one pipeline instead of one each (lavapipe compiled the kernel for
-    /// about 4 s a pass; docs/benchmarks.md).
+    /// one pipeline instead of one each (lavapipe compiles the kernel at its
+    /// first dispatch, then about 4 s a pass; docs/benchmarks.md).
     pub contact_pass: wgpu::Buffer,
     /// `CONTACT_PASS_BYTES` per pass number 1, 2, 3, the copies' source.
     pub pass_values: wgpu::Buffer,
