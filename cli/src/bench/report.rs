@@ -41,13 +41,18 @@ pub fn format_table(results: &[BenchResult]) -> String {
     let _ = writeln!(t);
     let _ = writeln!(t, "Per stage, ms per step (share of the stage total):");
     let _ = writeln!(t);
+    // The stages some result ran, in step order.
+    let names: Vec<&str> = STAGE_NAMES
+        .into_iter()
+        .filter(|s| results.iter().any(|r| r.stages.iter().any(|e| e.0 == *s)))
+        .collect();
     let _ = write!(t, "| case | backend | particles | grid nodes | timer |");
-    for s in STAGE_NAMES {
+    for s in &names {
         let _ = write!(t, " {s} |");
     }
     let _ = writeln!(t, " sum ms | wall ms/step |");
     let _ = write!(t, "|---|---|--:|--:|---|");
-    for _ in 0..STAGE_NAMES.len() + 2 {
+    for _ in 0..names.len() + 2 {
         let _ = write!(t, "--:|");
     }
     let _ = writeln!(t);
@@ -62,7 +67,7 @@ pub fn format_table(results: &[BenchResult]) -> String {
             r.grid_nodes,
             r.stage_source.name()
         );
-        for s in STAGE_NAMES {
+        for &s in &names {
             match r.stages.iter().find(|e| e.0 == s) {
                 Some(e) => {
                     let _ = write!(t, " {:.3} ({:.0}%) |", e.1 * 1e3, 100.0 * e.1 / total.max(1e-30));

@@ -180,10 +180,14 @@ impl StageSource {
 }
 
 /// The stage names in step order, as [`mmpm::step::Stage::name`] spells them.
-pub const STAGE_NAMES: [&str; 9] = [
+pub const STAGE_NAMES: [&str; 13] = [
     "reset_grid",
+    "claim_slots",
+    "cell_stress",
     "p2g",
+    "bin_particles",
     "contact_correct",
+    "cell_dilatation",
     "update_stress",
     "grid_forces",
     "update_momenta",
