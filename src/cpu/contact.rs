@@ -16,14 +16,24 @@ use rayon::prelude::*;
 /// Correct one node's fields in place. In the first pass `areas` (two per pair
 /// of fields, empty where no pair is an interface) sums the interface areas
 /// A_c and the gradient areas.
-fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields: &mut [f32], tally: &mut ContactTally, areas: &mut [f32]) {
+fn correct_node(
+    ctx: &ContactCtx,
+    linking: Option<&Linking>,
+    node: usize,
+    fields: &mut [f32],
+    read: &mut NodeFields,
+    tally: &mut ContactTally,
+    areas: &mut [f32],
+) {
     let (nf, ng) = (ctx.nf, ctx.ng);
     // Slots are fields; the tables are by the fields' groups.
     let group = |s: usize| ctx.slots.group(node, s).unwrap_or(0);
     let is_rigid = |s: usize| ctx.slots.group(node, s).is_some_and(|g| ctx.step.field_velocity[g][2] != 0.0);
-    let Some(NodeFields { side, present, rigid }) = read_node(ctx.params, nf, ctx.stride, fields, is_rigid) else {
+    if !read_node(ctx.params, nf, ctx.stride, fields, is_rigid, read) {
         return;
-    };
+    }
+    let NodeFields { side, present, rigid } = &*read;
+    let rigid = *rigid;
     // On the stack: this runs for every multi-field node of every pass.
     let mut buf = [0usize; MAX_FIELDS];
     let mut nd = 0;
@@ -113,7 +123,7 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
     } else {
         // Each against the lumped rest, from the uncorrected momenta.
         for &a in deformable {
-            let (rest, main) = lumped_rest(&side, a, deformable.iter().copied());
+            let (rest, main) = lumped_rest(side, a, deformable.iter().copied());
             let others = deformable.iter().filter(|&&b| b != a).fold(0u32, |m, &b| m | 1 << b);
             let face = faces.face(a, &side[a], others);
             let k = group(a) * ng + group(main);
@@ -123,7 +133,7 @@ fn correct_node(ctx: &ContactCtx, linking: Option<&Linking>, node: usize, fields
         // Not for owngrad, which by its definition (NairnMPM's) leaves each
         // field to its own normal.
         if ctx.spec.normals != Normals::OwnGrad {
-            conserve_momentum(&side, deformable, &mut change, &mut force);
+            conserve_momentum(side, deformable, &mut change, &mut force);
         }
     }
     if no_normal {
@@ -211,8 +221,9 @@ impl CpuSolver {
             .map(|(first, row)| {
                 let mut t = ContactTally::default();
                 let mut areas = vec![0.0f32; n_keys];
+                let mut read = NodeFields::default();
                 for (k, fields) in row.chunks_mut(node_len).enumerate() {
-                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut t, &mut areas);
+                    correct_node(&ctx, linking.as_ref(), first + k, fields, &mut read, &mut t, &mut areas);
                 }
                 (t, areas)
             })

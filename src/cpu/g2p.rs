@@ -2,9 +2,9 @@
 //! positions) and `stress_g2p` (USL−: the stress update and G2P from one
 //! gather, before the particles move).
 
-use super::grid::{stencil_slots, NodeBoxRef, RATES};
+use super::grid::{slot_weight, NodeBoxRef, RATES};
 use super::CpuSolver;
-use crate::model::{particle_group, NodeSlots, Particle, KIND_RIGID};
+use crate::model::{particle_group, Particle, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, stress};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::{Vec4, Vec4Swizzles};
@@ -33,7 +33,8 @@ impl CpuSolver {
         let params = self.model.params;
         let frame = GridFrame::new(&params);
         let nf = params.n_slots as usize;
-        let slots = NodeSlots::new(&params, &self.tags);
+        assert!(!SPARSE || self.slots_found, "a gather without the slots of this step's P2G");
+        let found = &self.particle_slots;
         let dt = self.step_params.dt;
         let flip = params.flip;
         let fv = self.step_params.field_velocity;
@@ -59,22 +60,20 @@ impl CpuSolver {
                     // (vn_x, vn_y, a_x, a_y): the node velocities and
                     // accelerations weighted by S, in four lanes.
                     let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
-                    let (stencil_nodes, at) = if SPARSE {
-                        (
-                            NodeBoxRef::<N, RATES>::slots(rates, st.base, frame.nx, nf),
-                            stencil_slots::<N>(&slots, st.base, frame.nx, p.field, group),
-                        )
+                    let stencil_nodes = if SPARSE {
+                        NodeBoxRef::<N, RATES>::slots(rates, st.base, frame.nx, nf)
                     } else {
-                        (NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field), [[None; N]; N])
+                        NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field)
                     };
+                    // P2G found the slots at these positions.
+                    let at: &[u8] = if SPARSE { &found[pi * N * N..][..N * N] } else { &[] };
                     for b in 0..N {
                         let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                         for i in 0..N {
                             let r = if SPARSE {
-                                let Some(slot) = at[b][i] else {
-                                    continue;
-                                };
-                                Vec4::from_array(*stencil_nodes.get_slot(i, b, slot))
+                                // Zero where the node overflowed without the field.
+                                let (slot, keep) = slot_weight(at[b * N + i]);
+                                Vec4::from_array(*stencil_nodes.get_slot(i, b, slot)) * keep
                             } else {
                                 Vec4::from_array(*stencil_nodes.get(i, b))
                             };

@@ -112,15 +112,6 @@ impl Region {
             .filter(move |(j, _)| !r.is_empty() && (r.j0..r.j1).contains(j))
             .map(move |(j, row)| (j * nx + r.i0, &mut row[r.i0 * node_len..r.i1 * node_len]))
     }
-    /// Zero the region of a buffer, on this thread.
-    pub fn zero(&self, buf: &mut [f32], nx: usize, node_len: usize) {
-        if self.is_empty() {
-            return;
-        }
-        for j in self.j0..self.j1 {
-            buf[(j * nx + self.i0) * node_len..(j * nx + self.i1) * node_len].fill(0.0);
-        }
-    }
 }
 
 /// Values per node and field of the packed rates the gathers read
@@ -270,12 +261,49 @@ impl<'a, const N: usize, const S: usize> NodeBoxRef<'a, N, S> {
     }
 }
 
-/// The slot of a particle's field at each node of its `N` × `N` stencil from
-/// `base`, by [b][a] (`None`: the node overflowed without it).
+/// Particles a task of `claim_slots` takes in order.
+const CLAIM_CHUNK: usize = 4096;
+
+/// A particle's entry in `CpuSolver::particle_slots` for a node that
+/// overflowed without its field.
+pub(crate) const NO_SLOT: u8 = u8::MAX;
+
+/// A particle's entry in `CpuSolver::particle_stencils` when it is outside
+/// the grid.
+pub(crate) const OUTSIDE: [u32; 2] = [u32::MAX, 0];
+
+/// The slot of a particle's field (`tag`) at each node of its `N` × `N`
+/// stencil from node `first`, by [b][a] ([`NO_SLOT`] where the node
+/// overflowed without it).
 #[inline(always)]
-pub(crate) fn stencil_slots<const N: usize>(slots: &NodeSlots, base: [i32; 2], nx: usize, field: u32, group: usize) -> [[Option<usize>; N]; N] {
-    let first = base[1] as usize * nx + base[0] as usize;
-    std::array::from_fn(|b| std::array::from_fn(|a| slots.slot(first + b * nx + a, field, group)))
+pub(crate) fn stencil_slots<const N: usize>(slots: &NodeSlots, first: usize, nx: usize, tag: u32) -> [[u8; N]; N] {
+    // Loops, not array::from_fn, which was left out of line here (5.8% of
+    // the bodies bench case's time).
+    fn lanes<const N: usize, const L: usize>(slots: &NodeSlots, first: usize, nx: usize, tag: u32) -> [[u8; N]; N] {
+        let mut at = [[NO_SLOT; N]; N];
+        for (b, row) in at.iter_mut().enumerate() {
+            for (a, s) in row.iter_mut().enumerate() {
+                if let Some(slot) = slots.slot_of_tag::<L>(first + b * nx + a, tag) {
+                    *s = slot as u8;
+                }
+            }
+        }
+        at
+    }
+    match slots.k {
+        0..=4 => lanes::<N, 4>(slots, first, nx, tag),
+        5..=8 => lanes::<N, 8>(slots, first, nx, tag),
+        _ => lanes::<N, 16>(slots, first, nx, tag),
+    }
+}
+
+/// A stencil node's slot and weight from its [`stencil_slots`] entry: the
+/// slot and 1.0, or slot 0 and 0.0 where the node has none, so that the
+/// stencil loops multiply instead of branching and stay straight-line code.
+#[inline(always)]
+pub(crate) fn slot_weight(entry: u8) -> (usize, f32) {
+    let found = entry != NO_SLOT;
+    (if found { entry as usize } else { 0 }, found as u32 as f32)
 }
 
 impl CpuSolver {
@@ -293,6 +321,7 @@ impl CpuSolver {
     }
 
     fn claim_slots_n<const N: usize>(&mut self) {
+        self.slots_found = false;
         let params = self.model.params;
         let frame = GridFrame::new(&params);
         let k = params.n_slots as usize;
@@ -302,41 +331,82 @@ impl CpuSolver {
         // exclusively for the pass.
         let tags: &[AtomicU32] = unsafe { &*(self.tags.as_mut_slice() as *mut [u32] as *const [AtomicU32]) };
         let overflowed = AtomicU64::new(0);
-        self.particles.par_iter().for_each(|p| {
-            let Some(st) = frame.stencil::<N>(p) else {
-                return;
-            };
-            let tag = slot_tag(p.field, particle_group(&params, materials, p));
-            let first = st.base[1] as usize * frame.nx + st.base[0] as usize;
-            for b in 0..N {
-                for a in 0..N {
-                    let row = &tags[(first + b * frame.nx + a) * words..][..words];
-                    let mut t = tag;
-                    for slot in &row[..k] {
-                        // Most particles find their field there already: a
-                        // load, not a read-modify-write (a compare-exchange loop).
-                        let seen = slot.load(Ordering::Relaxed);
-                        if seen == t {
-                            t = 0;
-                            break;
-                        }
-                        if seen > t {
-                            continue;
-                        }
-                        let old = slot.fetch_max(t, Ordering::Relaxed);
-                        if old == t || old == 0 {
-                            t = 0;
-                            break;
-                        }
-                        t = t.min(old);
+        // Neighbouring particles of a body often share a stencil: a particle
+        // whose stencil and field are the last one's (in its chunk) has
+        // nothing to claim.
+        self.particles
+            .par_chunks(CLAIM_CHUNK)
+            .zip(self.particle_stencils.par_chunks_mut(CLAIM_CHUNK))
+            .for_each(|(chunk, stencils)| {
+                let mut last = (usize::MAX, 0u32);
+                for (p, out) in chunk.iter().zip(stencils) {
+                    let Some(st) = frame.stencil::<N>(p) else {
+                        *out = OUTSIDE;
+                        continue;
+                    };
+                    let tag = slot_tag(p.field, particle_group(&params, materials, p));
+                    let first = st.base[1] as usize * frame.nx + st.base[0] as usize;
+                    *out = [first as u32, tag];
+                    if last == (first, tag) {
+                        continue;
                     }
-                    if t != 0 && row[k].fetch_max(1, Ordering::Relaxed) == 0 {
-                        overflowed.fetch_add(1, Ordering::Relaxed);
+                    last = (first, tag);
+                    for b in 0..N {
+                        for a in 0..N {
+                            let row = &tags[(first + b * frame.nx + a) * words..][..words];
+                            let mut t = tag;
+                            for slot in &row[..k] {
+                                // Most particles find their field there already: a
+                                // load, not a read-modify-write (a compare-exchange loop).
+                                let seen = slot.load(Ordering::Relaxed);
+                                if seen == t {
+                                    t = 0;
+                                    break;
+                                }
+                                if seen > t {
+                                    continue;
+                                }
+                                let old = slot.fetch_max(t, Ordering::Relaxed);
+                                if old == t || old == 0 {
+                                    t = 0;
+                                    break;
+                                }
+                                t = t.min(old);
+                            }
+                            if t != 0 && row[k].fetch_max(1, Ordering::Relaxed) == 0 {
+                                overflowed.fetch_add(1, Ordering::Relaxed);
+                            }
+                        }
                     }
                 }
-            }
-        });
+            });
         self.tally.slot_overflow_nodes += overflowed.into_inner();
+    }
+
+    /// The sparse layout's `particle_slots`: each particle's slot at each node
+    /// of its stencil, found once for P2G and the gathers after it, from the
+    /// stencils claim_slots recorded (the particles themselves are not read
+    /// again: 2 MB instead of 21 in the bodies bench case). A particle whose
+    /// stencil and field are the last one's (in its chunk) copies its slots.
+    pub(crate) fn find_slots<const N: usize>(&mut self) {
+        let nx = self.model.params.nodes_x as usize;
+        let slots = NodeSlots::new(&self.model.params, &self.tags);
+        self.particle_slots
+            .par_chunks_mut(CLAIM_CHUNK * N * N)
+            .zip(self.particle_stencils.par_chunks(CLAIM_CHUNK))
+            .for_each(|(found, stencils)| {
+                let mut last = (OUTSIDE, [[NO_SLOT; N]; N]);
+                for (&st, out) in stencils.iter().zip(found.chunks_exact_mut(N * N)) {
+                    if st == OUTSIDE {
+                        continue;
+                    }
+                    if last.0 != st {
+                        last = (st, stencil_slots::<N>(&slots, st[0] as usize, nx, st[1]));
+                    }
+                    out.copy_from_slice(last.1.as_flattened());
+                }
+            });
+        self.slots_found = true;
     }
 
     /// The velocity and acceleration (p/m, f/m) of every node and field of the

@@ -10,6 +10,7 @@ mod stress;
 use crate::error::SolverError;
 use crate::model::{Model, Particle, PlasticState, StepParams};
 use crate::physics::regression::ParticleBins;
+use crate::physics::shape::with_stencil_size;
 use crate::physics::ContactTally;
 use crate::solver::Solver;
 use crate::step::{stages, Stage};
@@ -27,12 +28,21 @@ pub struct CpuSolver {
     /// The sparse layout's slot tags and overflow word per node
     /// (model::NodeSlots); empty in the dense layout.
     pub(crate) tags: Vec<u32>,
+    /// The sparse layout's slot of each particle's field at each node of its
+    /// stencil (N² a particle, [`grid::NO_SLOT`] where the node overflowed
+    /// without it), found by P2G and read by the gathers of the same step,
+    /// before the particles move (`slots_found` says so); empty in the dense
+    /// layout.
+    pub(crate) particle_slots: Vec<u8>,
+    /// The sparse layout's record of each particle's stencil, by
+    /// claim_slots: its first node and its field's slot tag
+    /// ([`grid::OUTSIDE`] outside the grid); empty in the dense layout.
+    pub(crate) particle_stencils: Vec<[u32; 2]>,
+    pub(crate) slots_found: bool,
     /// One grid-sized buffer per thread: copy t > 0 takes thread t's
-    /// scatters (the first thread adds into `nodes`), copy 0 the gathers'
-    /// packed node rates (`node_rates`); and the box each copy's last scatter
-    /// wrote (`dirty[0]` stays empty).
+    /// scatters (the first thread adds into `nodes`) and is all zeros
+    /// between them, copy 0 the gathers' packed node rates (`node_rates`).
     pub(crate) scratch: Vec<Vec<f32>>,
-    pub(crate) dirty: Vec<grid::Region>,
     /// The nodes touched since the last reset (everything outside is zero).
     pub(crate) active: grid::Region,
     pub(crate) step_params: StepParams,
@@ -72,8 +82,18 @@ impl CpuSolver {
             } else {
                 Vec::new()
             },
+            particle_slots: if model.config.sparse {
+                vec![grid::NO_SLOT; model.particles.len() * with_stencil_size!(model.config.shape, N => N * N)]
+            } else {
+                Vec::new()
+            },
+            slots_found: false,
+            particle_stencils: if model.config.sparse {
+                vec![grid::OUTSIDE; model.particles.len()]
+            } else {
+                Vec::new()
+            },
             scratch: (0..threads).map(|_| vec![0.0; len]).collect(),
-            dirty: vec![grid::Region::EMPTY; threads],
             active: grid::Region::EMPTY,
             step_params: model.step_params(0.0),
             tally: ContactTally::default(),

@@ -1,7 +1,7 @@
 //! Particle → grid scatters: `p2g` (mass, momentum, contact quantities, and the
 //! internal force for USL methods) and `grid_forces` (internal force alone).
 
-use super::grid::{stencil_slots, NodeBox, Region};
+use super::grid::{slot_weight, NodeBox, Region};
 use super::stress::{cell_offset, force_stress, velocity_gradient};
 use super::CpuSolver;
 use crate::model::{cell, node, particle_group, NodeSlots, Particle, KIND_PLASTIC, KIND_RIGID};
@@ -13,50 +13,58 @@ use rayon::prelude::*;
 impl CpuSolver {
     /// Each thread scatters a fixed slice of particles: the first into the
     /// grid itself, thread t > 0 into scratch copy t (copy 0 holds the gathers'
-    /// node rates), which is zero outside the box its last scatter touched; then
-    /// the copies are added to the grid node by node in thread order. The sums
+    /// node rates), which is all zeros; then the copies are added to the grid
+    /// node by node in thread order, and zeroed as they are read (one pass
+    /// over them, not two: the bodies bench case's copies are 5 MB). The sums
     /// are therefore the same for a given thread count, and with one thread
-    /// there is nothing to clear or add.
-    fn scatter(&mut self, add: impl Fn(&Particle, &mut [f32], &mut Region) + Sync) {
+    /// there is nothing to add. `add` gets each particle's index too.
+    fn scatter(&mut self, add: impl Fn(usize, &Particle, &mut [f32], &mut Region) + Sync) {
         let (nx, len) = (self.model.params.nodes_x as usize, self.node_len());
         let n_threads = self.scratch.len();
         let chunk = self.particles.len().div_ceil(n_threads).max(1);
         let particles = &self.particles;
-        let slice = |t: usize| &particles[(t * chunk).min(particles.len())..((t + 1) * chunk).min(particles.len())];
-        let own = self.scratch[1..]
-            .iter_mut()
-            .zip(self.dirty[1..].iter_mut())
-            .map(|(b, d)| (b.as_mut_slice(), Some(d)));
-        let targets: Vec<(&mut [f32], Option<&mut Region>)> = std::iter::once((self.nodes.as_mut_slice(), None)).chain(own).collect();
+        let range = |t: usize| (t * chunk).min(particles.len())..((t + 1) * chunk).min(particles.len());
+        let (grid, scratch) = (&mut self.nodes, &mut self.scratch[1..]);
+        let targets: Vec<&mut [f32]> = std::iter::once(grid.as_mut_slice())
+            .chain(scratch.iter_mut().map(|b| b.as_mut_slice()))
+            .collect();
         let regions: Vec<Region> = targets
             .into_par_iter()
             .enumerate()
-            .map(|(t, (buf, dirty))| {
-                if let Some(d) = &dirty {
-                    d.zero(buf, nx, len);
-                }
+            .map(|(t, buf)| {
                 let mut region = Region::EMPTY;
-                for p in slice(t) {
-                    add(p, buf, &mut region);
-                }
-                if let Some(d) = dirty {
-                    *d = region;
+                for i in range(t) {
+                    add(i, &particles[i], buf, &mut region);
                 }
                 region
             })
             .collect();
         let copies = regions[1..].iter().fold(Region::EMPTY, |a, &b| a.union(b));
-        let scratch = &self.scratch[1..];
-        copies.rows(&mut self.nodes, nx, len).for_each(|(first, out)| {
-            let base = first * len;
-            for (k, o) in out.iter_mut().enumerate() {
-                let mut s = *o;
-                for buf in scratch {
-                    s += buf[base + k];
+        if !copies.is_empty() {
+            // Each grid row of the copies' box, with the same row of every copy.
+            let (row_len, span) = (nx * len, copies.i0 * len..copies.i1 * len);
+            let rows = copies.j0 * row_len..copies.j1 * row_len;
+            let mut theirs: Vec<_> = scratch.iter_mut().map(|b| b[rows.clone()].chunks_mut(row_len)).collect();
+            let pairs: Vec<(&mut [f32], Vec<&mut [f32]>)> = grid[rows]
+                .chunks_mut(row_len)
+                .map(|row| {
+                    (
+                        &mut row[span.clone()],
+                        theirs.iter_mut().map(|c| &mut c.next().expect("a row a copy")[span.clone()]).collect(),
+                    )
+                })
+                .collect();
+            pairs.into_par_iter().for_each(|(out, mut theirs)| {
+                for (k, o) in out.iter_mut().enumerate() {
+                    let mut s = *o;
+                    for buf in theirs.iter_mut() {
+                        s += buf[k];
+                        buf[k] = 0.0;
+                    }
+                    *o = s;
                 }
-                *o = s;
-            }
-        });
+            });
+        }
         self.active = self.active.union(copies).union(regions[0]);
     }
 
@@ -89,12 +97,14 @@ impl CpuSolver {
         let sc = self.model.config.scatter;
         let materials = self.model.materials.clone();
         let rigid_v = self.step_params.field_velocity;
-        // The scatter borrows the solver; the cell sums and tags are only read.
+        if SPARSE {
+            self.find_slots::<N>();
+        }
+        // The scatter borrows the solver; the cell sums and slots are only read.
         let cells = std::mem::take(&mut self.cells);
-        let tags = std::mem::take(&mut self.tags);
-        let slots = NodeSlots::new(&params, &tags);
+        let found = std::mem::take(&mut self.particle_slots);
         let plastic = FORCES && self.model.config.plastic;
-        self.scatter(|p, buf, region| {
+        self.scatter(|pi, p, buf, region| {
             let Some(st) = frame.stencil::<N>(p) else {
                 return;
             };
@@ -121,51 +131,46 @@ impl CpuSolver {
             };
             let mv = Vec4::new(m, m * v[0], m * v[1], 0.0);
             let (fy_x, fy_y) = if forces { (-vol * s[2], -vol * s[1]) } else { (0.0, 0.0) };
+            let vol_v = if sc.volume { vol } else { 0.0 };
+            let vol_g = if sc.gradient { vol } else { 0.0 };
             let field = p.field as usize;
-            let (mut nodes, at) = if SPARSE {
-                (
-                    NodeBox::<N, S>::slots(buf, st.base, frame.nx, nf),
-                    stencil_slots::<N>(&slots, st.base, frame.nx, p.field, group),
-                )
+            let (mut nodes, at): (_, &[u8]) = if SPARSE {
+                (NodeBox::<N, S>::slots(buf, st.base, frame.nx, nf), &found[pi * N * N..][..N * N])
             } else {
-                (NodeBox::<N, S>::new(buf, st.base, frame.nx, nf, field), [[None; N]; N])
+                (NodeBox::<N, S>::new(buf, st.base, frame.nx, nf, field), &[])
             };
             for b in 0..N {
                 let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
                 for a in 0..N {
                     let (w, gx, gy) = (st.w[0][a] * wy, st.dw[0][a] * wy, st.w[0][a] * dwy);
-                    let q = if SPARSE {
-                        // An overflowed node without this field: left out, and counted.
-                        let Some(slot) = at[b][a] else {
-                            continue;
-                        };
-                        nodes.get_slot_mut(a, b, slot)
+                    let (q, w, gx, gy) = if SPARSE {
+                        // An overflowed node without this field (counted in
+                        // claim_slots) gets zeros added to its slot 0.
+                        let (slot, keep) = slot_weight(at[b * N + a]);
+                        (nodes.get_slot_mut(a, b, slot), w * keep, gx * keep, gy * keep)
                     } else {
-                        nodes.get_mut(a, b)
+                        (nodes.get_mut(a, b), w, gx, gy)
                     };
                     let q4 = Vec4::from_slice(&q[..4]) + mv * w + fx * gx + fy * gy;
                     q4.write_to_slice(&mut q[..4]);
-                    if FORCES {
-                        q[node::FY] += gx * fy_x + gy * fy_y;
-                    }
+                    let f_y = if FORCES { gx * fy_x + gy * fy_y } else { 0.0 };
                     if S == node::STRIDE_CONTACT {
-                        if sc.volume {
-                            q[node::VOL] += w * vol;
-                        }
-                        if sc.gradient {
-                            q[node::GX] += gx * vol;
-                            q[node::GY] += gy * vol;
-                        }
+                        // (FY, VOL, GX, GY) in four lanes; zeros added where
+                        // the scene needs no such quantity.
+                        let hi = Vec4::from_slice(&q[node::FY..node::FY + 4]) + Vec4::new(f_y, w * vol_v, gx * vol_g, gy * vol_g);
+                        hi.write_to_slice(&mut q[node::FY..node::FY + 4]);
                         if sc.vector {
                             q[node::CX] += w * m * c[0];
                             q[node::CY] += w * m * c[1];
                         }
+                    } else if FORCES {
+                        q[node::FY] += f_y;
                     }
                 }
             }
         });
         self.cells = cells;
-        self.tags = tags;
+        self.particle_slots = found;
     }
 
     pub fn grid_forces(&mut self) {
@@ -183,7 +188,7 @@ impl CpuSolver {
         let slots = NodeSlots::new(&params, &tags);
         let plastic = self.model.config.plastic;
         // The scatter zeroes its buffers and adds into the grid: keep the grid.
-        self.scatter(|p, buf, region| {
+        self.scatter(|_, p, buf, region| {
             if materials[p.material as usize].kind == KIND_RIGID {
                 return;
             }

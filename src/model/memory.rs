@@ -38,7 +38,8 @@ pub struct MemoryEstimate {
     /// One snapshot image, in bytes (0 without snapshots).
     pub snapshot_bytes: u64,
     /// Host memory of the CPU path: the particles of the model, the solver and
-    /// an output read-back, the grid and one scratch grid per thread, history, image.
+    /// an output read-back (and in the sparse layout each particle's stencil
+    /// and slots), the grid and one scratch grid per thread, history, image.
     pub cpu_bytes: u64,
     /// Device buffers of the GPU path (particles, nodes, contact node list).
     pub gpu_device_bytes: u64,
@@ -310,8 +311,20 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
         0
     };
     let extra = history_bytes.saturating_add(snapshot_bytes);
+    // The CPU path's sparse layout records each particle's stencil (first
+    // node and tag, 8 B) and its slot at each stencil node (1 B a node).
+    let stencil_nodes = match scene.run.shape {
+        crate::scene::ShapeFunction::Linear => 4,
+        crate::scene::ShapeFunction::Ugimp => 9,
+    };
+    let sparse_particle_bytes = if sparse_slots.is_some() {
+        particles.saturating_mul(8 + stencil_nodes)
+    } else {
+        0
+    };
     let cpu_bytes = particle_bytes
         .saturating_mul(3)
+        .saturating_add(sparse_particle_bytes)
         .saturating_add(grid_bytes.saturating_mul(1 + threads))
         .saturating_add(extra);
     // The contact list, and with regression normals the particle bins

@@ -254,6 +254,32 @@ impl<'a> NodeSlots<'a> {
         let t = slot_tag(field, group);
         self.tags[node * (self.k + 1)..][..self.k].iter().position(|&x| x == t)
     }
+    /// [`slot`](Self::slot) of a tag (model::slot_tag), comparing `L` tags at
+    /// once (4, 8 or 16, at least the node's slots) instead of stopping at
+    /// the first match: no branch on where the field is. The lanes past the
+    /// node's slots (its overflow word, the next node's tags) are masked off.
+    #[inline(always)]
+    pub fn slot_of_tag<const L: usize>(&self, node: usize, tag: u32) -> Option<usize> {
+        debug_assert!(self.k <= L && !self.tags.is_empty());
+        let o = node * (self.k + 1);
+        let mut hits = 0u32;
+        match self.tags.get(o..o + L) {
+            Some(r) => {
+                let r: &[u32; L] = r.try_into().expect("L tags");
+                for (l, &t) in r.iter().enumerate() {
+                    hits |= ((t == tag) as u32) << l;
+                }
+            }
+            // The buffer's last nodes.
+            None => {
+                for (l, &t) in self.tags[o..o + self.k].iter().enumerate() {
+                    hits |= ((t == tag) as u32) << l;
+                }
+            }
+        }
+        hits &= (1u32 << self.k) - 1;
+        (hits != 0).then(|| hits.trailing_zeros() as usize)
+    }
     /// The group of the field in `slot` (`None`: empty).
     #[inline(always)]
     pub fn group(&self, node: usize, slot: usize) -> Option<usize> {
