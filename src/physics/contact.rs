@@ -294,6 +294,9 @@ pub struct Side {
 }
 
 impl Side {
+    // Inlined: called, its result went through the stack, and reading it
+    // back was 30% of read_node's time (a store-forwarding stall).
+    #[inline(always)]
     pub fn read(q: &[f32]) -> Side {
         Side {
             m: q[node::MASS],
