@@ -2,9 +2,9 @@
 //! positions) and `stress_g2p` (USL−: the stress update and G2P from one
 //! gather, before the particles move).
 
-use super::grid::{slot_weight, NodeBoxRef, RATES};
+use super::grid::{slot_weight, NodeBoxRef, OUTSIDE, RATES};
 use super::CpuSolver;
-use crate::model::{particle_group, Particle, KIND_RIGID};
+use crate::model::{particle_group, slot_tag, Particle, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, stress};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::{Vec4, Vec4Swizzles};
@@ -43,67 +43,79 @@ impl CpuSolver {
         let hi = [lo[0] + params.cell_x * params.cells_x as f32, lo[1] + params.cell_y * params.cells_y as f32];
         let reach = [params.cell_x, params.cell_y];
         let rates = &self.scratch[0];
-        let outside = self
-            .particles
-            .par_iter_mut()
-            .enumerate()
-            .map(|(pi, p)| {
-                let mat = &materials[p.material as usize];
-                let group = particle_group(&params, materials, p);
-                if mat.kind == KIND_RIGID {
-                    let v = fv[group];
-                    p.v = [v[0], v[1]];
-                    p.u[0] += dt * v[0];
-                    p.u[1] += dt * v[1];
-                } else if let Some(st) = frame.stencil::<N>(p) {
-                    let field = p.field as usize;
-                    // (vn_x, vn_y, a_x, a_y): the node velocities and
-                    // accelerations weighted by S, in four lanes.
-                    let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
-                    let stencil_nodes = if SPARSE {
-                        NodeBoxRef::<N, RATES>::slots(rates, st.base, frame.nx, nf)
-                    } else {
-                        NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field)
-                    };
-                    // P2G found the slots at these positions.
-                    let at: &[u8] = if SPARSE { &found[pi * N * N..][..N * N] } else { &[] };
-                    for b in 0..N {
-                        let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
-                        for i in 0..N {
-                            let r = if SPARSE {
-                                // Zero where the node overflowed without the field.
-                                let (slot, keep) = slot_weight(at[b * N + i]);
-                                Vec4::from_array(*stencil_nodes.get_slot(i, b, slot)) * keep
-                            } else {
-                                Vec4::from_array(*stencil_nodes.get(i, b))
-                            };
-                            va += r * (st.w[0][i] * wy);
-                            if STRESS {
-                                // ∇v: (vx gx, vx gy, vy gx, vy gy).
-                                let (gx, gy) = (st.dw[0][i] * wy, st.w[0][i] * dwy);
-                                l += r.xxyy() * Vec4::new(gx, gy, gx, gy);
-                            }
+        // In the sparse layout each particle's new stencil for the next
+        // claim_slots, recorded while the particle is at hand.
+        let tagged = |p: &Particle, group: usize| {
+            frame
+                .stencil_base::<N>(p)
+                .map_or(OUTSIDE, |b| [b[1] as u32 * frame.nx as u32 + b[0] as u32, slot_tag(p.field, group)])
+        };
+        let advance = |pi: usize, p: &mut Particle, record: Option<&mut [u32; 2]>| {
+            let mat = &materials[p.material as usize];
+            let group = particle_group(&params, materials, p);
+            if mat.kind == KIND_RIGID {
+                let v = fv[group];
+                p.v = [v[0], v[1]];
+                p.u[0] += dt * v[0];
+                p.u[1] += dt * v[1];
+            } else if let Some(st) = frame.stencil::<N>(p) {
+                let field = p.field as usize;
+                // (vn_x, vn_y, a_x, a_y): the node velocities and
+                // accelerations weighted by S, in four lanes.
+                let (mut va, mut l) = (Vec4::ZERO, Vec4::ZERO);
+                let stencil_nodes = if SPARSE {
+                    NodeBoxRef::<N, RATES>::slots(rates, st.base, frame.nx, nf)
+                } else {
+                    NodeBoxRef::<N, RATES>::new(rates, st.base, frame.nx, nf, field)
+                };
+                // P2G found the slots at these positions.
+                let at: &[u8] = if SPARSE { &found[pi * N * N..][..N * N] } else { &[] };
+                for b in 0..N {
+                    let (wy, dwy) = (st.w[1][b], st.dw[1][b]);
+                    for i in 0..N {
+                        let r = if SPARSE {
+                            // Zero where the node overflowed without the field.
+                            let (slot, keep) = slot_weight(at[b * N + i]);
+                            Vec4::from_array(*stencil_nodes.get_slot(i, b, slot)) * keep
+                        } else {
+                            Vec4::from_array(*stencil_nodes.get(i, b))
+                        };
+                        va += r * (st.w[0][i] * wy);
+                        if STRESS {
+                            // ∇v: (vx gx, vx gy, vy gx, vy gy).
+                            let (gx, gy) = (st.dw[0][i] * wy, st.w[0][i] * dwy);
+                            l += r.xxyy() * Vec4::new(gx, gy, gx, gy);
                         }
                     }
-                    let (va, l) = (va.to_array(), l.to_array());
-                    let (vn, a) = ([va[0], va[1]], [va[2], va[3]]);
-                    if STRESS {
-                        p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
-                        p.stress = stress(mat, p.disp_grad);
-                    }
-                    for k in 0..2 {
-                        p.v[k] = flip * (p.v[k] + dt * a[k]) + (1.0 - flip) * vn[k];
-                        p.u[k] += dt * vn[k];
-                    }
                 }
-                if particle_ok(p, lo, hi, dt, reach) {
-                    usize::MAX
-                } else {
-                    pi
+                let (va, l) = (va.to_array(), l.to_array());
+                let (vn, a) = ([va[0], va[1]], [va[2], va[3]]);
+                if STRESS {
+                    p.disp_grad = advance_disp_grad(p.disp_grad, l, dt);
+                    p.stress = stress(mat, p.disp_grad);
                 }
-            })
-            .min()
-            .unwrap_or(usize::MAX);
+                for k in 0..2 {
+                    p.v[k] = flip * (p.v[k] + dt * a[k]) + (1.0 - flip) * vn[k];
+                    p.u[k] += dt * vn[k];
+                }
+            }
+            if let Some(r) = record {
+                *r = tagged(p, group);
+            }
+            if particle_ok(p, lo, hi, dt, reach) {
+                usize::MAX
+            } else {
+                pi
+            }
+        };
+        let outside = if SPARSE {
+            let moved = self.particles.par_iter_mut().zip(self.particle_stencils.par_iter_mut()).enumerate();
+            moved.map(|(pi, (p, r))| advance(pi, p, Some(r))).min()
+        } else {
+            self.particles.par_iter_mut().enumerate().map(|(pi, p)| advance(pi, p, None)).min()
+        }
+        .unwrap_or(usize::MAX);
+        self.stencils_recorded = SPARSE;
         if outside != usize::MAX && self.fault.is_none() {
             self.fault = Some(outside as u32);
         }

@@ -331,55 +331,56 @@ impl CpuSolver {
         // exclusively for the pass.
         let tags: &[AtomicU32] = unsafe { &*(self.tags.as_mut_slice() as *mut [u32] as *const [AtomicU32]) };
         let overflowed = AtomicU64::new(0);
+        if !self.stencils_recorded {
+            let stencils = self.particles.par_iter().zip(self.particle_stencils.par_iter_mut());
+            stencils.for_each(|(p, out)| {
+                let tag = slot_tag(p.field, particle_group(&params, materials, p));
+                *out = frame
+                    .stencil_base::<N>(p)
+                    .map_or(OUTSIDE, |b| [b[1] as u32 * frame.nx as u32 + b[0] as u32, tag]);
+            });
+            self.stencils_recorded = true;
+        }
         // Neighbouring particles of a body often share a stencil: a particle
         // whose stencil and field are the last one's (in its chunk) has
         // nothing to claim.
-        self.particles
-            .par_chunks(CLAIM_CHUNK)
-            .zip(self.particle_stencils.par_chunks_mut(CLAIM_CHUNK))
-            .for_each(|(chunk, stencils)| {
-                let mut last = (usize::MAX, 0u32);
-                for (p, out) in chunk.iter().zip(stencils) {
-                    let Some(st) = frame.stencil::<N>(p) else {
-                        *out = OUTSIDE;
-                        continue;
-                    };
-                    let tag = slot_tag(p.field, particle_group(&params, materials, p));
-                    let first = st.base[1] as usize * frame.nx + st.base[0] as usize;
-                    *out = [first as u32, tag];
-                    if last == (first, tag) {
-                        continue;
-                    }
-                    last = (first, tag);
-                    for b in 0..N {
-                        for a in 0..N {
-                            let row = &tags[(first + b * frame.nx + a) * words..][..words];
-                            let mut t = tag;
-                            for slot in &row[..k] {
-                                // Most particles find their field there already: a
-                                // load, not a read-modify-write (a compare-exchange loop).
-                                let seen = slot.load(Ordering::Relaxed);
-                                if seen == t {
-                                    t = 0;
-                                    break;
-                                }
-                                if seen > t {
-                                    continue;
-                                }
-                                let old = slot.fetch_max(t, Ordering::Relaxed);
-                                if old == t || old == 0 {
-                                    t = 0;
-                                    break;
-                                }
-                                t = t.min(old);
+        self.particle_stencils.par_chunks(CLAIM_CHUNK).for_each(|stencils| {
+            let mut last = OUTSIDE;
+            for &st in stencils {
+                if st == OUTSIDE || st == last {
+                    continue;
+                }
+                last = st;
+                let (first, tag) = (st[0] as usize, st[1]);
+                for b in 0..N {
+                    for a in 0..N {
+                        let row = &tags[(first + b * frame.nx + a) * words..][..words];
+                        let mut t = tag;
+                        for slot in &row[..k] {
+                            // Most particles find their field there already: a
+                            // load, not a read-modify-write (a compare-exchange loop).
+                            let seen = slot.load(Ordering::Relaxed);
+                            if seen == t {
+                                t = 0;
+                                break;
                             }
-                            if t != 0 && row[k].fetch_max(1, Ordering::Relaxed) == 0 {
-                                overflowed.fetch_add(1, Ordering::Relaxed);
+                            if seen > t {
+                                continue;
                             }
+                            let old = slot.fetch_max(t, Ordering::Relaxed);
+                            if old == t || old == 0 {
+                                t = 0;
+                                break;
+                            }
+                            t = t.min(old);
+                        }
+                        if t != 0 && row[k].fetch_max(1, Ordering::Relaxed) == 0 {
+                            overflowed.fetch_add(1, Ordering::Relaxed);
                         }
                     }
                 }
-            });
+            }
+        });
         self.tally.slot_overflow_nodes += overflowed.into_inner();
     }
 

@@ -38,6 +38,9 @@ pub struct CpuSolver {
     /// claim_slots: its first node and its field's slot tag
     /// ([`grid::OUTSIDE`] outside the grid); empty in the dense layout.
     pub(crate) particle_stencils: Vec<[u32; 2]>,
+    /// The gathers record them as they move the particles; claim_slots
+    /// works them out from the particles where none has yet.
+    pub(crate) stencils_recorded: bool,
     pub(crate) slots_found: bool,
     /// One grid-sized buffer per thread: copy t > 0 takes thread t's
     /// scatters (the first thread adds into `nodes`) and is all zeros
@@ -88,6 +91,7 @@ impl CpuSolver {
                 Vec::new()
             },
             slots_found: false,
+            stencils_recorded: false,
             particle_stencils: if model.config.sparse {
                 vec![grid::OUTSIDE; model.particles.len()]
             } else {

@@ -119,15 +119,29 @@ impl GridFrame {
         ]
     }
 
+    /// The particle's position in cells from the origin; `None` outside the
+    /// region the ghost layer covers.
+    #[inline(always)]
+    fn cells_from_origin(&self, p: &Particle) -> Option<[f32; 2]> {
+        let x = p.position();
+        let xi = [(x[0] - self.origin[0]) * self.inv_h[0], (x[1] - self.origin[1]) * self.inv_h[1]];
+        (xi[0] >= -0.5 && xi[0] < self.cells[0] + 0.5 && xi[1] >= -0.5 && xi[1] < self.cells[1] + 0.5).then_some(xi)
+    }
+
+    /// [`stencil`](Self::stencil)'s `base` alone, without the weights.
+    #[inline(always)]
+    pub fn stencil_base<const N: usize>(&self, p: &Particle) -> Option<[i32; 2]> {
+        let xi = self.cells_from_origin(p)?;
+        // +1: node index 0 is the ghost node left of the origin; uGIMP's
+        // first node is the one below the nearest, as in ugimp_weights.
+        Some(xi.map(|x| if N == 2 { floor(x) as i32 + 1 } else { (floor(x + 0.5) - 1.0) as i32 + 1 }))
+    }
+
     /// The stencil of the shape `N` names (2 linear, 3 uGIMP) at a particle;
     /// `None` when the particle is outside the region the ghost layer covers.
     #[inline(always)]
     pub fn stencil<const N: usize>(&self, p: &Particle) -> Option<StencilN<N>> {
-        let x = p.position();
-        let xi = [(x[0] - self.origin[0]) * self.inv_h[0], (x[1] - self.origin[1]) * self.inv_h[1]];
-        if !(xi[0] >= -0.5 && xi[0] < self.cells[0] + 0.5 && xi[1] >= -0.5 && xi[1] < self.cells[1] + 0.5) {
-            return None;
-        }
+        let xi = self.cells_from_origin(p)?;
         let mut st = StencilN::<N> {
             base: [0; 2],
             w: [[0.0; N]; 2],
@@ -212,6 +226,35 @@ fn ugimp_side(xi: Vec4, lam: Vec4, inv_lam: Vec4) -> (Vec4, Vec4) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `stencil_base` (what claim_slots and the gathers record) is the base
+    /// `stencil` finds, for both shapes, at positions across the grid and its
+    /// ghost layer, on and around cell and half-cell lines.
+    #[test]
+    fn stencil_base_is_the_stencils_base() {
+        let frame = GridFrame {
+            origin: [-0.013, 0.02],
+            h: [0.003, 0.0025],
+            inv_h: [1.0 / 0.003, 1.0 / 0.0025],
+            cells: [40.0, 50.0],
+            nx: 43,
+        };
+        let mut checked = 0;
+        for k in -40..1700 {
+            for (dx, dy) in [(0.0, 0.0), (1e-6, -1e-6), (0.5, 0.25)] {
+                let xi = [k as f32 * 0.025 + dx, 50.0 - k as f32 * 0.031 + dy];
+                let p = Particle {
+                    x0: [frame.origin[0] + xi[0] * frame.h[0], frame.origin[1] + xi[1] * frame.h[1]],
+                    half: [0.00075, 0.000625],
+                    ..Default::default()
+                };
+                assert_eq!(frame.stencil::<2>(&p).map(|s| s.base), frame.stencil_base::<2>(&p), "linear at {xi:?}");
+                assert_eq!(frame.stencil::<3>(&p).map(|s| s.base), frame.stencil_base::<3>(&p), "uGIMP at {xi:?}");
+                checked += frame.stencil_base::<3>(&p).is_some() as u32;
+            }
+        }
+        assert!(checked > 3000, "{checked} positions inside the grid");
+    }
 
     /// The weights the stencils use (`ugimp_weights`, both axes at once) sum
     /// to one and their derivatives to zero, wherever the particle is and
