@@ -54,14 +54,13 @@ impl CpuSolver {
                     )
                 })
                 .collect();
-            pairs.into_par_iter().for_each(|(out, mut theirs)| {
-                for (k, o) in out.iter_mut().enumerate() {
-                    let mut s = *o;
-                    for buf in theirs.iter_mut() {
-                        s += buf[k];
-                        buf[k] = 0.0;
+            pairs.into_par_iter().for_each(|(out, theirs)| {
+                // Copy by copy, in thread order: each node's sum is the same.
+                for copy in theirs {
+                    for (o, c) in out.iter_mut().zip(copy.iter_mut()) {
+                        *o += *c;
+                        *c = 0.0;
                     }
-                    *o = s;
                 }
             });
         }
