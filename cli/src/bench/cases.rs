@@ -8,9 +8,9 @@
 //!   Coulomb friction μ = 0.3 and the floor's normal specified, USL−, uGIMP,
 //!   2 × 2 particles per cell, CFL 0.25. Two fields.
 //! - `bodies`: the contact case with its block cut into 40 × 25 = 1,000
-//!   tiles, each its own body and velocity field (`fields = "body"`, 8 tagged
-//!   slots a node), Coulomb μ = 0.3 between the tiles with regression normals
-//!   (the default) and against the floor as in `contact`. 1,001 fields.
+//!   tiles, each its own body and velocity field (`fields = "body"`, 4 tagged
+//!   slots a node), Coulomb μ = 0.3 between the tiles with `avggrad` normals
+//!   and against the floor as in `contact`. 1,001 fields.
 //!
 //! The block is sized so that the scene holds about the requested number of
 //! particles (floor included); the grid is the block's box plus two cells on
@@ -30,9 +30,9 @@ pub enum Case {
     Single,
     /// An elastic block on a rigid floor, Coulomb contact (two fields).
     Contact,
-    /// The contact case's block cut into `BODIES` tiles, each its own body and
+    /// The contact case's block cut into `BODY_TILES` tiles, each its own body and
     /// velocity field (`fields = "body"`, `BODY_SLOTS` tagged slots a node),
-    /// Coulomb contact between the tiles (regression normals, the default)
+    /// Coulomb contact between the tiles (`avggrad` normals)
     /// and against the floor.
     Bodies,
 }
