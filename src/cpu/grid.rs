@@ -315,7 +315,8 @@ impl CpuSolver {
     /// the nodes its stencil reaches by an atomic-max cascade (model::slot_tag),
     /// which leaves each node's lowest fields in ascending order whatever the
     /// order the particles come in; a field that finds every slot taken by
-    /// lower ones marks the node as overflowed, counted once.
+    /// lower ones marks the node as overflowed, counted once. The stencils
+    /// come from `particle_stencils`, which the last gather wrote.
     pub fn claim_slots(&mut self) {
         with_stencil_size!(self.model.config.shape, N => self.claim_slots_n::<N>())
     }

@@ -30,18 +30,19 @@ pub struct CpuSolver {
     pub(crate) tags: Vec<u32>,
     /// The sparse layout's slot of each particle's field at each node of its
     /// stencil (N² a particle, [`grid::NO_SLOT`] where the node overflowed
-    /// without it), found by P2G and read by the gathers of the same step,
-    /// before the particles move (`slots_found` says so); empty in the dense
-    /// layout.
+    /// without it), found by P2G (`find_slots`) and read by the gathers of
+    /// the same step, before the particles move (`slots_found` says so);
+    /// empty in the dense layout.
     pub(crate) particle_slots: Vec<u8>,
-    /// The sparse layout's record of each particle's stencil, by
-    /// claim_slots: its first node and its field's slot tag
-    /// ([`grid::OUTSIDE`] outside the grid); empty in the dense layout.
-    pub(crate) particle_stencils: Vec<[u32; 2]>,
-    /// The gathers record them as they move the particles; claim_slots
-    /// works them out from the particles where none has yet.
-    pub(crate) stencils_recorded: bool,
     pub(crate) slots_found: bool,
+    /// The sparse layout's record of each particle's stencil: its first node
+    /// and its field's slot tag ([`grid::OUTSIDE`] outside the grid), which
+    /// claim_slots and find_slots read instead of the particles; empty in the
+    /// dense layout. The gathers write it as they move the particles;
+    /// claim_slots works it out from the particles where no gather has yet
+    /// (`stencils_recorded`).
+    pub(crate) particle_stencils: Vec<[u32; 2]>,
+    pub(crate) stencils_recorded: bool,
     /// One grid-sized buffer per thread: copy t > 0 takes thread t's
     /// scatters (the first thread adds into `nodes`) and is all zeros
     /// between them, copy 0 the gathers' packed node rates (`node_rates`).
