@@ -14,7 +14,7 @@ impl CpuSolver {
     /// Each thread scatters a fixed slice of particles: the first into the
     /// grid itself, thread t > 0 into scratch copy t (copy 0 holds the gathers'
     /// node rates), which is all zeros; then the copies are added to the grid
-    /// node by node in thread order, and zeroed as they are read (one pass
+    /// one after another in thread order, each zeroed as it is read (one pass
     /// over them, not two: the bodies bench case's copies are 5 MB). The sums
     /// are therefore the same for a given thread count, and with one thread
     /// there is nothing to add. `add` gets each particle's index too.
