@@ -66,6 +66,29 @@ fn cpu_table_fields() {
     }
 }
 
+/// The bodies case runs `claim_slots`, which the stage table must show with
+/// the rest: the table's columns are the stages a result ran, and its stage
+/// sum is every timed stage.
+#[test]
+fn cpu_table_shows_every_stage_of_the_bodies_case() {
+    let m = model(Case::Bodies, 4000);
+    let r = bench::bench(&m, &Target::Cpu, Case::Bodies.name(), &OPTS).unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<&str> = r.stages.iter().map(|s| s.0).collect();
+    assert_eq!(
+        names,
+        ["reset_grid", "claim_slots", "p2g", "contact_correct", "update_momenta", "grid_bc", "stress_g2p"]
+    );
+    let table = bench::format_table(std::slice::from_ref(&r));
+    let header = table.lines().find(|l| l.starts_with("| case | backend | particles")).expect("a stage table");
+    for s in &names {
+        assert!(header.contains(&format!(" {s} |")), "{s} missing from {header}");
+    }
+    assert!(!header.contains("update_stress") && !header.contains("grid_forces"), "{header}");
+    let row = table.lines().last().expect("a stage row");
+    let sum: f64 = r.stages.iter().map(|s| s.1).sum::<f64>() * 1e3;
+    assert!(row.contains(&format!(" {sum:.3} |")), "sum {sum:.3} ms not in {row}");
+}
+
 #[test]
 fn gpu_table_fields() {
     let Some(ctx) = gpu_or_skip(&GpuOptions {
