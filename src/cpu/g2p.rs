@@ -2,9 +2,9 @@
 //! positions) and `stress_g2p` (USL−: the stress update and G2P from one
 //! gather, before the particles move).
 
-use super::grid::{slot_weight, NodeBoxRef, OUTSIDE, RATES};
+use super::grid::{slot_weight, stencil_record, NodeBoxRef, RATES};
 use super::CpuSolver;
-use crate::model::{particle_group, slot_tag, Particle, KIND_RIGID};
+use crate::model::{particle_group, Particle, KIND_RIGID};
 use crate::physics::materials::{advance_disp_grad, stress};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use glam::{Vec4, Vec4Swizzles};
@@ -43,13 +43,6 @@ impl CpuSolver {
         let hi = [lo[0] + params.cell_x * params.cells_x as f32, lo[1] + params.cell_y * params.cells_y as f32];
         let reach = [params.cell_x, params.cell_y];
         let rates = &self.scratch[0];
-        // In the sparse layout each particle's new stencil for the next
-        // claim_slots, recorded while the particle is at hand.
-        let tagged = |p: &Particle, group: usize| {
-            frame
-                .stencil_base::<N>(p)
-                .map_or(OUTSIDE, |b| [b[1] as u32 * frame.nx as u32 + b[0] as u32, slot_tag(p.field, group)])
-        };
         let advance = |pi: usize, p: &mut Particle, record: Option<&mut [u32; 2]>| {
             let mat = &materials[p.material as usize];
             let group = particle_group(&params, materials, p);
@@ -99,8 +92,10 @@ impl CpuSolver {
                     p.u[k] += dt * vn[k];
                 }
             }
+            // In the sparse layout the particle's new stencil for the next
+            // claim_slots, recorded while the particle is at hand.
             if let Some(r) = record {
-                *r = tagged(p, group);
+                *r = stencil_record::<N>(&frame, p, group);
             }
             if particle_ok(p, lo, hi, dt, reach) {
                 usize::MAX

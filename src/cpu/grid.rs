@@ -2,7 +2,7 @@
 //! boundary conditions that the stress update reads through.
 
 use super::CpuSolver;
-use crate::model::{node, particle_group, slot_tag, NodeSlots, Params, BC_FIXED, BC_FREE, BC_SLIP};
+use crate::model::{node, particle_group, slot_tag, NodeSlots, Params, Particle, BC_FIXED, BC_FREE, BC_SLIP};
 use crate::physics::shape::{with_stencil_size, GridFrame};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
@@ -272,6 +272,16 @@ pub(crate) const NO_SLOT: u8 = u8::MAX;
 /// the grid.
 pub(crate) const OUTSIDE: [u32; 2] = [u32::MAX, 0];
 
+/// A particle's entry in `CpuSolver::particle_stencils`: the first node of
+/// its `N` × `N` stencil and its field's slot tag (`group`: its field's
+/// group), or [`OUTSIDE`].
+#[inline(always)]
+pub(crate) fn stencil_record<const N: usize>(frame: &GridFrame, p: &Particle, group: usize) -> [u32; 2] {
+    frame
+        .stencil_base::<N>(p)
+        .map_or(OUTSIDE, |b| [b[1] as u32 * frame.nx as u32 + b[0] as u32, slot_tag(p.field, group)])
+}
+
 /// The slot of a particle's field (`tag`) at each node of its `N` × `N`
 /// stencil from node `first`, by [b][a] ([`NO_SLOT`] where the node
 /// overflowed without it).
@@ -279,22 +289,15 @@ pub(crate) const OUTSIDE: [u32; 2] = [u32::MAX, 0];
 pub(crate) fn stencil_slots<const N: usize>(slots: &NodeSlots, first: usize, nx: usize, tag: u32) -> [[u8; N]; N] {
     // Loops, not array::from_fn, which was left out of line here (5.8% of
     // the bodies bench case's time).
-    fn lanes<const N: usize, const L: usize>(slots: &NodeSlots, first: usize, nx: usize, tag: u32) -> [[u8; N]; N] {
-        let mut at = [[NO_SLOT; N]; N];
-        for (b, row) in at.iter_mut().enumerate() {
-            for (a, s) in row.iter_mut().enumerate() {
-                if let Some(slot) = slots.slot_of_tag::<L>(first + b * nx + a, tag) {
-                    *s = slot as u8;
-                }
+    let mut at = [[NO_SLOT; N]; N];
+    for (b, row) in at.iter_mut().enumerate() {
+        for (a, s) in row.iter_mut().enumerate() {
+            if let Some(slot) = slots.slot_of_tag(first + b * nx + a, tag) {
+                *s = slot as u8;
             }
         }
-        at
     }
-    match slots.k {
-        0..=4 => lanes::<N, 4>(slots, first, nx, tag),
-        5..=8 => lanes::<N, 8>(slots, first, nx, tag),
-        _ => lanes::<N, 16>(slots, first, nx, tag),
-    }
+    at
 }
 
 /// A stencil node's slot and weight from its [`stencil_slots`] entry: the
@@ -335,10 +338,7 @@ impl CpuSolver {
         if !self.stencils_recorded {
             let stencils = self.particles.par_iter().zip(self.particle_stencils.par_iter_mut());
             stencils.for_each(|(p, out)| {
-                let tag = slot_tag(p.field, particle_group(&params, materials, p));
-                *out = frame
-                    .stencil_base::<N>(p)
-                    .map_or(OUTSIDE, |b| [b[1] as u32 * frame.nx as u32 + b[0] as u32, tag]);
+                *out = stencil_record::<N>(&frame, p, particle_group(&params, materials, p));
             });
             self.stencils_recorded = true;
         }

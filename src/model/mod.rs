@@ -251,15 +251,24 @@ impl<'a> NodeSlots<'a> {
         if self.tags.is_empty() {
             return Some(field as usize);
         }
-        let t = slot_tag(field, group);
-        self.tags[node * (self.k + 1)..][..self.k].iter().position(|&x| x == t)
+        self.slot_of_tag(node, slot_tag(field, group))
     }
-    /// [`slot`](Self::slot) of a tag (model::slot_tag), comparing `L` tags at
-    /// once (4, 8 or 16, at least the node's slots) instead of stopping at
-    /// the first match: no branch on where the field is. The lanes past the
-    /// node's slots (its overflow word, the next node's tags) are masked off.
+    /// The slot that holds `tag` (model::slot_tag) at `node` in the sparse
+    /// layout, comparing 4, 8 or 16 tags at once (the fewest that cover the
+    /// slots) instead of stopping at the first match: no branch on where the
+    /// field is.
     #[inline(always)]
-    pub fn slot_of_tag<const L: usize>(&self, node: usize, tag: u32) -> Option<usize> {
+    pub fn slot_of_tag(&self, node: usize, tag: u32) -> Option<usize> {
+        match self.k {
+            0..=4 => self.slot_in_lanes::<4>(node, tag),
+            5..=8 => self.slot_in_lanes::<8>(node, tag),
+            _ => self.slot_in_lanes::<16>(node, tag),
+        }
+    }
+    /// `slot_of_tag` with `L` ≥ k lanes: those past the node's slots (its
+    /// overflow word, the next node's tags) are masked off.
+    #[inline(always)]
+    fn slot_in_lanes<const L: usize>(&self, node: usize, tag: u32) -> Option<usize> {
         debug_assert!(self.k <= L && !self.tags.is_empty());
         let o = node * (self.k + 1);
         let mut hits = 0u32;
