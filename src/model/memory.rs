@@ -313,7 +313,7 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     let extra = history_bytes.saturating_add(snapshot_bytes);
     // The CPU path's sparse layout records each particle's stencil (first
     // node and tag, 8 B) and its slot at each stencil node (1 B a node).
-    let stencil_nodes = crate::physics::shape::with_stencil_size!(scene.run.shape, N => N * N) as u64;
+    let stencil_nodes = (scene.run.shape.stencil_width() * scene.run.shape.stencil_width()) as u64;
     let sparse_particle_bytes = if sparse_slots.is_some() {
         particles.saturating_mul(8 + stencil_nodes)
     } else {

@@ -60,11 +60,11 @@ macro_rules! with_stencil_size {
     ($shape:expr, $n:ident => $body:expr) => {
         match $shape {
             $crate::scene::ShapeFunction::Linear => {
-                const $n: usize = 2;
+                const $n: usize = $crate::scene::ShapeFunction::Linear.stencil_width();
                 $body
             }
             $crate::scene::ShapeFunction::Ugimp => {
-                const $n: usize = 3;
+                const $n: usize = $crate::scene::ShapeFunction::Ugimp.stencil_width();
                 $body
             }
         }

@@ -82,6 +82,14 @@ impl ShapeFunction {
             ShapeFunction::Ugimp => "uGIMP",
         }
     }
+
+    /// Nodes a particle's stencil spans along each axis.
+    pub const fn stencil_width(self) -> usize {
+        match self {
+            ShapeFunction::Linear => 2,
+            ShapeFunction::Ugimp => 3,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
