@@ -83,3 +83,26 @@ fn stress_g2p(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
         gather(pi, true);
     }
 }
+
+// USL+, USAVG+ (cpu::g2p keep_positions, swap_positions): the displacement
+// each particle had when the step began, so that the re-extrapolation and the
+// second strain update see it there (NairnMPM's UpdateStrainsLast).
+@group(0) @binding(13) var<storage, read_write> kept_positions: array<vec2<f32>>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn keep_positions(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi < params.n_particles {
+        kept_positions[pi] = particles[pi].u;
+    }
+}
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn swap_positions(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let pi = thread_index(gid, nwg);
+    if pi < params.n_particles {
+        let u = particles[pi].u;
+        particles[pi].u = kept_positions[pi];
+        kept_positions[pi] = u;
+    }
+}

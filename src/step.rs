@@ -49,6 +49,14 @@ pub enum Stage {
     GridBc,
     /// Particle velocities (FLIP/PIC blend) and positions from the grid.
     G2p,
+    /// USL+, USAVG+: keep each particle's displacement before G2P moves it.
+    KeepPositions,
+    /// USL+, USAVG+: swap each particle's displacement with the kept one. After
+    /// G2P it puts the particles back where the step began, so that the
+    /// re-extrapolation and the second strain update use the step's shape
+    /// functions (as NairnMPM's UpdateStrainsLast does); at the end of the
+    /// step it puts the moved positions back.
+    SwapPositions,
     /// `UpdateStress` over the whole step and then `G2p`, from one gather of
     /// the same nodes (USL−: the stress update reads the grid at the positions
     /// G2P starts from), so one particle pass instead of two.
@@ -58,7 +66,7 @@ pub enum Stage {
 impl Stage {
     /// One stage of each kind (the parameters are arbitrary), for what is per
     /// kind: the kernels (gpu::kernels::ShaderFile::entry_points).
-    pub const EACH: [Stage; 13] = [
+    pub const EACH: [Stage; 15] = [
         Stage::ResetGrid,
         Stage::ClaimSlots,
         Stage::P2g { forces: false },
@@ -72,6 +80,8 @@ impl Stage {
         Stage::GridBc,
         Stage::G2p,
         Stage::StressG2p,
+        Stage::KeepPositions,
+        Stage::SwapPositions,
     ];
 
     /// The stage's CPU function and its WGSL kernel's entry point: the only
@@ -91,6 +101,8 @@ impl Stage {
             Stage::GridBc => "grid_bc",
             Stage::G2p => "g2p",
             Stage::StressG2p => "stress_g2p",
+            Stage::KeepPositions => "keep_positions",
+            Stage::SwapPositions => "swap_positions",
         }
     }
 }
@@ -145,7 +157,7 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
         Method::UslMinus => s.push(StressG2p),
         Method::Usf => s.push(G2p),
         Method::UslPlus | Method::UsavgPlus => {
-            s.extend([G2p, ResetGrid]);
+            s.extend([KeepPositions, G2p, SwapPositions, ResetGrid]);
             if config.sparse {
                 s.push(ClaimSlots);
             }
@@ -157,6 +169,7 @@ pub fn stages(config: &StepConfig) -> Vec<Stage> {
                 s.push(ContactCorrect(ContactPass::Reextrapolation));
             }
             update(&mut s, if config.method == Method::UslPlus { 1.0 } else { 0.5 });
+            s.push(SwapPositions);
         }
     }
     s

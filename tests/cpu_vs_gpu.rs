@@ -1990,9 +1990,10 @@ fn stage_timings_cover_the_step() {
 }
 
 /// Pipelines are built per distinct (kernel, constants): USAVG+ with contact
-/// runs 13 stages on 10 kernels (reset_grid, p2g and update_stress twice; the
+/// runs 16 stages on 12 kernels (reset_grid, p2g, update_stress and
+/// swap_positions twice, keep_positions once; the
 /// three contact passes on one pipeline, which reads its pass from a uniform;
-/// and the two list builders of the compacted contact pass), 12 with the two
+/// and the two list builders of the compacted contact pass), 14 with the two
 /// variants of region_args where the node kernels sweep the touched box, and
 /// a second solver on the device builds none.
 #[test]
@@ -2001,9 +2002,9 @@ fn one_pipeline_per_distinct_kernel() {
         return;
     };
     let m = two_disks(Method::UsavgPlus, "uGIMP");
-    assert_eq!(stages(&m.config).len(), 13);
+    assert_eq!(stages(&m.config).len(), 16);
     let a = gpu_solver(&ctx, &m);
-    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 10 } else { 8 } + if a.sweeps_region() { 2 } else { 0 };
+    let n = if a.contact_dispatch() == ContactDispatch::Compacted { 12 } else { 10 } + if a.sweeps_region() { 2 } else { 0 };
     assert_eq!(ctx.pipelines_built(), n);
     let _b = gpu_solver(&ctx, &m);
     assert_eq!(ctx.pipelines_built(), n);

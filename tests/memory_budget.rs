@@ -221,7 +221,9 @@ fn a_thousand_bodies_take_four_slots_a_node() {
     assert!(model.config.sparse && model.params.n_slots == 4);
     let nodes = model.n_nodes();
     let particles = model.particles.len();
-    let per_node = (model.device_bytes() - particles * model.bytes_per_particle()) as f64 / nodes as f64;
+    // USL+ and USAVG+ keep each particle's start-of-step displacement (8 B).
+    let kept = if model.config.keeps_positions() { 8 } else { 0 };
+    let per_node = (model.device_bytes() - particles * (model.bytes_per_particle() + kept)) as f64 / nodes as f64;
     eprintln!(
         "{} particles, {nodes} nodes: {per_node} B a node (4 slots × 40 B, their tags and an overflow word)",
         particles

@@ -27,11 +27,11 @@ fn nairnmpm_inputs_on_the_gpu() {
 
 /// NairnMPM's head-on disk impact (`disks_mm.xml`) as given: no `Normals`,
 /// so logistic-regression normals and their separation, as NairnMPM 19 ran
-/// it. Restitution within 3% of NairnMPM's 0.930 (measured 0.939 on both
-/// paths), momentum conserved to round-off. Total energy ends +2.85% on both
-/// paths where NairnMPM ends +0.39%: the bound here is 3.5%, not the 1% the
-/// comparison asks for (the gain comes while the disks are in contact and is
-/// the same with gradient normals; it halves at half the time step).
+/// it. Restitution within 3% of NairnMPM's 0.930 (measured 0.946 on both
+/// paths), momentum conserved to round-off, total energy within 1% of the
+/// start (measured −0.52% CPU, −0.48% GPU; NairnMPM +0.39%). Before USAVG+
+/// re-extrapolated with the step's shape functions (step::Stage::SwapPositions)
+/// it ended +2.85%.
 #[test]
 fn disk_impact_as_given_bounces_like_nairnmpm() {
     let model = Model::build(&Scene::load(&nairn("disks_mm.xml")).unwrap()).unwrap();
@@ -53,7 +53,7 @@ fn disk_impact_as_given_bounces_like_nairnmpm() {
             drift / p0
         );
         assert!((restitution / 0.930 - 1.0).abs() < 0.03, "{path:?}: restitution {restitution}");
-        assert!(gain.abs() < 0.035, "{path:?}: energy {:+.2}%", 100.0 * gain);
+        assert!(gain.abs() < 0.01, "{path:?}: energy {:+.2}%", 100.0 * gain);
         assert!(drift < 1e-6 * p0, "{path:?}: momentum drifts {drift} (one disk {p0})");
         assert!(d1[last].v[0] < 0.0 && d2[last].v[0] > 0.0, "{path:?}: the disks do not separate");
     }

@@ -127,3 +127,19 @@ pub fn particle_ok(p: &Particle, lo: [f32; 2], hi: [f32; 2], dt: f32, reach: [f3
     let x = p.position();
     (0..2).all(|k| x[k] >= lo[k] && x[k] <= hi[k] && (p.v[k] * dt).abs() <= reach[k]) && p.v.iter().chain(&p.stress).all(|v| v.is_finite()) && j > 0.0
 }
+
+impl CpuSolver {
+    pub fn keep_positions(&mut self) {
+        for (k, p) in self.kept_positions.iter_mut().zip(&self.particles) {
+            *k = p.u;
+        }
+    }
+
+    pub fn swap_positions(&mut self) {
+        for (k, p) in self.kept_positions.iter_mut().zip(self.particles.iter_mut()) {
+            std::mem::swap(k, &mut p.u);
+        }
+        // The gathers recorded the stencils at the other positions.
+        self.stencils_recorded = false;
+    }
+}

@@ -43,6 +43,9 @@ pub struct CpuSolver {
     /// (`stencils_recorded`).
     pub(crate) particle_stencils: Vec<[u32; 2]>,
     pub(crate) stencils_recorded: bool,
+    /// USL+ and USAVG+: each particle's displacement kept by
+    /// `keep_positions` and swapped in and out by `swap_positions`; else empty.
+    pub(crate) kept_positions: Vec<[f32; 2]>,
     /// One grid-sized buffer per thread: copy t > 0 takes thread t's
     /// scatters (the first thread adds into `nodes`) and is all zeros
     /// between them, copy 0 the gathers' packed node rates (`node_rates`).
@@ -93,6 +96,11 @@ impl CpuSolver {
             },
             slots_found: false,
             stencils_recorded: false,
+            kept_positions: if model.config.keeps_positions() {
+                vec![[0.0; 2]; model.particles.len()]
+            } else {
+                Vec::new()
+            },
             particle_stencils: if model.config.sparse {
                 vec![grid::OUTSIDE; model.particles.len()]
             } else {
@@ -143,6 +151,8 @@ impl Solver for CpuSolver {
             Stage::GridBc => self.grid_bc(),
             Stage::G2p => self.g2p(),
             Stage::StressG2p => self.stress_g2p(),
+            Stage::KeepPositions => self.keep_positions(),
+            Stage::SwapPositions => self.swap_positions(),
         }
         Ok(())
     }

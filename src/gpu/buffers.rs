@@ -5,13 +5,15 @@
 //! 3 particles, 4 nodes, 5 status, 6 tally, 7 node list (the touched and swept
 //! boxes of nodes, the contact node list, the sparse slot tags, the particle
 //! bins), 8 f32 tally, 9 rigid surfaces (read only), 10 plastic states, 11
-//! cell sums (storage). Group 1, bound only by `contact_args` and
-//! `region_args`: 0 the indirect dispatch arguments of the compacted contact
-//! pass and of the node kernels over the swept box (a buffer cannot be storage
-//! and INDIRECT in one dispatch, so it stays out of group 0). Nine storage
-//! buffers per kernel, ten for `contact_args` and `region_args`
+//! cell sums (storage), 12 the contact pass (uniform), 13 the kept particle
+//! displacements of USL+ and USAVG+ (storage; one unused entry otherwise).
+//! Group 1, bound only by `contact_args` and `region_args`: 0 the indirect
+//! dispatch arguments of the compacted contact pass and of the node kernels
+//! over the swept box (a buffer cannot be storage and INDIRECT in one
+//! dispatch, so it stays out of group 0). Ten storage buffers per kernel,
+//! eleven for `contact_args` and `region_args`
 //! (gpu::context::STORAGE_BUFFERS_NEEDED): the slot tags share the node list
-//! buffer rather than take an eleventh.
+//! buffer rather than take another.
 
 use super::GpuError;
 use crate::model::{MaterialGpu, Model, NodeSlots, PairLaw, Params, Particle, PlasticState, StepConfig, StepParams, MAX_FIELDS, MAX_MATERIALS};
@@ -247,6 +249,7 @@ pub fn bind_group_layout(device: &wgpu::Device) -> wgpu::BindGroupLayout {
             storage_entry(10),
             storage_entry(11),
             uniform_entry(12),
+            storage_entry(13),
         ],
     })
 }
@@ -337,6 +340,8 @@ impl GpuBuffers {
             storage,
         );
         let cells = init("cells", bytemuck::cast_slice(&vec![0.0f32; model.cell_words().max(1)]), storage);
+        let kept_words = if model.config.keeps_positions() { 2 * model.particles.len() } else { 0 };
+        let kept_positions = init("kept positions", bytemuck::cast_slice(&vec![0.0f32; kept_words.max(2)]), storage);
         let dispatch_args = init(
             "dispatch args",
             bytemuck::cast_slice(&NO_DISPATCH.repeat(DISPATCH_ARGS_WORDS / 4)),
@@ -371,6 +376,7 @@ impl GpuBuffers {
                 entry(10, &plastic),
                 entry(11, &cells),
                 entry(12, &contact_pass),
+                entry(13, &kept_positions),
             ],
         });
         let args_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {

@@ -8,7 +8,7 @@ use std::fmt;
 use std::sync::{Arc, Mutex};
 
 /// Storage buffers the kernels bind per shader stage (see gpu::buffers).
-pub const STORAGE_BUFFERS_NEEDED: u32 = 10;
+pub const STORAGE_BUFFERS_NEEDED: u32 = 11;
 
 /// How the scatters add into the node buffer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -346,7 +346,7 @@ impl GpuContext {
         if timestamps {
             required_features |= wgpu::Features::TIMESTAMP_QUERY;
         }
-        // Group 0 binds nine storage buffers (3–11), `contact_args` and `region_args` a tenth (gpu::buffers).
+        // Group 0 binds ten storage buffers (3–11, 13), `contact_args` and `region_args` an eleventh (gpu::buffers).
         let storage = adapter.limits().max_storage_buffers_per_shader_stage;
         if storage < STORAGE_BUFFERS_NEEDED {
             return Err(GpuError::Unsupported(format!(

@@ -81,7 +81,7 @@ impl ShaderFile {
             Stage::ClaimSlots | Stage::P2g { .. } | Stage::GridForces | Stage::CellDilatation | Stage::CellStress => ShaderFile::P2g,
             Stage::ContactCorrect(_) | Stage::BinParticles => ShaderFile::Contact,
             Stage::UpdateStress { .. } => ShaderFile::Stress,
-            Stage::G2p | Stage::StressG2p => ShaderFile::G2p,
+            Stage::G2p | Stage::StressG2p | Stage::KeepPositions | Stage::SwapPositions => ShaderFile::G2p,
         }
     }
 
@@ -294,6 +294,7 @@ pub fn stage_kernel(stage: Stage, config: &StepConfig) -> Option<KernelSpec> {
             Threads::Particles,
         ),
         Stage::G2p | Stage::StressG2p => (with(&[("SHAPE", shape)]), Threads::Particles),
+        Stage::KeepPositions | Stage::SwapPositions => (grid.clone(), Threads::Particles),
     };
     Some(KernelSpec {
         file: ShaderFile::of_stage(stage),

@@ -319,9 +319,17 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     } else {
         0
     };
+    // USL+ and USAVG+ keep each particle's start-of-step displacement (8 B)
+    // on either path (step::Stage::SwapPositions).
+    let kept_bytes = if matches!(scene.run.method, crate::scene::Method::UslPlus | crate::scene::Method::UsavgPlus) {
+        particles.saturating_mul(8)
+    } else {
+        0
+    };
     let cpu_bytes = particle_bytes
         .saturating_mul(3)
         .saturating_add(sparse_particle_bytes)
+        .saturating_add(kept_bytes)
         .saturating_add(grid_bytes.saturating_mul(1 + threads))
         .saturating_add(extra);
     // The contact list, and with regression normals the particle bins
@@ -337,7 +345,7 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
         (true, false) => nodes.saturating_mul(4),
         _ => 0,
     };
-    let gpu_device_bytes = particle_bytes.saturating_add(grid_bytes).saturating_add(list_bytes);
+    let gpu_device_bytes = particle_bytes.saturating_add(grid_bytes).saturating_add(list_bytes).saturating_add(kept_bytes);
     let gpu_host_bytes = particle_bytes.saturating_mul(2).saturating_add(extra);
     MemoryEstimate {
         particles,

@@ -471,6 +471,11 @@ impl StepConfig {
     pub fn bins(&self) -> bool {
         self.regression || self.rigid_particle_gap
     }
+    /// USL+ and USAVG+ keep each particle's start-of-step displacement for the
+    /// re-extrapolation (step::Stage::SwapPositions).
+    pub fn keeps_positions(&self) -> bool {
+        matches!(self.method, Method::UslPlus | Method::UsavgPlus)
+    }
     pub fn forces_in_p2g(&self) -> bool {
         matches!(self.method, Method::UslMinus | Method::UslPlus)
     }
@@ -650,9 +655,12 @@ impl Model {
     pub fn bytes_per_node_slot(&self) -> usize {
         self.bytes_per_node_field() + if self.config.sparse { 4 } else { 0 }
     }
+    /// Device buffers the GPU path allocates for particles and nodes.
     pub fn device_bytes(&self) -> usize {
         let overflow_word = if self.config.sparse { 4 } else { 0 };
-        self.particles.len() * self.bytes_per_particle() + self.n_nodes() * (self.config.n_slots as usize * self.bytes_per_node_slot() + overflow_word)
+        // USL+ and USAVG+ keep each particle's start-of-step displacement.
+        let kept = if self.config.keeps_positions() { 8 } else { 0 };
+        self.particles.len() * (self.bytes_per_particle() + kept) + self.n_nodes() * (self.config.n_slots as usize * self.bytes_per_node_slot() + overflow_word)
     }
 
     /// The group of a particle's field: its material's in the sparse layout

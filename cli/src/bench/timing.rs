@@ -180,7 +180,7 @@ impl StageSource {
 }
 
 /// The stage names in step order, as [`mmpm::step::Stage::name`] spells them.
-pub const STAGE_NAMES: [&str; 13] = [
+pub const STAGE_NAMES: [&str; 15] = [
     "reset_grid",
     "claim_slots",
     "cell_stress",
@@ -192,7 +192,9 @@ pub const STAGE_NAMES: [&str; 13] = [
     "grid_forces",
     "update_momenta",
     "grid_bc",
+    "keep_positions",
     "g2p",
+    "swap_positions",
     "stress_g2p",
 ];
 
