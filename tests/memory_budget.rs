@@ -6,7 +6,7 @@ mod common;
 
 use common::GOOD;
 
-use mmpm::model::{memory_estimate, parse_memory_size, MemoryBudget, MEMORY_LIMIT_VAR};
+use mmpm::model::{memory_estimate, parse_memory_size, MemoryBudget, KEPT_POSITION_BYTES, MEMORY_LIMIT_VAR};
 use mmpm::{Model, Scene, SceneError};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -221,8 +221,8 @@ fn a_thousand_bodies_take_four_slots_a_node() {
     assert!(model.config.sparse && model.params.n_slots == 4);
     let nodes = model.n_nodes();
     let particles = model.particles.len();
-    // USL+ and USAVG+ keep each particle's start-of-step displacement (8 B).
-    let kept = if model.config.keeps_positions() { 8 } else { 0 };
+    // USL+ and USAVG+ keep each particle's start-of-step displacement.
+    let kept = if model.config.keeps_positions() { KEPT_POSITION_BYTES } else { 0 };
     let per_node = (model.device_bytes() - particles * (model.bytes_per_particle() + kept)) as f64 / nodes as f64;
     eprintln!(
         "{} particles, {nodes} nodes: {per_node} B a node (4 slots × 40 B, their tags and an overflow word)",

@@ -17,7 +17,7 @@
 
 use super::GpuError;
 use crate::model::{MaterialGpu, Model, NodeSlots, PairLaw, Params, Particle, PlasticState, StepConfig, StepParams, MAX_FIELDS, MAX_MATERIALS};
-use crate::model::{RigidGeometry, RigidSurface, MAX_RIGID_SURFACES};
+use crate::model::{RigidGeometry, RigidSurface, KEPT_POSITION_BYTES, MAX_RIGID_SURFACES};
 use crate::step::ContactPass;
 use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
@@ -340,8 +340,14 @@ impl GpuBuffers {
             storage,
         );
         let cells = init("cells", bytemuck::cast_slice(&vec![0.0f32; model.cell_words().max(1)]), storage);
-        let kept_words = if model.config.keeps_positions() { 2 * model.particles.len() } else { 0 };
-        let kept_positions = init("kept positions", bytemuck::cast_slice(&vec![0.0f32; kept_words.max(2)]), storage);
+        // Written by keep_positions before it is read: no upload.
+        let kept = if model.config.keeps_positions() { model.particles.len() } else { 0 };
+        let kept_positions = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("kept positions"),
+            size: (kept.max(1) * KEPT_POSITION_BYTES) as u64,
+            usage: storage,
+            mapped_at_creation: false,
+        });
         let dispatch_args = init(
             "dispatch args",
             bytemuck::cast_slice(&NO_DISPATCH.repeat(DISPATCH_ARGS_WORDS / 4)),

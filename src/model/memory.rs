@@ -319,10 +319,10 @@ pub fn memory_estimate(scene: &Scene) -> MemoryEstimate {
     } else {
         0
     };
-    // USL+ and USAVG+ keep each particle's start-of-step displacement (8 B)
-    // on either path (step::Stage::SwapPositions).
-    let kept_bytes = if matches!(scene.run.method, crate::scene::Method::UslPlus | crate::scene::Method::UsavgPlus) {
-        particles.saturating_mul(8)
+    // USL+ and USAVG+ keep each particle's start-of-step displacement on
+    // either path (step::Stage::SwapPositions).
+    let kept_bytes = if scene.run.method.keeps_positions() {
+        particles.saturating_mul(super::KEPT_POSITION_BYTES as u64)
     } else {
         0
     };

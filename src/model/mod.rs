@@ -471,15 +471,18 @@ impl StepConfig {
     pub fn bins(&self) -> bool {
         self.regression || self.rigid_particle_gap
     }
-    /// USL+ and USAVG+ keep each particle's start-of-step displacement for the
-    /// re-extrapolation (step::Stage::SwapPositions).
+    /// See [`Method::keeps_positions`].
     pub fn keeps_positions(&self) -> bool {
-        matches!(self.method, Method::UslPlus | Method::UsavgPlus)
+        self.method.keeps_positions()
     }
     pub fn forces_in_p2g(&self) -> bool {
         matches!(self.method, Method::UslMinus | Method::UslPlus)
     }
 }
+
+/// Bytes a particle's kept start-of-step displacement takes with USL+ and
+/// USAVG+ ([`Method::keeps_positions`]), on either path.
+pub const KEPT_POSITION_BYTES: usize = std::mem::size_of::<[f32; 2]>();
 
 /// The validated, discretised problem that both solver paths start from.
 #[derive(Debug, Clone)]
@@ -658,8 +661,7 @@ impl Model {
     /// Device buffers the GPU path allocates for particles and nodes.
     pub fn device_bytes(&self) -> usize {
         let overflow_word = if self.config.sparse { 4 } else { 0 };
-        // USL+ and USAVG+ keep each particle's start-of-step displacement.
-        let kept = if self.config.keeps_positions() { 8 } else { 0 };
+        let kept = if self.config.keeps_positions() { KEPT_POSITION_BYTES } else { 0 };
         self.particles.len() * (self.bytes_per_particle() + kept) + self.n_nodes() * (self.config.n_slots as usize * self.bytes_per_node_slot() + overflow_word)
     }
 

@@ -58,6 +58,12 @@ pub enum Method {
 }
 
 impl Method {
+    /// USL+ and USAVG+ re-extrapolate with the step's shape functions, so they
+    /// keep each particle's start-of-step displacement (step::Stage::SwapPositions).
+    pub fn keeps_positions(self) -> bool {
+        matches!(self, Method::UslPlus | Method::UsavgPlus)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Method::Usf => "USF",
