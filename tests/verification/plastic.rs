@@ -12,13 +12,17 @@ const E: f64 = 2.0e8;
 const NU: f64 = 0.3;
 /// Block height and width, m.
 const H0: f64 = 0.01;
+/// The FLIP share of the compression tests (see `compression`).
+const FLIP: f64 = 0.99;
 
 /// A 10 × 10 mm plastic block (E = 200 MPa, ν = 0.3, σ_y = 0.2 MPa) on the
 /// grid's slip wall, pressed by a frictionless rigid platen that reaches 1 m/s
-/// (0.2% of the P-wave speed) over 0.2 ms, to log strain `strain`. A PIC
-/// blend (`flip` < 1) damps the elastic ringing that a FLIP run keeps, which
-/// otherwise lowers the mean flow stress (−5% at 1 mm cells, −2% at 0.5 mm,
-/// measured with pure FLIP).
+/// (0.2% of the P-wave speed) over 0.2 ms, to log strain `strain`. The tests
+/// take a 1% PIC blend (`flip = 0.99`): it damps some of the elastic ringing
+/// that lowers the mean flow stress (at 0.5 mm cells the plateau is −1.23%
+/// with pure FLIP, −1.04% with 1%, +0.78% with 10%) while it takes only
+/// 0.2% of the platen's work (1.3% with 5%), which the energy balance
+/// does not count.
 fn compression(cell: f64, hardening: Option<f64>, strain: f64, flip: f64) -> Model {
     let (v, ramp) = (1.0, 2.0e-4);
     let end = ramp / 2.0 + H0 * (1.0 - (-strain).exp()) / v;
@@ -120,13 +124,11 @@ fn fit_slope(pts: &[(f64, f64)]) -> f64 {
 
 /// Elastic–perfectly plastic block, 0.5 mm cells (20 across): the axial stress
 /// over log strains 2–5% (fully plastic, before the shear bands that grow from
-/// the corners take over) against 2σ_y/√3. Measured: +0.81% on both paths
-/// (they differ by 0.004%); bound 2% (the issue's). The mean stays within 2% to about 10%
-/// strain; with a rigid floor body instead of the slip wall it falls to −6%
-/// there (the corners of the contact seed the bands).
+/// the corners take over) against 2σ_y/√3. Measured: −1.04% CPU, −1.05% GPU
+/// (they differ by 0.005%); bound 2% (the issue's).
 #[test]
 fn v10_plane_strain_compression_plateau() {
-    let m = compression(0.0005, None, 0.05, 0.9);
+    let m = compression(0.0005, None, 0.05, FLIP);
     let plateau = 2.0 * YIELD / 3f64.sqrt();
     let mut got = Vec::new();
     for path in [Path::Cpu, Path::Gpu] {
@@ -152,12 +154,12 @@ fn v10_plane_strain_compression_plateau() {
 /// Linear hardening H = 2 MPa (σ_y = σ_y0 + H ε̄): the slope of the axial
 /// stress over log strains 2–6% against plane-strain theory with elastic
 /// compressibility, dσ/dε = 1/((1 − ν/2)/E + 3/(4H)) (σ_zz = σ_yy/2 in the
-/// plastic flow; rigid-plastic it is 4H/3). Measured at 0.5 mm cells: −3.31%
-/// CPU, −3.41% GPU (1 mm cells: +3.1%); bound 5% (the issue's).
+/// plastic flow; rigid-plastic it is 4H/3). Measured at 0.5 mm cells: −3.38%
+/// CPU, −3.64% GPU (1 mm cells, CPU: −0.76%); bound 5% (the issue's).
 #[test]
 fn v10_plane_strain_compression_hardening_slope() {
     let h = 2.0e6;
-    let m = compression(0.0005, Some(h), 0.06, 0.9);
+    let m = compression(0.0005, Some(h), 0.06, FLIP);
     let theory = 1.0 / ((1.0 - NU / 2.0) / E + 3.0 / (4.0 * h));
     let mut got = Vec::new();
     for path in [Path::Cpu, Path::Gpu] {
@@ -178,34 +180,44 @@ fn v10_plane_strain_compression_hardening_slope() {
 
 /// Work of the platen (its reaction force from history.csv times its
 /// prescribed displacement) against the block's strain energy, plastic work
-/// and kinetic energy, in the perfectly plastic compression to 5%. Measured
-/// (CPU): the block holds 98.2% of the work with a 5% PIC blend. Of the
-/// missing part, the blend's damping takes 1.59% of the work (uncounted);
-/// the first contact pass's momentum change, never counted as reaction, is
-/// the rest (docs/verification.md V10). The issue asks for 1%; this bound
-/// (3%) is what the contact allows today.
+/// and kinetic energy, in the perfectly plastic compression to 5%, on both
+/// paths. Measured (CPU): 99.62% with the tests' 1% PIC blend, 99.84% with
+/// pure FLIP; the blend's damping is the part not counted (with 5% PIC the
+/// block held 98.57%). Bound 1% (the issue's).
 #[test]
 fn v10_compression_energy_balance() {
-    let m = compression(0.0005, None, 0.05, 0.95);
-    let (out, _) = run_cpu(&m);
-    let platen = out.material_rows(1);
-    let block = out.material_rows(0);
-    let mut work = 0.0;
-    for w in platen.windows(2) {
-        // fy is the mean reaction over the interval ending at the row.
-        work += w[1].f[1] * (w[0].x[1] - w[1].x[1]);
+    let m = compression(0.0005, None, 0.05, FLIP);
+    let mut got = Vec::new();
+    for path in [Path::Cpu, Path::Gpu] {
+        let Some(out) = run_on(path, &m) else { continue };
+        let platen = out.material_rows(1);
+        let block = out.material_rows(0);
+        let mut work = 0.0;
+        for w in platen.windows(2) {
+            // fy is the mean reaction over the interval ending at the row.
+            work += w[1].f[1] * (w[0].x[1] - w[1].x[1]);
+        }
+        let last = block.last().unwrap();
+        let held = last.strain_energy + last.plastic_work + last.kinetic_energy;
+        println!(
+            "{path:?}: platen work {work:.5e} J; strain {:.4e} + plastic {:.4e} + kinetic {:.4e} = {held:.5e} J ({:.2}%)",
+            last.strain_energy,
+            last.plastic_work,
+            last.kinetic_energy,
+            100.0 * held / work
+        );
+        assert!(last.plastic_work > 0.9 * held, "{path:?}: the block should have yielded throughout");
+        assert!(
+            (held / work - 1.0).abs() < 0.01,
+            "{path:?}: energy balance off by {:+.2}%",
+            100.0 * (held / work - 1.0)
+        );
+        got.push(held / work);
     }
-    let last = block.last().unwrap();
-    let held = last.strain_energy + last.plastic_work + last.kinetic_energy;
-    println!(
-        "platen work {work:.5e} J; strain {:.4e} + plastic {:.4e} + kinetic {:.4e} = {held:.5e} J ({:.2}%)",
-        last.strain_energy,
-        last.plastic_work,
-        last.kinetic_energy,
-        100.0 * held / work
-    );
-    assert!(last.plastic_work > 0.9 * held, "the block should have yielded throughout");
-    assert!((held / work - 1.0).abs() < 0.03, "energy balance off by {:+.2}%", 100.0 * (held / work - 1.0));
+    if let [c, g] = got[..] {
+        println!("GPU − CPU: {:+.3}% of the work", 100.0 * (g - c));
+        assert!((g - c).abs() < 0.01, "CPU and GPU balances differ by {:+.2e}", g - c);
+    }
 }
 
 /// Equivalent plastic strain in the middle of the pressed billet: its
@@ -237,11 +249,11 @@ fn run_ecap(m: &Model, path: Path, max_steps: Option<u64>) -> Option<(mmpm::sim:
 
 /// V11, ECAP through a 90° die with sharp corners (scenes/ecap.toml, 8 cells
 /// across the channel), CPU: frictionless, the strain in the middle of the
-/// pressed billet against Segal's 2 cot(45°)/√3 = 1.155 (measured 1.182,
+/// pressed billet against Segal's 2 cot(45°)/√3 = 1.155 (measured 1.181,
 /// +2.3%; bound 10%, the issue's) and the punch pressure against (2/√3) σ_y
-/// (measured −2.9%: printed, the issue asks for none); with Coulomb friction
+/// (measured −2.6%: printed, the issue asks for none); with Coulomb friction
 /// 0.1 on the die the punch force rises (measured +65%; bound: more than
-/// +10%) and the strain, printed, falls to 1.086.
+/// +10%) and the strain, printed, falls to 1.083.
 #[test]
 fn v11_ecap_strain_and_punch_force_cpu() {
     let segal = 2.0 / 3f64.sqrt();
@@ -273,7 +285,7 @@ fn v11_ecap_strain_and_punch_force_cpu() {
 
 /// The ECAP scene's first 2500 steps (the punch 1.1 mm in, the billet
 /// yielding under it) on both paths: the billet's plastic work, the punch
-/// force and the sum of the particles' ε̄ within 1% (measured 0.45–0.46%: the
+/// force and the sum of the particles' ε̄ within 1% (measured 0.08–0.22%: the
 /// flow at the corners amplifies the paths' different summation order).
 #[test]
 fn v11_ecap_gpu_matches_cpu() {
