@@ -70,6 +70,16 @@ fn ln_1p(x: f32) -> f32 {
     return ln_f32(u) * x / um1;
 }
 
+// Green-Lagrange strain E = (H + H^T + H^T H) / 2 as (xx, yy, xy), formed from H
+// so that small strains keep their digits (materials.rs green_strain).
+fn green_strain(h: vec4<f32>) -> vec3<f32> {
+    return vec3<f32>(
+        h.x + 0.5 * (h.x * h.x + h.z * h.z),
+        h.w + 0.5 * (h.y * h.y + h.w * h.w),
+        0.5 * (h.y + h.z) + 0.5 * (h.x * h.y + h.z * h.w),
+    );
+}
+
 // Cauchy stress (xx, yy, xy, zz) from H = F - I = (Hxx, Hxy, Hyx, Hyy), plane strain.
 fn stress(m: Material, h: vec4<f32>) -> vec4<f32> {
     if m.kind == KIND_NEO_HOOKEAN {
@@ -83,11 +93,24 @@ fn stress(m: Material, h: vec4<f32>) -> vec4<f32> {
         let p = m.lambda * ln_1p(jm1) / j;
         return vec4<f32>(a * bxx + p, a * byy + p, a * bxy, p);
     } else if m.kind == KIND_LINEAR {
-        let exx = h.x;
-        let eyy = h.w;
-        let exy = 0.5 * (h.y + h.z);
-        let tr = exx + eyy;
-        return vec4<f32>(m.lambda * tr + 2.0 * m.mu * exx, m.lambda * tr + 2.0 * m.mu * eyy, 2.0 * m.mu * exy, m.lambda * tr);
+        // S = lambda tr(E) I + 2 mu E, sigma = F S F^T / J with F = I + H.
+        let e = green_strain(h);
+        let tr = e.x + e.y;
+        let sxx = m.lambda * tr + 2.0 * m.mu * e.x;
+        let syy = m.lambda * tr + 2.0 * m.mu * e.y;
+        let sxy = 2.0 * m.mu * e.z;
+        let fxx = 1.0 + h.x;
+        let fxy = h.y;
+        let fyx = h.z;
+        let fyy = 1.0 + h.w;
+        let fs = vec4<f32>(fxx * sxx + fxy * sxy, fxx * sxy + fxy * syy, fyx * sxx + fyy * sxy, fyx * sxy + fyy * syy);
+        let j = jacobian(h);
+        return vec4<f32>(
+            (fs.x * fxx + fs.y * fxy) / j,
+            (fs.z * fyx + fs.w * fyy) / j,
+            (fs.x * fyx + fs.y * fyy) / j,
+            m.lambda * tr / j,
+        );
     }
     return vec4<f32>(0.0, 0.0, 0.0, 0.0);
 }

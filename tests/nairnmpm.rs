@@ -27,9 +27,9 @@ fn nairnmpm_inputs_on_the_gpu() {
 
 /// NairnMPM's head-on disk impact (`disks_mm.xml`) as given: no `Normals`,
 /// so logistic-regression normals and their separation, as NairnMPM 19 ran
-/// it. Restitution within 3% of NairnMPM's 0.930 (measured 0.946 on both
+/// it. Restitution within 3% of NairnMPM's 0.930 (measured 0.948 on both
 /// paths), momentum conserved to round-off, total energy within 1% of the
-/// start (measured −0.52% CPU, −0.48% GPU; NairnMPM +0.39%). Before USAVG+
+/// start (measured −0.40% CPU, −0.39% GPU; NairnMPM +0.39%). Before USAVG+
 /// re-extrapolated with the step's shape functions (step::Stage::SwapPositions)
 /// it ended +2.85%.
 #[test]
@@ -56,6 +56,62 @@ fn disk_impact_as_given_bounces_like_nairnmpm() {
         assert!(gain.abs() < 0.01, "{path:?}: energy {:+.2}%", 100.0 * gain);
         assert!(drift < 1e-6 * p0, "{path:?}: momentum drifts {drift} (one disk {p0})");
         assert!(d1[last].v[0] < 0.0 && d2[last].v[0] > 0.0, "{path:?}: the disks do not separate");
+    }
+}
+
+/// Edited copies of `disks_mm.xml` (NairnMPM's defaults otherwise, so its
+/// time step of half the CFL limit): total energy within 1% of the start
+/// after the impact, momentum conserved, the disks apart. NairnMPM's own
+/// figures for these copies are not at hand, so the restitution is printed,
+/// not bounded. Measured (CPU): 2.5 m/s −0.10% (restitution 0.939), 10 m/s
+/// −0.01% (0.938; +1.8% before `linear_elastic` became St Venant–Kirchhoff),
+/// 30 mm disks −0.15% (0.963). The 15 mm disks (7.5 cells a radius) lose
+/// 1.11% (0.927), most of it in the four steps after they part, with no
+/// contact node left; at cfl 0.4, 0.25 and 0.1 they lose 0.32–0.52%. Their
+/// bound is 1.5% (docs/verification.md V3).
+#[test]
+fn disk_impact_copies_keep_their_energy() {
+    let given = std::fs::read_to_string(nairn("disks_mm.xml")).unwrap();
+    // Disks of radius r (mm), the 4 mm gap kept.
+    let resize = |text: &str, r: f64| {
+        let (one, two) = (
+            r#"<Oval xmin="-22" xmax="-2" ymin="-10" ymax="10"/>"#,
+            r#"<Oval xmin="2" xmax="22" ymin="-10" ymax="10"/>"#,
+        );
+        assert!(text.contains(one) && text.contains(two), "disks_mm.xml has changed");
+        text.replace(one, &format!(r#"<Oval xmin="{}" xmax="-2" ymin="{}" ymax="{r}"/>"#, -2.0 - 2.0 * r, -r))
+            .replace(two, &format!(r#"<Oval xmin="2" xmax="{}" ymin="{}" ymax="{r}"/>"#, 2.0 + 2.0 * r, -r))
+    };
+    let copies = [
+        ("2.5 m/s", given.replace(r#""5000""#, r#""2500""#).replace(r#""3.0""#, r#""6.0""#), 0.01),
+        ("10 m/s", given.replace(r#""5000""#, r#""10000""#).replace(r#""3.0""#, r#""1.5""#), 0.01),
+        (
+            "30 mm disks",
+            resize(&given, 15.0).replace(r#"xmin="-40" xmax="40" ymin="-16" ymax="16""#, r#"xmin="-60" xmax="60" ymin="-20" ymax="20""#),
+            0.01,
+        ),
+        ("15 mm disks", resize(&given, 7.5), 0.015),
+    ];
+    for (name, text, bound) in copies {
+        let model = Model::build(&Scene::from_nairn_xml(&text, name).unwrap()).unwrap();
+        for path in [common::Path::Cpu, common::Path::Gpu] {
+            let Some(out) = common::run_on(path, &model) else { continue };
+            let (d1, d2) = (out.material_rows(0), out.material_rows(1));
+            let energy = |k: usize| d1[k].kinetic_energy + d1[k].strain_energy + d2[k].kinetic_energy + d2[k].strain_energy;
+            let last = d1.len() - 1;
+            let gain = energy(last) / energy(0) - 1.0;
+            let p0 = d1[0].p[0].abs();
+            let drift = (0..d1.len()).map(|k| (d1[k].p[0] + d2[k].p[0]).abs()).fold(0.0, f64::max);
+            eprintln!(
+                "{name} {path:?}: restitution {:.4}, energy {:+.2}%, momentum {:.1e} of one disk's",
+                (d1[last].v[0] / d1[0].v[0]).abs(),
+                100.0 * gain,
+                drift / p0
+            );
+            assert!(gain.abs() < bound, "{name} {path:?}: energy {:+.2}% (bound {}%)", 100.0 * gain, 100.0 * bound);
+            assert!(drift < 1e-6 * p0, "{name} {path:?}: momentum drifts {drift} (one disk {p0})");
+            assert!(d1[last].v[0] < 0.0 && d2[last].v[0] > 0.0, "{name} {path:?}: the disks do not separate");
+        }
     }
 }
 

@@ -39,6 +39,17 @@ pub fn advance_disp_grad(h: [f32; 4], l: [f32; 4], dt: f32) -> [f32; 4] {
     ]
 }
 
+/// Green–Lagrange strain E = ½(H + Hᵀ + HᵀH) as [xx, yy, xy], formed from H
+/// so that small strains keep their digits.
+#[inline(always)]
+pub fn green_strain(h: [f32; 4]) -> [f32; 3] {
+    [
+        h[0] + 0.5 * (h[0] * h[0] + h[2] * h[2]),
+        h[3] + 0.5 * (h[1] * h[1] + h[3] * h[3]),
+        0.5 * (h[1] + h[2]) + 0.5 * (h[0] * h[1] + h[2] * h[3]),
+    ]
+}
+
 /// Cauchy stress [xx, yy, xy, zz] from H = F − I, row major [Hxx, Hxy, Hyx, Hyy].
 #[inline(always)]
 pub fn stress(m: &MaterialGpu, h: [f32; 4]) -> [f32; 4] {
@@ -55,13 +66,18 @@ pub fn stress(m: &MaterialGpu, h: [f32; 4]) -> [f32; 4] {
             [a * bxx + p, a * byy + p, a * bxy, p]
         }
         KIND_LINEAR => {
-            let (exx, eyy, exy) = (h[0], h[3], 0.5 * (h[1] + h[2]));
+            // S = λ tr(E) I + 2μ E, σ = F S Fᵀ / J with F = I + H.
+            let [exx, eyy, exy] = green_strain(h);
             let tr = exx + eyy;
+            let (sxx, syy, sxy) = (m.lambda * tr + 2.0 * m.mu * exx, m.lambda * tr + 2.0 * m.mu * eyy, 2.0 * m.mu * exy);
+            let (fxx, fxy, fyx, fyy) = (1.0 + h[0], h[1], h[2], 1.0 + h[3]);
+            let fs = [fxx * sxx + fxy * sxy, fxx * sxy + fxy * syy, fyx * sxx + fyy * sxy, fyx * sxy + fyy * syy];
+            let j = jacobian(h);
             [
-                m.lambda * tr + 2.0 * m.mu * exx,
-                m.lambda * tr + 2.0 * m.mu * eyy,
-                2.0 * m.mu * exy,
-                m.lambda * tr,
+                (fs[0] * fxx + fs[1] * fxy) / j,
+                (fs[2] * fyx + fs[3] * fyy) / j,
+                (fs[0] * fyx + fs[1] * fyy) / j,
+                m.lambda * tr / j,
             ]
         }
         _ => [0.0; 4],
@@ -223,10 +239,86 @@ pub fn strain_energy_density(m: &MaterialGpu, h: [f32; 4]) -> f64 {
             0.5 * mu * i1m3 - mu * lnj + 0.5 * lambda * lnj * lnj
         }
         KIND_LINEAR => {
-            let (exx, eyy, exy) = (h[0], h[3], 0.5 * (h[1] + h[2]));
+            let exx = h[0] + 0.5 * (h[0] * h[0] + h[2] * h[2]);
+            let eyy = h[3] + 0.5 * (h[1] * h[1] + h[3] * h[3]);
+            let exy = 0.5 * (h[1] + h[2]) + 0.5 * (h[0] * h[1] + h[2] * h[3]);
             let tr = exx + eyy;
             0.5 * lambda * tr * tr + mu * (exx * exx + eyy * eyy + 2.0 * exy * exy)
         }
         _ => 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn material(kind: u32) -> MaterialGpu {
+        let (e, nu) = (1.0e7f32, 0.3f32);
+        MaterialGpu {
+            lambda: e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu)),
+            mu: e / (2.0 * (1.0 + nu)),
+            kind,
+            field: 0,
+            yield_stress: 0.0,
+            hard_k: 0.0,
+            hard_n: 0.0,
+            _pad: 0.0,
+        }
+    }
+
+    /// A rigid rotation by 40° leaves both elastic laws without stress or energy
+    /// (the small-strain law on sym(H) gave σ_xx = −0.47 E here).
+    #[test]
+    fn rigid_rotation_is_stress_free() {
+        let (s, c) = 40f32.to_radians().sin_cos();
+        let h = [c - 1.0, -s, s, c - 1.0];
+        for kind in [KIND_NEO_HOOKEAN, KIND_LINEAR] {
+            let m = material(kind);
+            let sig = stress(&m, h);
+            assert!(sig.iter().all(|x| x.abs() < 1e-6 * 1.0e7), "kind {kind}: {sig:?}");
+            assert!(strain_energy_density(&m, h).abs() < 1e-6, "kind {kind}");
+        }
+    }
+
+    /// The stress power J σ : L equals the rate of the energy density along
+    /// Ḟ = L F, at a finite strain with shear and rotation: the laws are
+    /// hyperelastic, so the stress does no work that the energy does not count.
+    #[test]
+    fn stress_power_is_the_rate_of_the_strain_energy() {
+        let h = [-0.12f32, 0.07, -0.21, 0.05];
+        let l = [0.3f32, -0.8, 0.5, -0.2];
+        for kind in [KIND_NEO_HOOKEAN, KIND_LINEAR] {
+            let m = material(kind);
+            let sig = stress(&m, h).map(|x| x as f64);
+            let j = jacobian(h) as f64;
+            let power = j * (sig[0] * l[0] as f64 + sig[1] * l[3] as f64 + sig[2] * (l[1] + l[2]) as f64);
+            let dt = 1e-3;
+            let (up, down) = (advance_disp_grad(h, l, dt), advance_disp_grad(h, l, -dt));
+            let rate = (strain_energy_density(&m, up) - strain_energy_density(&m, down)) / (2.0 * dt as f64);
+            assert!((rate / power - 1.0).abs() < 2e-3, "kind {kind}: power {power:e}, dW/dt {rate:e}");
+        }
+    }
+
+    /// At small strain `linear_elastic` is Hooke's law on sym(H).
+    #[test]
+    fn linear_elastic_is_hookes_law_at_small_strain() {
+        let m = material(KIND_LINEAR);
+        let h = [2e-5f32, 3e-5, -1e-5, -4e-5];
+        let (exx, eyy, exy) = (h[0], h[3], 0.5 * (h[1] + h[2]));
+        let tr = exx + eyy;
+        let hooke = [
+            m.lambda * tr + 2.0 * m.mu * exx,
+            m.lambda * tr + 2.0 * m.mu * eyy,
+            2.0 * m.mu * exy,
+            m.lambda * tr,
+        ];
+        let sig = stress(&m, h);
+        for k in 0..4 {
+            assert!(
+                (sig[k] - hooke[k]).abs() < 1e-3 * hooke.iter().fold(0f32, |a, x| a.max(x.abs())),
+                "{sig:?} against {hooke:?}"
+            );
+        }
     }
 }

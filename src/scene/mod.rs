@@ -249,7 +249,8 @@ pub enum MaterialKind {
         nu: f64,
         rho: f64,
     },
-    /// Small-strain isotropic linear elasticity, plane strain.
+    /// Isotropic elasticity linear in the Green–Lagrange strain (St
+    /// Venant–Kirchhoff), plane strain: Hooke's law at small strain.
     LinearElastic {
         e: f64,
         nu: f64,
