@@ -66,9 +66,10 @@ fn disk_impact_as_given_bounces_like_nairnmpm() {
 /// not bounded. Measured (CPU): 2.5 m/s −0.10% (restitution 0.939), 10 m/s
 /// −0.01% (0.938; +1.8% before `linear_elastic` became St Venant–Kirchhoff),
 /// 30 mm disks −0.15% (0.963). The 15 mm disks (7.5 cells a radius) lose
-/// 1.11% (0.927), most of it in the four steps after they part, with no
-/// contact node left; at cfl 0.4, 0.25 and 0.1 they lose 0.32–0.52%. Their
-/// bound is 1.5% (docs/verification.md V3).
+/// 1.11% (0.927), half of it in the four steps after they part, with no
+/// contact node left: a resolution effect (moved by a quarter or half a cell
+/// they lose 0.17–0.79%, with 3 × 3 particles a cell 0.28%). Their bound is
+/// 1.5% (docs/verification.md V3).
 #[test]
 fn disk_impact_copies_keep_their_energy() {
     let given = std::fs::read_to_string(nairn("disks_mm.xml")).unwrap();
