@@ -310,7 +310,11 @@ law = "stick"
 }
 
 /// Three deformable fields meeting at a corner (each corrected against the
-/// lumped rest), maxgrad normals, gap check with a position cutoff.
+/// lumped rest), maxgrad normals, gap check with a position cutoff. The disk
+/// falls 0.4 cells off the blocks' junction: centred on it, the blocks'
+/// mirror-equal gradients at the junction's nodes made maxgrad's choice a tie
+/// that the GPU's atomic order broke either way (one particle's vx differed
+/// by 6e-5 of the largest speed in 3 of 14 runs, from step 38 on).
 fn three_fields() -> Model {
     let text = r#"
 [run]
@@ -362,7 +366,7 @@ particles_per_cell = 2
 
 [[body]]
 material = "c"
-shape = { disk = { center = [0.4, 0.32], radius = 0.1 } }
+shape = { disk = { center = [0.41, 0.32], radius = 0.1 } }
 velocity = [0.0, -2.0]
 particles_per_cell = 2
 
