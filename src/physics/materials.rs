@@ -268,7 +268,7 @@ mod tests {
     }
 
     /// A rigid rotation by 40° leaves both elastic laws without stress or energy
-    /// (the small-strain law on sym(H) gave σ_xx = −0.47 E here).
+    /// (the small-strain law on sym(H) gave σ_xx = −0.45 E here).
     #[test]
     fn rigid_rotation_is_stress_free() {
         let (s, c) = 40f32.to_radians().sin_cos();
