@@ -40,22 +40,38 @@ fn disk_impact_as_given_bounces_like_nairnmpm() {
         let Some(out) = common::run_on(path, &model) else {
             return;
         };
-        let (d1, d2) = (out.material_rows(0), out.material_rows(1));
-        let energy = |k: usize| d1[k].kinetic_energy + d1[k].strain_energy + d2[k].kinetic_energy + d2[k].strain_energy;
-        let last = d1.len() - 1;
-        let restitution = (d1[last].v[0] / d1[0].v[0]).abs();
-        let gain = energy(last) / energy(0) - 1.0;
-        let p0 = d1[0].p[0].abs();
-        let drift = (0..d1.len()).map(|k| (d1[k].p[0] + d2[k].p[0]).abs()).fold(0.0, f64::max);
+        let DiskImpact { restitution, gain, drift } = disk_impact(&out, &format!("{path:?}"));
         eprintln!(
-            "disks_mm.xml {path:?}: restitution {restitution:.4} (NairnMPM 0.930), energy {:+.2}% (NairnMPM +0.39%), momentum {:.1e} of one disk's",
-            100.0 * gain,
-            drift / p0
+            "disks_mm.xml {path:?}: restitution {restitution:.4} (NairnMPM 0.930), energy {:+.2}% (NairnMPM +0.39%), momentum {drift:.1e} of one disk's",
+            100.0 * gain
         );
         assert!((restitution / 0.930 - 1.0).abs() < 0.03, "{path:?}: restitution {restitution}");
         assert!(gain.abs() < 0.01, "{path:?}: energy {:+.2}%", 100.0 * gain);
-        assert!(drift < 1e-6 * p0, "{path:?}: momentum drifts {drift} (one disk {p0})");
-        assert!(d1[last].v[0] < 0.0 && d2[last].v[0] > 0.0, "{path:?}: the disks do not separate");
+    }
+}
+
+/// What the disk-impact tests read from a run: restitution, energy gain over
+/// the start and the largest total momentum as a fraction of one disk's.
+struct DiskImpact {
+    restitution: f64,
+    gain: f64,
+    drift: f64,
+}
+
+/// Measures a disk-impact run and checks what every such run must show:
+/// momentum conserved to round-off and the disks moving apart at the end.
+fn disk_impact(out: &mmpm::sim::RunOutcome, what: &str) -> DiskImpact {
+    let (d1, d2) = (out.material_rows(0), out.material_rows(1));
+    let energy = |k: usize| d1[k].kinetic_energy + d1[k].strain_energy + d2[k].kinetic_energy + d2[k].strain_energy;
+    let last = d1.len() - 1;
+    let p0 = d1[0].p[0].abs();
+    let drift = (0..d1.len()).map(|k| (d1[k].p[0] + d2[k].p[0]).abs()).fold(0.0, f64::max);
+    assert!(drift < 1e-6 * p0, "{what}: momentum drifts {drift} (one disk {p0})");
+    assert!(d1[last].v[0] < 0.0 && d2[last].v[0] > 0.0, "{what}: the disks do not separate");
+    DiskImpact {
+        restitution: (d1[last].v[0] / d1[0].v[0]).abs(),
+        gain: energy(last) / energy(0) - 1.0,
+        drift: drift / p0,
     }
 }
 
@@ -97,21 +113,12 @@ fn disk_impact_copies_keep_their_energy() {
         let model = Model::build(&Scene::from_nairn_xml(&text, name).unwrap()).unwrap();
         for path in [common::Path::Cpu, common::Path::Gpu] {
             let Some(out) = common::run_on(path, &model) else { continue };
-            let (d1, d2) = (out.material_rows(0), out.material_rows(1));
-            let energy = |k: usize| d1[k].kinetic_energy + d1[k].strain_energy + d2[k].kinetic_energy + d2[k].strain_energy;
-            let last = d1.len() - 1;
-            let gain = energy(last) / energy(0) - 1.0;
-            let p0 = d1[0].p[0].abs();
-            let drift = (0..d1.len()).map(|k| (d1[k].p[0] + d2[k].p[0]).abs()).fold(0.0, f64::max);
+            let DiskImpact { restitution, gain, drift } = disk_impact(&out, &format!("{name} {path:?}"));
             eprintln!(
-                "{name} {path:?}: restitution {:.4}, energy {:+.2}%, momentum {:.1e} of one disk's",
-                (d1[last].v[0] / d1[0].v[0]).abs(),
-                100.0 * gain,
-                drift / p0
+                "{name} {path:?}: restitution {restitution:.4}, energy {:+.2}%, momentum {drift:.1e} of one disk's",
+                100.0 * gain
             );
             assert!(gain.abs() < bound, "{name} {path:?}: energy {:+.2}% (bound {}%)", 100.0 * gain, 100.0 * bound);
-            assert!(drift < 1e-6 * p0, "{name} {path:?}: momentum drifts {drift} (one disk {p0})");
-            assert!(d1[last].v[0] < 0.0 && d2[last].v[0] > 0.0, "{name} {path:?}: the disks do not separate");
         }
     }
 }
