@@ -12,7 +12,7 @@ const E: f64 = 2.0e8;
 const NU: f64 = 0.3;
 /// Block height and width, m.
 const H0: f64 = 0.01;
-/// The FLIP share of the compression tests (see `compression`).
+/// The FLIP share of every compression test (see `compression`).
 const FLIP: f64 = 0.99;
 
 /// A 10 × 10 mm plastic block (E = 200 MPa, ν = 0.3, σ_y = 0.2 MPa) on the
@@ -23,7 +23,7 @@ const FLIP: f64 = 0.99;
 /// with pure FLIP, −1.04% with 1%, +0.78% with 10%) while it takes only
 /// 0.2% of the platen's work (1.3% with 5%), which the energy balance
 /// does not count.
-fn compression(cell: f64, hardening: Option<f64>, strain: f64, flip: f64) -> Model {
+fn compression(cell: f64, hardening: Option<f64>, strain: f64) -> Model {
     let (v, ramp) = (1.0, 2.0e-4);
     let end = ramp / 2.0 + H0 * (1.0 - (-strain).exp()) / v;
     let hardening = hardening.map_or(String::new(), |h| format!("hardening = {h:e}"));
@@ -33,7 +33,7 @@ fn compression(cell: f64, hardening: Option<f64>, strain: f64, flip: f64) -> Mod
 end_time = {end:e}
 output_interval = {:e}
 cfl = 0.25
-flip = {flip}
+flip = {FLIP}
 
 [grid]
 origin = [0.0, 0.0]
@@ -128,7 +128,7 @@ fn fit_slope(pts: &[(f64, f64)]) -> f64 {
 /// (they differ by 0.005%); bound 2% (the issue's).
 #[test]
 fn v10_plane_strain_compression_plateau() {
-    let m = compression(0.0005, None, 0.05, FLIP);
+    let m = compression(0.0005, None, 0.05);
     let plateau = 2.0 * YIELD / 3f64.sqrt();
     let mut got = Vec::new();
     for path in [Path::Cpu, Path::Gpu] {
@@ -159,7 +159,7 @@ fn v10_plane_strain_compression_plateau() {
 #[test]
 fn v10_plane_strain_compression_hardening_slope() {
     let h = 2.0e6;
-    let m = compression(0.0005, Some(h), 0.06, FLIP);
+    let m = compression(0.0005, Some(h), 0.06);
     let theory = 1.0 / ((1.0 - NU / 2.0) / E + 3.0 / (4.0 * h));
     let mut got = Vec::new();
     for path in [Path::Cpu, Path::Gpu] {
@@ -186,7 +186,7 @@ fn v10_plane_strain_compression_hardening_slope() {
 /// block held 98.57%). Bound 1% (the issue's).
 #[test]
 fn v10_compression_energy_balance() {
-    let m = compression(0.0005, None, 0.05, FLIP);
+    let m = compression(0.0005, None, 0.05);
     let mut got = Vec::new();
     for path in [Path::Cpu, Path::Gpu] {
         let Some(out) = run_on(path, &m) else { continue };
